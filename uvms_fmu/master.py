@@ -526,10 +526,15 @@ class Master:
                 return None
             n = len(inputs)
             vr = (ctypes.c_uint * n)(*[c.vars[i].valueReference for i in inputs])
-            buf = (ctypes.c_double * n)()
-            buf_np = np.frombuffer(buf, dtype=np.float64)
             idx = np.array([self.slot[self.sources[(c.name, i)]] for i in inputs],
                            dtype=np.intp)
+            if np.all(np.diff(idx) == 1):
+                # sources contiguous in the value array: pass a pointer into it (no copy)
+                ptr = ctypes.cast(src.ctypes.data + 8 * int(idx[0]), _c_double_p)
+                return (3, c.index, c.fmu.dll.fmi2SetReal, c.component, vr, n, ptr, None,
+                        (src, idx))
+            buf = (ctypes.c_double * n)()
+            buf_np = np.frombuffer(buf, dtype=np.float64)
             return (0, c.index, c.fmu.dll.fmi2SetReal, c.component, vr, n, buf, buf_np,
                     (src, idx))
 
@@ -590,6 +595,7 @@ class Master:
             self.step_ops = [op for c in self.comp_list for op in set_all(c, vals)] + \
                 [step_op(c) for c in self.comp_list] + \
                 [op for c in self.comp_list for op in gets_all(c)]
+        self.step_ops = self._drop_redundant_sets(self.init_ops, self.step_ops)
         if self.iterate is not None:
             src = self.mix if self.iterate.hold == "mean" else vals
             # first evaluation: inputs from t_k (vals); later ones: from src
@@ -611,6 +617,42 @@ class Master:
             self._check_names = names
             self._check_idx = np.array(idx, dtype=np.intp)
 
+    def _drop_redundant_sets(self, init_ops: list, step_ops: list) -> list:
+        """Remove fmi2SetReal ops whose inputs already hold the current source values.
+
+        An input is *fresh* after a set op and stale once its source slot is read again. The
+        cyclic step list is simulated from the state after ``init_ops`` and then from its own
+        end state (the steady state); a set op is dropped only when redundant in both.
+        """
+        def written(op: tuple) -> set:
+            ptr_start = (ctypes.cast(op[6], ctypes.c_void_p).value - self.vals.ctypes.data) // 8
+            return set(range(ptr_start, ptr_start + op[5]))
+
+        def run(ops: list, fresh: set, mark: Optional[list]) -> set:
+            fresh = set(fresh)
+            for j, op in enumerate(ops):
+                if op[0] in (0, 3):
+                    vr_keys = {(op[1], vr) for vr in op[4]}
+                    if mark is not None and vr_keys <= fresh:
+                        mark[j] = True
+                    fresh |= vr_keys
+                elif op[0] == 2:
+                    w = written(op)
+                    fresh = {key for key in fresh if self._src_slot[key] not in w}
+            return fresh
+
+        self._src_slot = {}
+        for op in init_ops + step_ops:
+            if op[0] in (0, 3):
+                for vr, i in zip(op[4], op[8][1].tolist()):
+                    self._src_slot[(op[1], vr)] = int(i)
+        s0 = run(init_ops, set(), None)
+        first = [False] * len(step_ops)
+        s1 = run(step_ops, s0, first)
+        steady = [False] * len(step_ops)
+        run(step_ops, s1, steady)
+        return [op for j, op in enumerate(step_ops) if not (first[j] and steady[j])]
+
     @staticmethod
     def _exec(ops: list, t: float, h: float, no_prior: int) -> None:
         take = np.take
@@ -622,7 +664,7 @@ class Master:
                     take(src[0], src[1], out=buf_np, mode="clip")
                 st = f(comp, vr, n, buf)
             if st > 1:
-                name = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")[kind]
+                name = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal", "fmi2SetReal")[kind]
                 raise _Fail(idx, name, st, t)
 
     # ---------------------------------------------------------------------------------------

@@ -228,14 +228,9 @@ class MonolithicUVMS:
 
 
 # --------------------------------------------------------------------------------------------
-def momentum(model: UVMSModel, p_n: np.ndarray, quat: np.ndarray, nu: np.ndarray, q: np.ndarray, qd: np.ndarray):
-    """Linear momentum (3,) kg m/s and angular momentum about the NED origin (3,) kg m^2/s, both
-    in NED, of vehicle (rigid body only, ``M_RB``) plus arm (links of ``ArmModel``)."""
-    R_nb = quat_to_rot(quat)
-    hb = model.vehicle.M_RB @ nu  # [linear; angular about CO], b
-    L = R_nb @ hb[:3]
-    H = np.cross(p_n, L) + R_nb @ hb[3:]
-    # arm links: velocities in frame 0
+def _link_velocities(model: UVMSModel, nu: np.ndarray, q: np.ndarray, qd: np.ndarray):
+    """Absolute COM velocities (6,3), angular velocities (6,3), COM positions (6,3) and world
+    inertias (6,3,3) of the links, frame 0 (an independent forward recursion, no accelerations)."""
     a = model.arm
     kin = arm.forward_kinematics(a, q)
     V0 = mnt.base_twist(model.mount, nu)
@@ -244,10 +239,32 @@ def momentum(model: UVMSModel, p_n: np.ndarray, quat: np.ndarray, nu: np.ndarray
     v_o = V0[:3] + np.cumsum(np.cross(w, o[1:] - o[:6]), axis=0)
     c, _, Iw = arm._link_world(a, kin)
     v_c = v_o + np.cross(w, c - o[1:])
+    return v_c, w, c, Iw
+
+
+def momentum(model: UVMSModel, p_n: np.ndarray, quat: np.ndarray, nu: np.ndarray, q: np.ndarray, qd: np.ndarray):
+    """Linear momentum (3,) kg m/s and angular momentum about the NED origin (3,) kg m^2/s, both
+    in NED, of vehicle (rigid body only, ``M_RB``) plus arm links."""
+    R_nb = quat_to_rot(quat)
+    hb = model.vehicle.M_RB @ nu  # [linear; angular about CO], b
+    L = R_nb @ hb[:3]
+    H = np.cross(p_n, L) + R_nb @ hb[3:]
+    v_c, w, c, Iw = _link_velocities(model, nu, q, qd)
     R_n0 = R_nb @ model.mount.R_b0
+    m = model.arm.mass
     for i in range(6):
-        Li = R_n0 @ (a.mass[i] * v_c[i])
+        Li = R_n0 @ (m[i] * v_c[i])
         ci_n = p_n + R_nb @ (model.mount.r + model.mount.R_b0 @ c[i])
         L = L + Li
         H = H + np.cross(ci_n, Li) + R_n0 @ (Iw[i] @ w[i])
     return L, H
+
+
+def kinetic_energy(model: UVMSModel, nu: np.ndarray, q: np.ndarray, qd: np.ndarray, nu_r: np.ndarray | None = None) -> float:
+    """Kinetic energy (J) of vehicle (``M_RB``, plus ``M_A`` on the relative velocity) and arm links."""
+    nu_r = nu if nu_r is None else nu_r
+    E = 0.5 * float(nu @ model.vehicle.M_RB @ nu) + 0.5 * float(nu_r @ model.vehicle.M_A @ nu_r)
+    v_c, w, _, Iw = _link_velocities(model, nu, q, qd)
+    E += 0.5 * float(np.sum(model.arm.mass * np.sum(v_c * v_c, axis=1)))
+    E += 0.5 * float(np.einsum("ix,ixy,iy->", w, Iw, w))
+    return E

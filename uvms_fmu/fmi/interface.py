@@ -119,7 +119,8 @@ class Var:
     """One (scalar or vector) variable of an FMU's interface.
 
     Attributes:
-        name: variable name (``'nu'``, ``'tau_q'``, ``'m'``); must be a Python identifier.
+        name: variable name (``'nu'``, ``'tau_q'``, ``'m'``); a Python identifier not starting
+            with ``_`` (it becomes an attribute of ``TableSlave.v``).
         causality: ``'input' | 'output' | 'parameter' | 'local'``.
         variability: ``'continuous' | 'discrete' | 'fixed' | 'tunable'`` (FMI 2.0 rules:
             inputs/outputs continuous or discrete, parameters fixed or tunable, non-Real
@@ -154,8 +155,9 @@ class Var:
 
     def __post_init__(self) -> None:
         where = f"variable {self.name!r}"
-        if not self.name.isidentifier():
-            raise InterfaceError(f"{where}: name must be a Python identifier")
+        if not self.name.isidentifier() or self.name.startswith("_"):
+            raise InterfaceError(f"{where}: name must be a Python identifier not starting "
+                                 "with '_'")
         if self.causality not in _ALLOWED_VARIABILITY:
             raise InterfaceError(f"{where}: causality {self.causality!r} not one of "
                                  f"{tuple(_ALLOWED_VARIABILITY)}")

@@ -27,6 +27,10 @@ Values
   view; the binding is never replaced).
 * a scalar Real reads as a Python ``float`` and assigns in place (``self.v.x = 1.0``).
 * Integer/Boolean/String variables read/assign as Python ``int``/``bool``/``str``.
+* ``self.real`` is the flat float64 array itself (value reference == index), for adapters
+  that want to precompute index slices.
+
+Each access is one property call (~0.1 us); in hot loops bind vector views to locals.
 
 Hooks
 -----
@@ -100,49 +104,59 @@ def initial_of(var: Var) -> Optional[str]:
 
 
 class Values:
-    """Attribute/item access to the variables of a :class:`TableSlave` (see module doc)."""
+    """Attribute/item access to the variables of a :class:`TableSlave` (see module doc).
 
-    __slots__ = ("_real", "_scalar_idx", "_vectors", "_other")
+    One subclass per slave class carries a property per variable (built once by
+    :meth:`TableSlave._values_class`), so ``self.v.x`` costs one small Python call.
+    """
 
-    def __init__(self, real: np.ndarray, scalar_idx: dict[str, int],
-                 vectors: dict[str, np.ndarray], other: dict[str, Any]):
-        object.__setattr__(self, "_real", real)
-        object.__setattr__(self, "_scalar_idx", scalar_idx)
-        object.__setattr__(self, "_vectors", vectors)
-        object.__setattr__(self, "_other", other)
+    __slots__ = ("_real", "_other")
 
-    def __getattr__(self, name: str) -> Any:
-        vec = self._vectors.get(name)
-        if vec is not None:
-            return vec
-        i = self._scalar_idx.get(name)
-        if i is not None:
-            return float(self._real[i])
-        try:
-            return self._other[name]
-        except KeyError:
-            raise AttributeError(f"no variable {name!r} in the table") from None
+    def __init__(self, real: np.ndarray, other: dict[str, Any]):
+        self._real = real
+        self._other = other
 
-    def __setattr__(self, name: str, value: Any) -> None:
-        vec = self._vectors.get(name)
-        if vec is not None:
-            vec[...] = value
-            return
-        i = self._scalar_idx.get(name)
-        if i is not None:
-            self._real[i] = value
-            return
-        if name in self._other:
-            self._other[name] = type(self._other[name])(value)
-            return
-        raise AttributeError(f"no variable {name!r} in the table")
+    _names: tuple[str, ...] = ()
 
-    __getitem__ = __getattr__
-    __setitem__ = __setattr__
+    def __getitem__(self, name: str) -> Any:
+        if name not in self._names:
+            raise KeyError(f"no variable {name!r} in the table")
+        return getattr(self, name)
 
-    def names(self) -> list[str]:
-        """Names of all variables (vector, scalar Real and non-Real)."""
-        return [*self._vectors, *self._scalar_idx, *self._other]
+    def __setitem__(self, name: str, value: Any) -> None:
+        if name not in self._names:
+            raise KeyError(f"no variable {name!r} in the table")
+        setattr(self, name, value)
+
+
+def _vector_property(a: int, b: int) -> property:
+    def get(self: Values) -> np.ndarray:
+        return self._real[a:b]
+
+    def set_(self: Values, value: Any) -> None:
+        self._real[a:b] = value
+
+    return property(get, set_)
+
+
+def _scalar_property(i: int) -> property:
+    def get(self: Values) -> float:
+        return self._real.item(i)
+
+    def set_(self: Values, value: float) -> None:
+        self._real[i] = value
+
+    return property(get, set_)
+
+
+def _other_property(name: str, conv: type) -> property:
+    def get(self: Values) -> Any:
+        return self._other[name]
+
+    def set_(self: Values, value: Any) -> None:
+        self._other[name] = conv(value)
+
+    return property(get, set_)
 
 
 class TableSlave(Fmi2Slave):
@@ -168,19 +182,14 @@ class TableSlave(Fmi2Slave):
         reals = [v for v in cls.VARIABLES if v.type == "Real"]
         others = [v for v in cls.VARIABLES if v.type != "Real"]
         n_real = sum(v.size for v in reals)
-        self._real = np.zeros(n_real)
+        #: flat float64 array of every Real variable; index == value reference
+        self.real = self._real = np.zeros(n_real)
         self._n_real = n_real
         self._scalars: list[ScalarInfo] = []     # index == value reference
-        scalar_idx: dict[str, int] = {}
-        vectors: dict[str, np.ndarray] = {}
         other: dict[str, Any] = {}
         input_idx: list[int] = []
         k = 0
         for v in reals:
-            if v.is_vector:
-                vectors[v.name] = self._real[k:k + v.size]
-            else:
-                scalar_idx[v.name] = k
             for s in v.scalars():
                 self._real[k] = s.start
                 self._scalars.append(s)
@@ -191,12 +200,34 @@ class TableSlave(Fmi2Slave):
             other[v.name] = v.start
             self._scalars.append(v.scalars()[0])
         self._input_idx = np.array(input_idx, dtype=np.intp)
-        self.v = Values(self._real, scalar_idx, vectors, other)
+        self.v = cls._values_class()(self._real, other)
         self.time = 0.0
         self._has_compute = type(self).compute_outputs is not TableSlave.compute_outputs
         self._dirty = False          # outputs must be recomputed before the next get
         self._nonfinite = False      # a non-finite Real was set since the last check
         self._register_all(reals, others)
+
+    @classmethod
+    def _values_class(cls) -> type:
+        """The :class:`Values` subclass of this slave class (built once, cached)."""
+        vc = cls.__dict__.get("_VALUES_CLASS")
+        if vc is not None:
+            return vc
+        props: dict[str, Any] = {"__slots__": ()}
+        k = 0
+        for v in cls.VARIABLES:
+            if v.type != "Real":
+                continue
+            props[v.name] = _vector_property(k, k + v.size) if v.is_vector \
+                else _scalar_property(k)
+            k += v.size
+        for v in cls.VARIABLES:
+            if v.type != "Real":
+                props[v.name] = _other_property(v.name, _PY_TYPE[v.type])
+        props["_names"] = tuple(v.name for v in cls.VARIABLES)
+        vc = type(f"{cls.__name__}Values", (Values,), props)
+        cls._VALUES_CLASS = vc
+        return vc
 
     # --- registration ----------------------------------------------------------------------
     def _register_all(self, reals: list[Var], others: list[Var]) -> None:
