@@ -194,7 +194,10 @@ class Master:
         parameter_overrides: ``{'comp.var': value}`` applied after the system's parameters.
         base_dir: folder relative FMU sources resolve against (default ``system.base_dir``,
             else the current directory).
-        logging_on: pass ``loggingOn`` to the FMUs (their debug categories).
+        logging_on: ``loggingOn`` passed to fmi2Instantiate. Default ``True``: pythonfmu FMUs
+            drop every log message (errors included) when it is off, and the master needs
+            them to name the failing variable. Messages go to a bounded per-instance buffer
+            and to the ``uvms_fmu.master`` Python logger (DEBUG for ok, WARNING, ERROR).
 
     Raises:
         SystemDefinitionError: unknown component/variable, connection from a non-output or to
@@ -211,7 +214,7 @@ class Master:
         iterate: Optional[IterationOptions] = None,
         parameter_overrides: Optional[Mapping[str, Any]] = None,
         base_dir: Optional[Union[str, Path]] = None,
-        logging_on: bool = False,
+        logging_on: bool = True,
     ):
         if not isinstance(system, SystemSpec):
             system = read_ssd(system)

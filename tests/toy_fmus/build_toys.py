@@ -71,3 +71,13 @@ def closed_form(t: np.ndarray, m1: float = M1, m2: float = M2, k: float = K, c: 
     xc = (m1 * x10 + m2 * x20) / M + (m1 * v10 + m2 * v20) / M * t
     vc = (m1 * v10 + m2 * v20) / M + 0 * t
     return xc - m2 / M * d, vc - m2 / M * dd, xc + m1 / M * d, vc + m1 / M * dd
+
+
+def cached_toys(basetemp: Path) -> dict[str, Path]:
+    """Build the toys once per pytest session into ``basetemp/toy_fmus`` (shared by the test
+    modules through the file system)."""
+    d = Path(basetemp) / "toy_fmus"
+    paths = {"mass": d / "ToyMass.fmu", "spring": d / "ToySpring.fmu"}
+    if not all(p.is_file() for p in paths.values()):
+        return build_toys(d)
+    return paths

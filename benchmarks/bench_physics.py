@@ -1,0 +1,66 @@
+"""Physics-core benchmark: one vehicle state derivative, one arm inverse dynamics on a moving base
+(with and without link drag), against Pinocchio's rnea on the same arm, printed side by side.
+
+Run: python benchmarks/bench_physics.py   (timings are best of 5 repeats; ratios matter here,
+the machine is noisy)
+"""
+from __future__ import annotations
+
+import platform
+import timeit
+from dataclasses import replace
+
+import numpy as np
+
+from uvms_fmu import manipulator as arm
+from uvms_fmu import vehicle as veh
+from uvms_fmu.reference import MonolithicUVMS, UVMSModel
+from uvms_fmu.trajectory import JointTrajectory
+
+
+def best_us(fn, number=2000, repeat=5):
+    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
+
+
+def main():
+    m = UVMSModel.from_parameters()
+    rng = np.random.default_rng(0)
+    x = veh.initial_state((0, 0, 10), (0.05, -0.04, 0.3), rng.normal(size=6) * 0.1)
+    tau, vc0, vc = rng.normal(size=6) * 100, np.zeros(3), np.array([0.3, 0.1, 0.0])
+    q, qd, qdd = np.radians([0, -60, 120, 0, -60, 0]), rng.normal(size=6), rng.normal(size=6)
+    V0, A0, g0, vw = rng.normal(size=6), rng.normal(size=6), np.array([0, 0.5, -9.8]), np.array([0.2, 0, 0])
+    A_nd = replace(m.arm, drag_enabled=False)
+    A_d = replace(m.arm, drag_enabled=True)
+    rows = [
+        ("vehicle state derivative, still water", best_us(lambda: veh.state_derivative(m.vehicle, x, tau, vc0), 20000)),
+        ("vehicle state derivative, with current", best_us(lambda: veh.state_derivative(m.vehicle, x, tau, vc), 20000)),
+        ("arm inverse dynamics, moving base, no drag", best_us(lambda: arm.inverse_dynamics(A_nd, q, qd, qdd, V0, A0, g0, vw))),
+        ("arm inverse dynamics, moving base, Morison drag", best_us(lambda: arm.inverse_dynamics(A_d, q, qd, qdd, V0, A0, g0, vw))),
+        ("arm forward kinematics", best_us(lambda: arm.forward_kinematics(A_nd, q))),
+        ("arm locked inertia (6x6 at base)", best_us(lambda: arm.locked_inertia(A_nd, q))),
+    ]
+    try:
+        import pinocchio as pin
+        from tests.test_manipulator import pin_model  # the same arm, built from Table 4.1
+
+        pm = pin_model(A_nd, floating=True)
+        pd = pm.createData()
+        qf = np.concatenate([[0, 0, 0, 0, 0, 0, 1.0], q])
+        vf, af = np.concatenate([V0, qd]), np.concatenate([A0, qdd])
+        rows.append(("Pinocchio rnea, floating base (C++ via Python)", best_us(lambda: pin.rnea(pm, pd, qf, vf, af), 20000)))
+    except ImportError:
+        rows.append(("Pinocchio rnea: not installed (pip install pin)", float("nan")))
+    t0 = timeit.default_timer()
+    tr = JointTrajectory(np.radians([0, -60, 60, 0, -90, 0]), np.radians([0, 0, 0, 0, -90, 0]), 0, 10, "constant-rate")
+    MonolithicUVMS(m.with_drag(False), tr).simulate(60.0)
+    t_ref = timeit.default_timer() - t0
+    print(f"uvms_fmu physics benchmark on {platform.machine()} {platform.processor() or ''}, Python {platform.python_version()}, numpy {np.__version__}")
+    ref = rows[-1][1]
+    print(f"{'call':55s} {'us/call':>9s} {'x Pinocchio':>12s}")
+    for name, us in rows:
+        print(f"{name:55s} {us:9.1f} {us / ref:12.1f}")
+    print(f"{'monolithic reference, 60 s downwards-moving (DOP853)':55s} {t_ref:8.2f}s")
+
+
+if __name__ == "__main__":
+    main()
