@@ -26,7 +26,7 @@ from toy_fmus.build_toys import build_toys, two_mass_system
 from uvms_fmu.master import IterationOptions, Master
 
 
-REPEAT = 3  # each timing is the best of REPEAT runs (the machine is shared and noisy)
+REPEAT = 5  # each timing is the best of REPEAT runs (the machine is shared and noisy)
 
 
 def raw_per_fmu_step(spec, n_steps: int, h: float) -> float:

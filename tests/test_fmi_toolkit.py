@@ -31,6 +31,7 @@ from uvms_fmu.fmi.slave import TableSlave
 from uvms_fmu.ssp import SystemSpec, read_ssd, write_ssd, write_ssp_archive, write_ssp_folder
 
 REPO = Path(__file__).resolve().parents[1]
+_ABANDONED: list = []   # instances left after fmi2Fatal (kept alive with their callbacks)
 
 
 @pytest.fixture(scope="session")
@@ -312,7 +313,7 @@ def test_setup_error_names_the_parameter(toys, tmp_path, params, text):
     with pytest.raises(FMICallException):
         m.init(**params)
     assert any(text in msg for _, msg in m.messages), m.messages
-    m.close(terminate=False)
+    _ABANDONED.append(m)   # fmi2Fatal: FMI 2.0 allows no further call, not even FreeInstance
 
 
 def test_parameter_bounds_are_checked_before_setup(toys, tmp_path):
@@ -321,7 +322,7 @@ def test_parameter_bounds_are_checked_before_setup(toys, tmp_path):
         s.init(k=-3.0)
     assert any("parameter 'k' = -3.0 N/m outside [0.0, None] N/m" in msg
                for _, msg in s.messages), s.messages
-    s.close(terminate=False)
+    _ABANDONED.append(s)
 
 
 # ------------------------------------------------------------------------------------------

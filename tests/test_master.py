@@ -159,7 +159,7 @@ def test_setup_failure_names_the_parameter(spec):
         run(spec, 1e-3, parameter_overrides={"mass2.m": -1.0})
     err = e.value
     assert err.instance == "mass2" and err.variable == "m" and err.time == 0.0
-    assert "parameter 'm' = -1.0 kg must be > 0" in str(err)
+    assert "parameter 'm' = -1.0 kg must be > 0" in str(err) and "\n" not in str(err)
     assert len(err.results) == 0
 
 

@@ -29,10 +29,10 @@ Semantics (``t_k = start_time + k*step``; all values in the FMUs' units, SI here
 * ``'jacobi-delayed'``: the libcosim/ecos fixed-step semantics: every FMU, feedthrough ones
   included, steps with the inputs set at ``t_k``; then all outputs are read and copied to the
   connected inputs; no resolution, so each feedthrough hop adds one step of delay.
-* **Iterated** (``iterate=IterationOptions(...)``): each macro step is a Jacobi step repeated
+* **Iterated** (``ordering='jacobi', iterate=IterationOptions(...)``): each macro step is a Jacobi step repeated
   with every FMU rolled back (``fmi2GetFMUstate``/``fmi2SetFMUstate``) and its inputs held at
-  the latest end-of-step values (``hold='end'``) or at the mean of start and end values
-  (``hold='mean'``), until every checked variable changes by at most
+  the mean of start and latest end-of-step values (``hold='mean'``, default) or at the
+  latest end-of-step values (``hold='end'``), until every checked variable changes by at most
   ``abs_tol + rel_tol*|value|`` between two iterations;
   :class:`~uvms_fmu.errors.IterationNotConvergedError` after ``max_iter`` iterations.
 
@@ -88,15 +88,18 @@ class IterationOptions:
         max_iter: maximum number of step evaluations per macro step (>= 2).
         vars: qualified names (``'mass1.x'``) of the exchanged outputs to check; ``None`` =
             every connection source.
-        hold: input held over the step: ``'end'`` (latest end-of-step value, the implicit
-            scheme) or ``'mean'`` (mean of start and latest end value, trapezoidal).
+        hold: input held over the step: ``'mean'`` (default: mean of the start and the
+            latest end-of-step value, trapezoidal, second order) or ``'end'`` (latest
+            end-of-step value, the classical implicit scheme, first order). Measured on the
+            toy two-mass system at h = 1 ms: max position error 1.9e-5 m ('mean'), 7.4e-3 m
+            ('end'), 7.6e-3 m (non-iterated Jacobi).
     """
 
     rel_tol: float = 1e-8
     abs_tol: float = 1e-10
     max_iter: int = 20
     vars: Optional[tuple[str, ...]] = None
-    hold: Literal["end", "mean"] = "end"
+    hold: Literal["end", "mean"] = "mean"
 
     def __post_init__(self) -> None:
         if self.max_iter < 2:
@@ -116,6 +119,8 @@ class _Fail(Exception):
 
 
 _c_double_p = ctypes.POINTER(ctypes.c_double)
+#: FMU objects (and their callbacks) of instances abandoned after fmi2Fatal
+_ABANDONED: list = []
 
 
 class _Comp:
@@ -220,8 +225,9 @@ class Master:
             system = read_ssd(system)
         if ordering not in ORDERINGS:
             raise ValueError(f"ordering {ordering!r} not one of {ORDERINGS}")
-        if iterate is not None and ordering == "jacobi-delayed":
-            raise ValueError("iterate is not available with ordering 'jacobi-delayed'")
+        if iterate is not None and ordering != "jacobi":
+            raise ValueError(f"iterate needs ordering='jacobi' (the iterated step is a "
+                             f"repeated Jacobi step), got ordering={ordering!r}")
         self.system = system
         self.ordering = ordering
         self.iterate = iterate
@@ -481,6 +487,9 @@ class Master:
             raise _Fail(c.index, function, 4, t) from None
 
     def _free_all(self) -> None:
+        """Terminate and free every instance. An instance that returned fmi2Fatal is not
+        called again (FMI 2.0 section 2.1.3 forbids it; pythonfmu 0.7.0 crashes in
+        fmi2FreeInstance after a fatal error): it is kept alive in ``_ABANDONED``."""
         for c in self.comp_list:
             if c.fmu is None:
                 continue
@@ -490,8 +499,12 @@ class Master:
             except Exception:
                 pass
             c.state = None
-            if c.component is not None:
-                if c.initialized and not c.fatal:
+            if c.component is not None and c.fatal:
+                log.warning("%s: not freed after fmi2Fatal (no FMI call is allowed after it)",
+                            c.name)
+                _ABANDONED.append((c.fmu, self._callbacks))
+            elif c.component is not None:
+                if c.initialized:
                     try:
                         c.fmu.terminate()
                     except Exception as e:
@@ -794,7 +807,8 @@ class Master:
         if variable:
             text += f"; variable {variable!r}"
         if msgs:
-            text += f"; FMU log: {msgs[-1].strip()}"
+            text += "; FMU log: " + " | ".join(ln.strip() for ln in msgs[-1].splitlines()
+                                              if ln.strip())
         text += f"; {len(results)} communication points recorded"
         cls = InitializationError if phase != "step" else CoSimulationError
         return cls(text, instance=c.name, variable=variable, time=f.t, function=f.function,

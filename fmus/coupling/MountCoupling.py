@@ -1,0 +1,61 @@
+"""FMU adapter: the rigid mount between vehicle and arm (eq. 4.18-4.24, 4.41-4.43), stateless with
+direct feedthrough, a thin layer over ``uvms_fmu.mount``. fmus/coupling/README.md."""
+import numpy as np
+
+from uvms_fmu import mount as mnt
+from uvms_fmu.fmi.interface import Var
+from uvms_fmu.fmi.slave import TableSlave
+from uvms_fmu.fmu_support import defaults, parameter_set
+
+PARAMS = {"mount_position": "mount.position", "mount_rpy": "mount.rpy", "g": "environment.g"}
+D = defaults(PARAMS)
+XYZ = ("x", "y", "z")
+NED = ("north", "east", "down")
+DOF = ("u", "v", "w", "p", "q", "r")
+GEN = ("X", "Y", "Z", "K", "M", "N")
+TW = ("vx", "vy", "vz", "wx", "wy", "wz")
+WR = ("fx", "fy", "fz", "mx", "my", "mz")
+U_NU = ("m/s",) * 3 + ("rad/s",) * 3
+U_AC = ("m/s2",) * 3 + ("rad/s2",) * 3
+U_WR = ("N",) * 3 + ("N.m",) * 3
+
+
+class MountCoupling(TableSlave):
+    author = "uvms-fmu"
+    description = ("Rigid mount of the Orion 7R on Minerva 2: vehicle motion at CO -> arm base motion in frame 0, "
+                   "arm base wrench -> wrench at CO (Groenstad 2019 eq. 4.18-4.24, 4.41-4.43). Stateless, direct feedthrough")
+    DEFAULT_EXPERIMENT = (0.0, 60.0, 0.01)
+    VARIABLES = (
+        Var("quaternion", "input", "continuous", "1", "vehicle attitude quaternion [eta eps1 eps2 eps3], body to NED", [1.0, 0.0, 0.0, 0.0], ("eta", "eps1", "eps2", "eps3")),
+        Var("nu", "input", "continuous", U_NU, "vehicle body velocity, m/s and rad/s, body frame b at CO", [0.0] * 6, DOF),
+        Var("nu_dot", "input", "continuous", U_AC, "vehicle body acceleration d(nu)/dt, m/s2 and rad/s2, body frame b at CO", [0.0] * 6, DOF),
+        Var("current_ned", "input", "continuous", "m/s", "ocean current velocity, m/s, NED", [0.0] * 3, NED),
+        Var("wrench_base", "input", "continuous", U_WR, "reaction wrench of the arm on its base (force, moment about frame 0's origin), N and N.m, frame 0", [0.0] * 6, WR),
+        Var("base_twist", "output", "continuous", U_NU, "arm base twist (velocity of frame 0's origin, angular velocity), m/s and rad/s, frame 0", [0.0] * 6, TW, depends_on=("nu",)),
+        Var("base_acceleration", "output", "continuous", U_AC, "absolute acceleration of frame 0's origin and angular acceleration, m/s2 and rad/s2, frame 0", [0.0] * 6, TW, depends_on=("nu", "nu_dot")),
+        Var("gravity_base", "output", "continuous", "m/s2", "gravity acceleration vector, m/s2, frame 0", [0.0, 0.0, -D["g"]], XYZ, depends_on=("quaternion",)),
+        Var("water_velocity_base", "output", "continuous", "m/s", "water velocity, m/s, frame 0", [0.0] * 3, XYZ, depends_on=("quaternion", "current_ned")),
+        Var("tau_manipulator", "output", "continuous", U_WR, "wrench of the arm on the vehicle at CO [X Y Z K M N], N and N.m, body frame b", [0.0] * 6, GEN, depends_on=("wrench_base",)),
+        Var("mount_power", "output", "continuous", "W", "power flowing from the arm into the vehicle through the mount (wrench . twist), W", 0.0, depends_on=("wrench_base", "nu")),
+        Var("mount_position", "parameter", "fixed", "m", "origin of arm base frame 0 in the body frame b, m", D["mount_position"], XYZ),
+        Var("mount_rpy", "parameter", "fixed", "rad", "ZYX Euler angles of frame 0 relative to b (R_b0), rad", D["mount_rpy"], ("roll", "pitch", "yaw")),
+        Var("g", "parameter", "fixed", "m/s2", "gravitational acceleration, m/s2", D["g"], min=0.0),
+    )
+
+    def setup(self):
+        ps = parameter_set(self, PARAMS)
+        self.mount = mnt.MountModel.from_parameters(ps)
+        self.g_n = np.array([0.0, 0.0, ps["environment.g"]])
+
+    def compute_outputs(self):
+        v, m = self.v, self.mount
+        V0 = mnt.base_twist(m, v.nu)
+        v.base_twist = V0
+        v.base_acceleration = mnt.base_acceleration(m, v.nu, v.nu_dot)
+        v.gravity_base = mnt.ned_vector_in_base(m, v.quaternion, self.g_n)
+        v.water_velocity_base = mnt.ned_vector_in_base(m, v.quaternion, v.current_ned)
+        v.tau_manipulator = mnt.wrench_to_body(m, v.wrench_base)
+        v.mount_power = mnt.power(v.wrench_base, V0)
+
+    def step(self, t, h):
+        self.compute_outputs()

@@ -1,0 +1,98 @@
+"""FMU adapter: Minerva 2 vehicle hydrodynamics (thesis ch. 2-3, eq. 3.30), a thin layer over
+``uvms_fmu.vehicle``. Equations, frames and units: fmus/minerva2/README.md, docs/glossary.md."""
+import numpy as np
+
+from uvms_fmu import vehicle as veh
+from uvms_fmu.fmi.interface import Var
+from uvms_fmu.fmi.slave import TableSlave
+from uvms_fmu.fmu_support import defaults, parameter_set
+from uvms_fmu.rotations import euler_to_quat, quat_to_euler
+
+PARAMS = {
+    "mass": "minerva2.mass",
+    "r_g": "minerva2.r_g",
+    "inertia_cg": "minerva2.inertia_cg",
+    "added_mass": "minerva2.added_mass",
+    "linear_damping": "minerva2.linear_damping",
+    "quadratic_damping": "minerva2.quadratic_damping",
+    "volume": "minerva2.volume",
+    "r_b": "minerva2.r_b",
+    "rho": "environment.rho",
+    "g": "environment.g",
+    "thruster_max_force": "minerva2.thruster_max_force",
+}
+D = defaults(PARAMS)
+XYZ = ("x", "y", "z")
+NED = ("north", "east", "down")
+DOF = ("u", "v", "w", "p", "q", "r")
+GEN = ("X", "Y", "Z", "K", "M", "N")
+U_NU = ("m/s",) * 3 + ("rad/s",) * 3
+U_TAU = ("N",) * 3 + ("N.m",) * 3
+U_M66 = tuple(("kg", "kg.m", "kg.m", "kg.m2")[2 * (i >= 3) + (j >= 3)] for i in range(6) for j in range(6))
+I33 = tuple(f"{a}{b}" for a in XYZ for b in XYZ)
+
+
+class Minerva2Hydrodynamics(TableSlave):
+    author = "uvms-fmu"
+    description = ("Minerva 2 ROV, 6-DOF hydrodynamics (Fossen; Groenstad 2019 eq. 3.30, numbers of ch. 7.2), "
+                   "unit-quaternion attitude, 7 thrusters (Tables 1.3-1.4), ocean current; RK4 sub-steps")
+    DEFAULT_EXPERIMENT = (0.0, 60.0, 0.01)
+    VARIABLES = (
+        # ---- inputs
+        Var("tau_manipulator", "input", "continuous", U_TAU, "wrench of the manipulator on the vehicle at CO [X Y Z K M N], N and N.m, body frame b", [0.0] * 6, GEN),
+        Var("thruster_force", "input", "continuous", "N", "force of thrusters 1-7 along their axes (Tables 1.3-1.4), N", [0.0] * 7),
+        Var("tau_control", "input", "continuous", U_TAU, "generalised control force at CO [X Y Z K M N], N and N.m, body frame b (added to the thrust)", [0.0] * 6, GEN),
+        Var("current_ned", "input", "continuous", "m/s", "ocean current velocity, m/s, NED (irrotational, eq. 3.4-3.5)", [0.0] * 3, NED),
+        # ---- outputs (state at the end of the step; no direct feedthrough)
+        Var("position_ned", "output", "continuous", "m", "position of CO, m, NED", [0.0] * 3, NED),
+        Var("quaternion", "output", "continuous", "1", "attitude quaternion [eta eps1 eps2 eps3] (eq. 2.10-2.17), body to NED", [1.0, 0.0, 0.0, 0.0], ("eta", "eps1", "eps2", "eps3")),
+        Var("euler", "output", "continuous", "rad", "ZYX Euler angles roll, pitch, yaw (eq. 2.6), rad, body relative to NED", [0.0] * 3, ("roll", "pitch", "yaw")),
+        Var("nu", "output", "continuous", U_NU, "body velocity [u v w p q r], m/s and rad/s, body frame b at CO", [0.0] * 6, DOF),
+        Var("nu_dot", "output", "continuous", ("m/s2",) * 3 + ("rad/s2",) * 3, "body acceleration d(nu)/dt, m/s2 and rad/s2, body frame b at CO", [0.0] * 6, DOF),
+        # ---- parameters
+        Var("mass", "parameter", "fixed", "kg", "vehicle mass (eq. 7.1), kg", D["mass"], min=0.0),
+        Var("r_g", "parameter", "fixed", "m", "centre of gravity, m, body frame b", D["r_g"], XYZ),
+        Var("inertia_cg", "parameter", "fixed", "kg.m2", "inertia tensor about CG, row-major, kg.m2, body axes (eq. 7.1)", D["inertia_cg"], I33),
+        Var("added_mass", "parameter", "fixed", U_M66, "added mass matrix M_A, 6x6 row-major as added_mass[1..36] (eq. 7.2), kg, kg.m, kg.m2 by block, body frame b", D["added_mass"]),
+        Var("linear_damping", "parameter", "fixed", ("N.s/m",) * 3 + ("N.m.s/rad",) * 3, "diagonal of D_L (eq. 7.3)", D["linear_damping"], DOF),
+        Var("quadratic_damping", "parameter", "fixed", ("N.s2/m2",) * 3 + ("N.m.s2/rad2",) * 3, "diagonal of D_Q (eq. 7.4), acting on |nu_r| nu_r", D["quadratic_damping"], DOF),
+        Var("volume", "parameter", "fixed", "m3", "displaced volume of the vehicle alone, m3 (buoyancy B = rho g V)", D["volume"], min=0.0),
+        Var("r_b", "parameter", "fixed", "m", "centre of buoyancy, m, body frame b", D["r_b"], XYZ),
+        Var("rho", "parameter", "fixed", "kg/m3", "water density, kg/m3", D["rho"], min=0.0),
+        Var("g", "parameter", "fixed", "m/s2", "gravitational acceleration, m/s2", D["g"], min=0.0),
+        Var("thruster_max_force", "parameter", "fixed", "N", "saturation of each thruster force, N", D["thruster_max_force"], min=0.0),
+        Var("position_ned_0", "parameter", "fixed", "m", "initial position of CO, m, NED", [0.0] * 3, NED),
+        Var("euler_0", "parameter", "fixed", "rad", "initial roll, pitch, yaw, rad", [0.0] * 3, ("roll", "pitch", "yaw")),
+        Var("nu_0", "parameter", "fixed", U_NU, "initial body velocity, m/s and rad/s, body frame b", [0.0] * 6, DOF),
+        Var("n_substeps", "parameter", "fixed", "1", "RK4 sub-steps per communication step", 2, type="Integer", min=1),
+    )
+
+    def setup(self):
+        v = self.v
+        self.model = veh.VehicleModel.from_parameters(parameter_set(self, PARAMS))
+        self.x = np.concatenate([v.position_ned_0, euler_to_quat(*v.euler_0), v.nu_0])
+        self.n_sub = int(v.n_substeps)
+        self._write_outputs(self._tau())
+
+    def _tau(self):
+        v = self.v
+        return v.tau_manipulator + v.tau_control + veh.thrust(self.model, v.thruster_force)
+
+    def _write_outputs(self, tau):
+        v, x = self.v, self.x
+        v.position_ned = x[:3]
+        v.quaternion = x[3:7]
+        v.euler = quat_to_euler(x[3:7])
+        v.nu = x[7:13]
+        v.nu_dot = veh.accelerations(self.model, x[3:7], x[7:13], tau, v.current_ned)
+
+    def step(self, t, h):
+        tau = self._tau()
+        self.x = veh.integrate(self.model, self.x, h, self.n_sub, tau, self.v.current_ned)
+        self._write_outputs(tau)
+
+    def hidden_state(self):
+        return self.x
+
+    def restore_hidden_state(self, s):
+        self.x = s

@@ -1,0 +1,128 @@
+"""FMU adapter: Schilling Orion 7R manipulator dynamics on a moving base (thesis ch. 4-5), a thin
+layer over ``uvms_fmu.manipulator`` and ``uvms_fmu.trajectory``. fmus/orion7r/README.md."""
+import math
+
+import numpy as np
+
+from uvms_fmu import manipulator as arm
+from uvms_fmu.errors import ParameterError
+from uvms_fmu.fmi.interface import Var
+from uvms_fmu.fmi.slave import TableSlave
+from uvms_fmu.fmu_support import defaults, parameter_set
+from uvms_fmu.params import check_joint_range
+from uvms_fmu.rotations import normalize_quat
+from uvms_fmu.trajectory import PROFILES, JointTrajectory
+
+PARAMS = {
+    "mass_air": "orion7r.mass_air",
+    "mass_water": "orion7r.mass_water",
+    "gripper_mass": "orion7r.gripper_mass",
+    "housing_length": "orion7r.housing_length",
+    "drag_coefficient": "orion7r.drag_coefficient",
+    "rho": "environment.rho",
+}
+D = defaults(PARAMS)
+J = ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")  # Table 1.2
+XYZ = ("x", "y", "z")
+TW = ("vx", "vy", "vz", "wx", "wy", "wz")
+WR = ("fx", "fy", "fz", "mx", "my", "mz")
+U_TW = ("m/s",) * 3 + ("rad/s",) * 3
+U_AC = ("m/s2",) * 3 + ("rad/s2",) * 3
+U_WR = ("N",) * 3 + ("N.m",) * 3
+MODES = ("trajectory", "inputs", "torque")  # mode parameter: 0, 1, 2
+
+
+class Orion7RDynamics(TableSlave):
+    author = "uvms-fmu"
+    description = ("Schilling Orion 7R, 6 revolute joints (DH of Groenstad 2019 Table 4.1), recursive Newton-Euler "
+                   "on a moving base with link buoyancy and Morison drag; prescribed motion or torque-driven")
+    DEFAULT_EXPERIMENT = (0.0, 60.0, 0.01)
+    VARIABLES = (
+        # ---- inputs
+        Var("base_twist", "input", "continuous", U_TW, "base twist: velocity of frame 0's origin and angular velocity, m/s and rad/s, arm base frame 0", [0.0] * 6, TW),
+        Var("base_acceleration", "input", "continuous", U_AC, "absolute acceleration of frame 0's origin and angular acceleration, m/s2 and rad/s2, frame 0", [0.0] * 6, TW),
+        Var("gravity_base", "input", "continuous", "m/s2", "gravity acceleration vector in frame 0 (|g| = 9.81 upright: [0 0 -9.81])", [0.0, 0.0, -9.81], XYZ),
+        Var("water_velocity_base", "input", "continuous", "m/s", "water (current) velocity, m/s, frame 0", [0.0] * 3, XYZ),
+        Var("wrench_ee", "input", "continuous", U_WR, "external wrench on the end effector (payload, contact): force and moment about the ee origin, N and N.m, frame 0", [0.0] * 6, WR),
+        Var("q_in", "input", "continuous", "rad", "joint angles (mode 1 'inputs'), rad", [0.0] * 6, J),
+        Var("qd_in", "input", "continuous", "rad/s", "joint rates (mode 1), rad/s", [0.0] * 6, J),
+        Var("qdd_in", "input", "continuous", "rad/s2", "joint accelerations (mode 1), rad/s2", [0.0] * 6, J),
+        Var("tau_in", "input", "continuous", "N.m", "joint torques (mode 2 'torque'), N.m", [0.0] * 6, J),
+        # ---- outputs (at the end of each step, from the inputs held over it)
+        Var("q", "output", "continuous", "rad", "joint angles q_i (DH theta_i minus offset, Table 4.1), rad", [0.0] * 6, J),
+        Var("qd", "output", "continuous", "rad/s", "joint rates, rad/s", [0.0] * 6, J),
+        Var("qdd", "output", "continuous", "rad/s2", "joint accelerations, rad/s2", [0.0] * 6, J),
+        Var("tau", "output", "continuous", "N.m", "joint torques (inverse dynamics; = tau_in in mode 2), N.m", [0.0] * 6, J),
+        Var("wrench_base", "output", "continuous", U_WR, "reaction wrench of the arm on its base: force and moment about frame 0's origin, N and N.m, frame 0", [0.0] * 6, WR),
+        Var("ee_position", "output", "continuous", "m", "end-effector (frame 6 origin) position, m, frame 0 (eq. 4.6)", [0.0] * 3, XYZ),
+        Var("ee_euler_zyz", "output", "continuous", "rad", "end-effector Z-Y-Z Euler angles alpha, beta, gamma (eq. 4.8-4.10), rad, relative to frame 0", [0.0] * 3, ("alpha", "beta", "gamma")),
+        # ---- parameters
+        Var("mode", "parameter", "fixed", "1", "0: trajectory from parameters (thesis), 1: q, qd, qdd from inputs, 2: torque-driven", 0, type="Integer", min=0, max=2),
+        Var("q_start", "parameter", "fixed", "rad", "trajectory start configuration (and initial q in mode 2), rad", np.radians([0, 0, 0, 0, -90, 0]).tolist(), J),
+        Var("q_end", "parameter", "fixed", "rad", "trajectory end configuration, rad", np.radians([0, 0, 0, 0, -90, 0]).tolist(), J),
+        Var("t_start", "parameter", "fixed", "s", "trajectory start time, s", 0.0, min=0.0),
+        Var("duration", "parameter", "fixed", "s", "trajectory duration, s", 10.0, min=0.0),
+        Var("profile", "parameter", "fixed", "1", "trajectory profile: 0 hold, 1 constant rate (thesis 8.2.2, 8.3.2), 2 quintic rest-to-rest", 0, type="Integer", min=0, max=2),
+        Var("qd_0", "parameter", "fixed", "rad/s", "initial joint rates in mode 2, rad/s", [0.0] * 6, J),
+        Var("drag_enabled", "parameter", "fixed", "1", "Morison drag on the links (eq. 3.21) on/off", True, type="Boolean"),
+        Var("mass_air", "parameter", "fixed", "kg", "arm mass in air incl. gripper (Table 1.1), kg", D["mass_air"], min=0.0),
+        Var("mass_water", "parameter", "fixed", "kg", "arm weight in water (Table 1.1), kg", D["mass_water"]),
+        Var("gripper_mass", "parameter", "fixed", "kg", "gripper lumped at the end effector, kg", D["gripper_mass"], min=0.0),
+        Var("housing_length", "parameter", "fixed", "m", "housing length of links 1-6 with no DH length (0: use the DH segment), m", D["housing_length"], min=0.0),
+        Var("drag_coefficient", "parameter", "fixed", "1", "cross-flow drag coefficient of the link cylinders", D["drag_coefficient"], min=0.0),
+        Var("rho", "parameter", "fixed", "kg/m3", "water density, kg/m3", D["rho"], min=0.0),
+        Var("n_substeps", "parameter", "fixed", "1", "RK4 sub-steps per communication step (mode 2)", 4, type="Integer", min=1),
+    )
+
+    def setup(self):
+        v = self.v
+        ps = parameter_set(self, PARAMS)
+        ps = ps.with_overrides({"orion7r.drag_enabled": bool(v.drag_enabled)}, origin=self.instance_name)
+        self.model = arm.ArmModel.from_parameters(ps)
+        self.mode = MODES[int(v.mode)]
+        for name in ("q_start", "q_end"):
+            try:
+                check_joint_range(np.array(v[name]), self.model.lower, self.model.upper, f"{self.instance_name}.{name}")
+            except ParameterError as exc:
+                raise ValueError(f"parameter '{name}' (rad): {exc.reason}") from None
+        self.traj = JointTrajectory(np.array(v.q_start), np.array(v.q_end), float(v.t_start), float(v.duration), PROFILES[int(v.profile)])
+        self.y = np.concatenate([v.q_start, v.qd_0])  # joint state of mode 2
+        self._outputs(self.time)
+
+    def _joint_motion(self, t):
+        v = self.v
+        if self.mode == "trajectory":
+            return self.traj(t)
+        if self.mode == "inputs":
+            return v.q_in.copy(), v.qd_in.copy(), v.qdd_in.copy()
+        q, qd = self.y[:6], self.y[6:]
+        qdd = arm.forward_dynamics(self.model, q, qd, v.tau_in, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, v.wrench_ee)
+        return q.copy(), qd.copy(), qdd
+
+    def _outputs(self, t):
+        v = self.v
+        q, qd, qdd = self._joint_motion(t)
+        kin = arm.forward_kinematics(self.model, q)
+        tau, F0 = arm.inverse_dynamics(self.model, q, qd, qdd, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, v.wrench_ee, kin)
+        v.q, v.qd, v.qdd, v.tau, v.wrench_base = q, qd, qdd, tau, F0
+        v.ee_position = kin.o[6]
+        v.ee_euler_zyz = arm.zyz_euler(kin.R[6])
+
+    def step(self, t, h):
+        if self.mode == "torque":
+            v = self.v
+            args = (v.tau_in, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, v.wrench_ee)
+            f = lambda y: np.concatenate([y[6:], arm.forward_dynamics(self.model, y[:6], y[6:], *args)])
+            dt = h / int(v.n_substeps)
+            y = self.y
+            for _ in range(int(v.n_substeps)):
+                k1 = f(y); k2 = f(y + 0.5 * dt * k1); k3 = f(y + 0.5 * dt * k2); k4 = f(y + dt * k3)
+                y = y + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            self.y = y
+        self._outputs(t + h)
+
+    def hidden_state(self):
+        return self.y
+
+    def restore_hidden_state(self, s):
+        self.y = s

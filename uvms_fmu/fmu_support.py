@@ -1,0 +1,44 @@
+"""Glue shared by the three FMU adapters in fmus/: FMU parameters -> a validated parameter set.
+
+No physics here: it maps FMI parameter names onto the keys of uvms_fmu/data/*.toml, reshapes
+vectors into the shapes the schema wants, and turns a :class:`ParameterError` into a
+``ValueError`` that names the *FMU* parameter, its value and unit (the FMU logs it and returns an
+error status from fmi2ExitInitializationMode).
+"""
+from __future__ import annotations
+
+from typing import Mapping
+
+import numpy as np
+
+from .errors import ParameterError
+from .params import SCHEMA, ParameterSet, load_parameters
+
+
+def parameter_set(slave, mapping: Mapping[str, str], parameter_set_name: str = "default") -> ParameterSet:
+    """Defaults of ``parameter_set_name`` overridden by the slave's FMI parameters.
+
+    ``mapping``: FMU variable name -> physics key (``{"mass": "minerva2.mass", ...}``).
+    """
+    base = load_parameters(parameter_set_name)
+    overrides = {}
+    for fmu_name, key in mapping.items():
+        file, name = key.split(".", 1)
+        shape = SCHEMA[file][name][0]
+        value = slave.v[fmu_name]
+        overrides[key] = np.reshape(np.asarray(value, float), shape) if shape else value
+    try:
+        return base.with_overrides(overrides, origin=f"FMU parameters of {slave.instance_name}")
+    except ParameterError as exc:
+        fmu_name = next((n for n, k in mapping.items() if k == exc.key), exc.key)
+        raise ValueError(f"parameter '{fmu_name}' = {np.round(np.asarray(slave.v[fmu_name]), 6).tolist()}: {exc.reason}") from None
+
+
+def defaults(keys: Mapping[str, str]) -> dict[str, object]:
+    """Default values (flattened lists or scalars) of the physics keys, for FMU start values."""
+    ps = load_parameters()
+    out = {}
+    for fmu_name, key in keys.items():
+        v = ps[key]
+        out[fmu_name] = np.asarray(v, float).ravel().tolist() if np.ndim(v) else v
+    return out
