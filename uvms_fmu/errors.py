@@ -109,3 +109,11 @@ class ParameterError(UvmsFmuError, ValueError):
 
 class ReachError(UvmsFmuError, ValueError):
     """An inverse-kinematics target lies outside the arm's reach or joint ranges."""
+
+
+class ScenarioError(UvmsFmuError, ValueError):
+    """A scenario file is missing or malformed: one line naming the file and the field."""
+
+    def __init__(self, file, field: str, problem: str):
+        self.file, self.field, self.problem = str(file), field, problem
+        super().__init__(f"{self.file}: {field}: {problem}")

@@ -15,6 +15,32 @@ from .errors import ParameterError
 from .params import SCHEMA, ParameterSet, load_parameters
 
 
+#: FMU parameter -> physics key, per FMU (the adapters in fmus/ and the scenario runner use these)
+VEHICLE_PARAMS = {
+    "mass": "minerva2.mass",
+    "r_g": "minerva2.r_g",
+    "inertia_cg": "minerva2.inertia_cg",
+    "added_mass": "minerva2.added_mass",
+    "linear_damping": "minerva2.linear_damping",
+    "quadratic_damping": "minerva2.quadratic_damping",
+    "volume": "minerva2.volume",
+    "r_b": "minerva2.r_b",
+    "rho": "environment.rho",
+    "g": "environment.g",
+    "thruster_max_force": "minerva2.thruster_max_force",
+}
+ARM_PARAMS = {
+    "mass_air": "orion7r.mass_air",
+    "mass_water": "orion7r.mass_water",
+    "gripper_mass": "orion7r.gripper_mass",
+    "housing_length": "orion7r.housing_length",
+    "drag_coefficient": "orion7r.drag_coefficient",
+    "drag_enabled": "orion7r.drag_enabled",
+    "rho": "environment.rho",
+}
+MOUNT_PARAMS = {"mount_position": "mount.position", "mount_rpy": "mount.rpy", "g": "environment.g"}
+
+
 def parameter_set(slave, mapping: Mapping[str, str], parameter_set_name: str = "default") -> ParameterSet:
     """Defaults of ``parameter_set_name`` overridden by the slave's FMI parameters.
 
@@ -27,6 +53,8 @@ def parameter_set(slave, mapping: Mapping[str, str], parameter_set_name: str = "
         shape = SCHEMA[file][name][0]
         value = slave.v[fmu_name]
         overrides[key] = np.reshape(np.asarray(value, float), shape) if shape else value
+        if isinstance(value, bool):
+            overrides[key] = value
     try:
         return base.with_overrides(overrides, origin=f"FMU parameters of {slave.instance_name}")
     except ParameterError as exc:
@@ -40,5 +68,5 @@ def defaults(keys: Mapping[str, str]) -> dict[str, object]:
     out = {}
     for fmu_name, key in keys.items():
         v = ps[key]
-        out[fmu_name] = np.asarray(v, float).ravel().tolist() if np.ndim(v) else v
+        out[fmu_name] = v if isinstance(v, bool) else (np.asarray(v, float).ravel().tolist() if np.ndim(v) else v)
     return out

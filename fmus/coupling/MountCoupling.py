@@ -5,9 +5,9 @@ import numpy as np
 from uvms_fmu import mount as mnt
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.fmu_support import defaults, parameter_set
+from uvms_fmu.fmu_support import MOUNT_PARAMS, defaults, parameter_set
 
-PARAMS = {"mount_position": "mount.position", "mount_rpy": "mount.rpy", "g": "environment.g"}
+PARAMS = MOUNT_PARAMS
 D = defaults(PARAMS)
 XYZ = ("x", "y", "z")
 NED = ("north", "east", "down")

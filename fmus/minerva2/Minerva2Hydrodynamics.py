@@ -5,22 +5,10 @@ import numpy as np
 from uvms_fmu import vehicle as veh
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.fmu_support import defaults, parameter_set
+from uvms_fmu.fmu_support import VEHICLE_PARAMS, defaults, parameter_set
 from uvms_fmu.rotations import euler_to_quat, quat_to_euler
 
-PARAMS = {
-    "mass": "minerva2.mass",
-    "r_g": "minerva2.r_g",
-    "inertia_cg": "minerva2.inertia_cg",
-    "added_mass": "minerva2.added_mass",
-    "linear_damping": "minerva2.linear_damping",
-    "quadratic_damping": "minerva2.quadratic_damping",
-    "volume": "minerva2.volume",
-    "r_b": "minerva2.r_b",
-    "rho": "environment.rho",
-    "g": "environment.g",
-    "thruster_max_force": "minerva2.thruster_max_force",
-}
+PARAMS = VEHICLE_PARAMS
 D = defaults(PARAMS)
 XYZ = ("x", "y", "z")
 NED = ("north", "east", "down")

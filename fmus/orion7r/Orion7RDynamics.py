@@ -8,19 +8,12 @@ from uvms_fmu import manipulator as arm
 from uvms_fmu.errors import ParameterError
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.fmu_support import defaults, parameter_set
+from uvms_fmu.fmu_support import ARM_PARAMS, defaults, parameter_set
 from uvms_fmu.params import check_joint_range
 from uvms_fmu.rotations import normalize_quat
 from uvms_fmu.trajectory import PROFILES, JointTrajectory
 
-PARAMS = {
-    "mass_air": "orion7r.mass_air",
-    "mass_water": "orion7r.mass_water",
-    "gripper_mass": "orion7r.gripper_mass",
-    "housing_length": "orion7r.housing_length",
-    "drag_coefficient": "orion7r.drag_coefficient",
-    "rho": "environment.rho",
-}
+PARAMS = ARM_PARAMS
 D = defaults(PARAMS)
 J = ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")  # Table 1.2
 XYZ = ("x", "y", "z")
@@ -64,7 +57,7 @@ class Orion7RDynamics(TableSlave):
         Var("duration", "parameter", "fixed", "s", "trajectory duration, s", 10.0, min=0.0),
         Var("profile", "parameter", "fixed", "1", "trajectory profile: 0 hold, 1 constant rate (thesis 8.2.2, 8.3.2), 2 quintic rest-to-rest", 0, type="Integer", min=0, max=2),
         Var("qd_0", "parameter", "fixed", "rad/s", "initial joint rates in mode 2, rad/s", [0.0] * 6, J),
-        Var("drag_enabled", "parameter", "fixed", "1", "Morison drag on the links (eq. 3.21) on/off", True, type="Boolean"),
+        Var("drag_enabled", "parameter", "fixed", "1", "Morison drag on the links (eq. 3.21) on/off", D["drag_enabled"], type="Boolean"),
         Var("mass_air", "parameter", "fixed", "kg", "arm mass in air incl. gripper (Table 1.1), kg", D["mass_air"], min=0.0),
         Var("mass_water", "parameter", "fixed", "kg", "arm weight in water (Table 1.1), kg", D["mass_water"]),
         Var("gripper_mass", "parameter", "fixed", "kg", "gripper lumped at the end effector, kg", D["gripper_mass"], min=0.0),
@@ -77,7 +70,6 @@ class Orion7RDynamics(TableSlave):
     def setup(self):
         v = self.v
         ps = parameter_set(self, PARAMS)
-        ps = ps.with_overrides({"orion7r.drag_enabled": bool(v.drag_enabled)}, origin=self.instance_name)
         self.model = arm.ArmModel.from_parameters(ps)
         self.mode = MODES[int(v.mode)]
         for name in ("q_start", "q_end"):

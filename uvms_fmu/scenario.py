@@ -1,0 +1,268 @@
+"""Scenarios: data files of a co-simulation run (scenarios/*.toml), their runner and reference.
+
+A scenario file::
+
+    [scenario]
+    name = "8.3.2 downwards, moving"      # free text
+    thesis_section = "8.3.2"              # where the case comes from
+    parameter_set = "default"             # or "thesis" (docs/parameters.md)
+    stop_time = 60.0                      # s
+    step = 0.01                           # macro (communication) step, s
+    ordering = "gauss-seidel"             # master ordering (uvms_fmu.master.ORDERINGS)
+
+    [trajectory]                          # prescribed joint motion (arm FMU mode 0)
+    q_start_deg = [0, -60, 60, 0, -90, 0] # eq. 8.5
+    q_end_deg = [0, 0, 0, 0, -90, 0]      # eq. 8.6
+    t_start = 0.0                         # s
+    duration = 10.0                       # s
+    profile = "constant-rate"             # "hold" | "constant-rate" | "quintic"
+
+    [parameters]                          # physics overrides, keys of uvms_fmu/data/*.toml
+    "orion7r.drag_enabled" = false
+
+    [fmu_parameters]                      # raw FMU parameter values, "instance.variable"
+    "vehicle.n_substeps" = 2
+
+Everything a scenario sets reaches the FMUs as parameter values of the SSP system, and the
+monolithic reference is built from the same parameter set, so the two are comparable.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from fmpy import read_model_description
+
+from .errors import ParameterError, ScenarioError
+from .fmu_support import ARM_PARAMS, MOUNT_PARAMS, VEHICLE_PARAMS
+from .params import ParameterSet, check_joint_range, load_parameters
+from .trajectory import PROFILES, JointTrajectory
+
+REPO = Path(__file__).resolve().parents[1]
+SCENARIO_DIR = REPO / "scenarios"
+FMU_PARAM_MAPS = {"vehicle": VEHICLE_PARAMS, "arm": ARM_PARAMS, "coupling": MOUNT_PARAMS}
+ORDERINGS = ("gauss-seidel", "jacobi", "jacobi-delayed")
+
+
+@dataclass
+class Scenario:
+    name: str
+    path: Path
+    thesis_section: str
+    parameter_set: str
+    stop_time: float
+    step: float
+    ordering: str
+    trajectory: JointTrajectory
+    parameters: dict[str, Any] = field(default_factory=dict)
+    fmu_parameters: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def slug(self) -> str:
+        return self.path.stem
+
+    def parameter_set_obj(self) -> ParameterSet:
+        return load_parameters(self.parameter_set, overrides=self.parameters)
+
+
+def _get(tbl: dict, key: str, kind, file: Path, section: str, default: Any = ...):
+    if key not in tbl:
+        if default is ...:
+            raise ScenarioError(file, f"[{section}] {key}", "missing")
+        return default
+    v = tbl[key]
+    if kind is float and isinstance(v, int) and not isinstance(v, bool):
+        v = float(v)
+    if not isinstance(v, kind):
+        raise ScenarioError(file, f"[{section}] {key}", f"must be {kind.__name__}, got {v!r}")
+    if kind is float and not math.isfinite(v):
+        raise ScenarioError(file, f"[{section}] {key}", f"must be finite, got {v!r}")
+    return v
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file; errors are :class:`ScenarioError` naming file and field."""
+    path = Path(path)
+    if not path.exists() and (SCENARIO_DIR / path).exists():
+        path = SCENARIO_DIR / path
+    if not path.exists():
+        raise ScenarioError(path, "<file>", "not found")
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(path, "<file>", f"not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(path, "<file>", "not a text file") from None
+    for sec in raw:
+        if sec not in ("scenario", "trajectory", "parameters", "fmu_parameters"):
+            raise ScenarioError(path, f"[{sec}]", "unknown section")
+    s = raw.get("scenario")
+    if not isinstance(s, dict):
+        raise ScenarioError(path, "[scenario]", "missing")
+    stop = _get(s, "stop_time", float, path, "scenario")
+    step = _get(s, "step", float, path, "scenario")
+    if not stop > 0:
+        raise ScenarioError(path, "[scenario] stop_time", f"{stop} s must be > 0")
+    if not 0 < step <= stop:
+        raise ScenarioError(path, "[scenario] step", f"{step} s must be > 0 and <= stop_time")
+    ordering = _get(s, "ordering", str, path, "scenario", "gauss-seidel")
+    if ordering not in ORDERINGS:
+        raise ScenarioError(path, "[scenario] ordering", f"{ordering!r} is not one of {', '.join(ORDERINGS)}")
+    pset = _get(s, "parameter_set", str, path, "scenario", "default")
+    params = raw.get("parameters", {})
+    try:
+        ps = load_parameters(pset, overrides=params)
+    except ParameterError as exc:
+        raise ScenarioError(path, f"[parameters] {exc.key}" if exc.key in params else "[scenario] parameter_set", exc.reason) from None
+    t = raw.get("trajectory")
+    if not isinstance(t, dict):
+        raise ScenarioError(path, "[trajectory]", "missing")
+    profile = _get(t, "profile", str, path, "trajectory", "hold")
+    if profile not in PROFILES:
+        raise ScenarioError(path, "[trajectory] profile", f"{profile!r} is not one of {', '.join(PROFILES)}")
+    qs = []
+    for key in ("q_start_deg", "q_end_deg"):
+        if key == "q_end_deg" and profile == "hold" and key not in t:
+            qs.append(qs[0])
+            continue
+        v = t.get(key)
+        if not (isinstance(v, list) and len(v) == 6 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+            raise ScenarioError(path, f"[trajectory] {key}", f"must be a list of 6 joint angles in deg, got {v!r}")
+        q = np.radians(np.asarray(v, float))
+        try:
+            check_joint_range(q, np.radians(ps["orion7r.joint_lower_deg"]), np.radians(ps["orion7r.joint_upper_deg"]), key)
+        except ParameterError as exc:
+            raise ScenarioError(path, f"[trajectory] {key}", exc.reason) from None
+        qs.append(q)
+    t_start = _get(t, "t_start", float, path, "trajectory", 0.0)
+    duration = _get(t, "duration", float, path, "trajectory", 0.0)
+    if profile != "hold" and not duration > 0:
+        raise ScenarioError(path, "[trajectory] duration", f"{duration} s must be > 0 for profile {profile!r}")
+    if t_start < 0:
+        raise ScenarioError(path, "[trajectory] t_start", f"{t_start} s must be >= 0")
+    fmu_params = raw.get("fmu_parameters", {})
+    for k in fmu_params:
+        if k.split(".", 1)[0] not in FMU_PARAM_MAPS or "." not in k:
+            raise ScenarioError(path, f"[fmu_parameters] {k}", "must be 'vehicle.<var>', 'arm.<var>' or 'coupling.<var>'")
+    return Scenario(
+        name=_get(s, "name", str, path, "scenario", path.stem),
+        path=path,
+        thesis_section=_get(s, "thesis_section", str, path, "scenario", ""),
+        parameter_set=pset,
+        stop_time=stop,
+        step=step,
+        ordering=ordering,
+        trajectory=JointTrajectory(qs[0], qs[1], t_start, duration, profile),
+        parameters=params,
+        fmu_parameters=fmu_params,
+    )
+
+
+def list_scenarios(directory: Path = SCENARIO_DIR) -> list[Path]:
+    return sorted(Path(directory).glob("*.toml"))
+
+
+# --------------------------------------------------------------------------------------------
+def _scalar_names(md_cache: dict, fmu: Path, var: str) -> list[str]:
+    if fmu not in md_cache:
+        md_cache[fmu] = [v.name for v in read_model_description(str(fmu)).modelVariables]
+    names = [n for n in md_cache[fmu] if n == var or n.startswith(var + ".") or n.startswith(var + "[")]
+    return names
+
+
+def fmu_parameters(scn: Scenario, fmu_dir: Path) -> dict[str, Any]:
+    """``{"instance.scalar": value}`` for the master: the parameter set mapped onto the FMUs'
+    parameters, the trajectory onto the arm's, then the scenario's raw FMU parameters."""
+    from .system import fmu_paths
+
+    paths = fmu_paths(fmu_dir)
+    ps = scn.parameter_set_obj()
+    cache: dict = {}
+    out: dict[str, Any] = {}
+
+    def put(inst, var, value):
+        names = _scalar_names(cache, paths[inst], var)
+        if not names:
+            raise ScenarioError(scn.path, f"{inst}.{var}", f"the {inst} FMU has no parameter {var!r}")
+        if isinstance(value, (bool, int, str)) and not isinstance(value, float) and len(names) == 1:
+            out[f"{inst}.{names[0]}"] = value
+            return
+        vals = np.ravel(np.asarray(value, float))
+        if len(vals) != len(names):
+            raise ScenarioError(scn.path, f"{inst}.{var}", f"needs {len(names)} values, got {len(vals)}")
+        for n, x in zip(names, vals.tolist()):
+            out[f"{inst}.{n}"] = x
+
+    for inst, mapping in FMU_PARAM_MAPS.items():
+        for var, key in mapping.items():
+            put(inst, var, ps[key])
+    tr = scn.trajectory
+    put("arm", "mode", 0)
+    put("arm", "q_start", tr.q_start)
+    put("arm", "q_end", tr.q_end)
+    put("arm", "t_start", float(tr.t_start))
+    put("arm", "duration", float(tr.duration) if tr.duration > 0 else 1.0)
+    put("arm", "profile", PROFILES.index(tr.profile))
+    for k, v in scn.fmu_parameters.items():
+        inst, var = k.split(".", 1)
+        put(inst, var, v)
+    return out
+
+
+RECORD = (
+    [f"vehicle.position_ned.{c}" for c in ("north", "east", "down")]
+    + [f"vehicle.euler.{c}" for c in ("roll", "pitch", "yaw")]
+    + [f"arm.q.{c}" for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
+    + [f"arm.tau.{c}" for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
+    + [f"arm.ee_position.{c}" for c in "xyz"]
+    + ["coupling.mount_power"]
+)
+
+
+def run(scn: Scenario, fmu_dir: Path | None = None, step: float | None = None, ordering: str | None = None,
+        progress: bool | None = None, output_csv: Path | None = None, stop_time: float | None = None, **master_kw):
+    """Co-simulate a scenario with the project's master; returns the master's structured array."""
+    from .master import simulate
+    from .system import FMU_DIR, ensure_built, system_spec
+
+    fmu_dir = Path(fmu_dir) if fmu_dir else FMU_DIR
+    if fmu_dir == FMU_DIR:
+        ensure_built(fmu_dir)
+    spec = system_spec(fmu_dir, parameters=None)
+    params = fmu_parameters(scn, fmu_dir)
+    return simulate(
+        spec,
+        stop_time=stop_time or scn.stop_time,
+        step=step or scn.step,
+        ordering=ordering or scn.ordering,
+        record=RECORD,
+        progress=progress,
+        parameter_overrides=params,
+        output_csv=output_csv,
+        order=["vehicle", "coupling", "arm"],
+        **master_kw,
+    )
+
+
+def reference(scn: Scenario, t_eval: np.ndarray | None = None, stop_time: float | None = None):
+    """The monolithic reference (``uvms_fmu.reference``) of the same scenario."""
+    from .reference import MonolithicUVMS, UVMSModel
+
+    model = UVMSModel.from_parameters(scn.parameter_set_obj())
+    T = stop_time or scn.stop_time
+    if t_eval is None:
+        t_eval = np.linspace(0.0, T, int(round(T / scn.step)) + 1)
+    return MonolithicUVMS(model, scn.trajectory).simulate(T, t_eval=t_eval)
+
+
+def summary_row(name: str, res) -> dict[str, float]:
+    """Final depth and min/max roll, pitch, yaw (rad) of a master result."""
+    row = {"scenario": name, "final_depth_m": float(res["vehicle.position_ned.down"][-1])}
+    for a in ("roll", "pitch", "yaw"):
+        x = res[f"vehicle.euler.{a}"]
+        row[f"min_{a}_rad"], row[f"max_{a}_rad"] = float(x.min()), float(x.max())
+    return row
