@@ -19,3 +19,13 @@ def model(params):
 @pytest.fixture
 def rng():
     return np.random.default_rng(20190701)
+
+
+@pytest.fixture(scope="session")
+def uvms_fmus(tmp_path_factory):
+    """The three UVMS FMUs and the SSP files, built from fmus/ into a session folder."""
+    from uvms_fmu.system import build_all
+
+    d = tmp_path_factory.mktemp("uvms_fmus")
+    build_all(d)
+    return d

@@ -25,6 +25,8 @@ class MountModel:
     r: np.ndarray  # (3,) m, frame-0 origin in b
     R_b0: np.ndarray  # (3, 3)
     X: np.ndarray  # (6, 6) twist map V0 = X nu
+    R_0b6: np.ndarray  # (6, 6) block-diag(R_0b, R_0b)
+    r_t: tuple  # r as floats
 
     @classmethod
     def from_pose(cls, position: np.ndarray, rpy: np.ndarray) -> "MountModel":
@@ -35,7 +37,9 @@ class MountModel:
         X[:3, :3] = R_0b
         X[:3, 3:] = -R_0b @ skew(r)
         X[3:, 3:] = R_0b
-        return cls(r=r, R_b0=R_b0, X=X)
+        R6 = np.zeros((6, 6))
+        R6[:3, :3] = R6[3:, 3:] = R_0b
+        return cls(r=r, R_b0=R_b0, X=X, R_0b6=R6, r_t=tuple(r.tolist()))
 
     @classmethod
     def from_parameters(cls, ps: ParameterSet) -> "MountModel":
@@ -51,12 +55,21 @@ def base_twist(mount: MountModel, nu: np.ndarray) -> np.ndarray:
 def base_acceleration(mount: MountModel, nu: np.ndarray, nu_dot: np.ndarray) -> np.ndarray:
     """Base acceleration ``A0 = [a_0, wdot_0]`` (6,) in frame 0: absolute acceleration of the
     mount point, ``R_0b (v_dot + w x v + w_dot x r + w x (w x r))``, and angular acceleration
-    ``R_0b w_dot``, from ``nu`` and ``nu_dot`` (6,) of the vehicle at CO in b."""
-    v, w = nu[:3], nu[3:]
-    r = mount.r
-    a = nu_dot[:3] + np.cross(w, v) + np.cross(nu_dot[3:], r) + np.cross(w, np.cross(w, r))
-    R_0b = mount.R_b0.T
-    return np.concatenate([R_0b @ a, R_0b @ nu_dot[3:]])
+    ``R_0b w_dot``, from ``nu`` and ``nu_dot`` (6,) of the vehicle at CO in b.
+
+    Scalar arithmetic: this runs several times per macro step in the coupling FMU."""
+    u, v, w, p, q, r = nu.tolist()
+    ud, vd, wd, pd, qd, rd = nu_dot.tolist()
+    rx, ry, rz = mount.r_t
+    # w x r, then w x (w x r)
+    cx, cy, cz = q * rz - r * ry, r * rx - p * rz, p * ry - q * rx
+    a = (
+        ud + (q * w - r * v) + (qd * rz - rd * ry) + (q * cz - r * cy),
+        vd + (r * u - p * w) + (rd * rx - pd * rz) + (r * cx - p * cz),
+        wd + (p * v - q * u) + (pd * ry - qd * rx) + (p * cy - q * cx),
+        pd, qd, rd,
+    )
+    return mount.R_0b6 @ np.array(a)
 
 
 def ned_vector_in_base(mount: MountModel, quat: np.ndarray, v_n: np.ndarray) -> np.ndarray:

@@ -4,6 +4,8 @@ A scenario file::
 
     [scenario]
     name = "8.3.2 downwards, moving"      # free text
+    system = "../fmus/SystemStructure.ssd" # SSP system (SSD, .ssp archive or folder), relative
+                                          # to this file; the default one is built on demand
     thesis_section = "8.3.2"              # where the case comes from
     parameter_set = "default"             # or "thesis" (docs/parameters.md)
     stop_time = 60.0                      # s
@@ -44,6 +46,7 @@ from .trajectory import PROFILES, JointTrajectory
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO_DIR = REPO / "scenarios"
+DEFAULT_SYSTEM = REPO / "fmus" / "SystemStructure.ssd"
 FMU_PARAM_MAPS = {"vehicle": VEHICLE_PARAMS, "arm": ARM_PARAMS, "coupling": MOUNT_PARAMS}
 ORDERINGS = ("gauss-seidel", "jacobi", "jacobi-delayed")
 
@@ -58,6 +61,7 @@ class Scenario:
     step: float
     ordering: str
     trajectory: JointTrajectory
+    system: Path
     parameters: dict[str, Any] = field(default_factory=dict)
     fmu_parameters: dict[str, Any] = field(default_factory=dict)
 
@@ -148,7 +152,13 @@ def load_scenario(path: str | Path) -> Scenario:
     for k in fmu_params:
         if k.split(".", 1)[0] not in FMU_PARAM_MAPS or "." not in k:
             raise ScenarioError(path, f"[fmu_parameters] {k}", "must be 'vehicle.<var>', 'arm.<var>' or 'coupling.<var>'")
+    system = Path(_get(s, "system", str, path, "scenario", str(DEFAULT_SYSTEM)))
+    if not system.is_absolute():
+        system = (path.parent / system).resolve()
+    if system != DEFAULT_SYSTEM.resolve() and not system.exists():
+        raise ScenarioError(path, "[scenario] system", f"system file {system} not found")
     return Scenario(
+        system=system,
         name=_get(s, "name", str, path, "scenario", path.stem),
         path=path,
         thesis_section=_get(s, "thesis_section", str, path, "scenario", ""),
@@ -174,12 +184,10 @@ def _scalar_names(md_cache: dict, fmu: Path, var: str) -> list[str]:
     return names
 
 
-def fmu_parameters(scn: Scenario, fmu_dir: Path) -> dict[str, Any]:
+def fmu_parameters(scn: Scenario, spec) -> dict[str, Any]:
     """``{"instance.scalar": value}`` for the master: the parameter set mapped onto the FMUs'
     parameters, the trajectory onto the arm's, then the scenario's raw FMU parameters."""
-    from .system import fmu_paths
-
-    paths = fmu_paths(fmu_dir)
+    paths = {inst: spec.fmu_path(inst) for inst in FMU_PARAM_MAPS}
     ps = scn.parameter_set_obj()
     cache: dict = {}
     out: dict[str, Any] = {}
@@ -223,17 +231,23 @@ RECORD = (
 )
 
 
-def run(scn: Scenario, fmu_dir: Path | None = None, step: float | None = None, ordering: str | None = None,
+def run(scn: Scenario, system: Path | None = None, step: float | None = None, ordering: str | None = None,
         progress: bool | None = None, output_csv: Path | None = None, stop_time: float | None = None, **master_kw):
-    """Co-simulate a scenario with the project's master; returns the master's structured array."""
-    from .master import simulate
-    from .system import FMU_DIR, ensure_built, system_spec
+    """Co-simulate a scenario with the project's master; returns the master's structured array.
 
-    fmu_dir = Path(fmu_dir) if fmu_dir else FMU_DIR
-    if fmu_dir == FMU_DIR:
-        ensure_built(fmu_dir)
-    spec = system_spec(fmu_dir, parameters=None)
-    params = fmu_parameters(scn, fmu_dir)
+    ``system`` replaces the scenario's system file (an SSD, .ssp archive or folder)."""
+    from .master import simulate
+    from .ssp import read_ssd
+    from .system import FMU_DIR, ensure_built
+
+    system = Path(system) if system else scn.system
+    if system.resolve() == DEFAULT_SYSTEM.resolve():
+        ensure_built(FMU_DIR)
+    spec = read_ssd(system)
+    for inst in FMU_PARAM_MAPS:
+        if inst not in spec.components:
+            raise ScenarioError(system, f"component {inst!r}", "missing: the system must have the vehicle, arm and coupling FMUs")
+    params = fmu_parameters(scn, spec)
     return simulate(
         spec,
         stop_time=stop_time or scn.stop_time,

@@ -52,7 +52,7 @@ class Minerva2Hydrodynamics(TableSlave):
         Var("position_ned_0", "parameter", "fixed", "m", "initial position of CO, m, NED", [0.0] * 3, NED),
         Var("euler_0", "parameter", "fixed", "rad", "initial roll, pitch, yaw, rad", [0.0] * 3, ("roll", "pitch", "yaw")),
         Var("nu_0", "parameter", "fixed", U_NU, "initial body velocity, m/s and rad/s, body frame b", [0.0] * 6, DOF),
-        Var("n_substeps", "parameter", "fixed", "1", "RK4 sub-steps per communication step", 2, type="Integer", min=1),
+        Var("n_substeps", "parameter", "fixed", "1", "RK4 sub-steps per communication step", 1, type="Integer", min=1),
     )
 
     def setup(self):

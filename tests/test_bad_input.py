@@ -1,0 +1,102 @@
+"""Bad input gets a clear error and loses nothing (issue 3, item 6)."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from toy_fmus.build_toys import cached_toys
+from uvms_fmu import scenario
+from uvms_fmu.errors import CoSimulationError, InitializationError, ScenarioError
+from uvms_fmu.master import simulate
+from uvms_fmu.ssp import read_ssd
+from uvms_fmu.system import SSD_NAME
+
+STOWED = "8.1_stowed.toml"
+
+
+def _run(uvms_fmus, **kw):
+    scn = scenario.load_scenario(STOWED)
+    return scenario.run(scn, system=uvms_fmus / SSD_NAME, progress=False, stop_time=0.5, **kw)
+
+
+def test_nan_input_stops_naming_fmu_variable_time_and_keeps_results(uvms_fmus, tmp_path):
+    """A signal FMU feeding the vehicle's tau_control.X outputs NaN from its step ending at
+    0.3 s; stepped before the vehicle (Gauss-Seidel), it hands the NaN to the vehicle's step
+    from t = 0.29 s. The vehicle FMU rejects it, the master raises naming vehicle /
+    tau_control.X / 0.29 s, and the 30 rows up to 0.29 s are in the CSV."""
+    toys = cached_toys(tmp_path)
+    spec = read_ssd(uvms_fmus / SSD_NAME)
+    spec.components["signal"] = str(toys["spring"])
+    spec.connections.append(("signal", "F", "vehicle", "tau_control.X"))
+    csv = tmp_path / "partial.csv"
+    with pytest.raises(CoSimulationError) as e:
+        simulate(spec, 1.0, 0.01, progress=False, output_csv=csv, order=["signal", "vehicle", "coupling", "arm"],
+                 parameter_overrides={"signal.F_nan_time": 0.2995})
+    err = e.value
+    assert (err.instance, err.variable) == ("vehicle", "tau_control.X")
+    assert err.time == pytest.approx(0.29, abs=1e-9)
+    assert "vehicle" in str(err) and "tau_control.X" in str(err)
+    data = np.genfromtxt(csv, delimiter=",", names=True)
+    assert len(data) == 30 and data["time"][-1] == pytest.approx(0.29)
+
+
+@pytest.mark.parametrize("override,param", [
+    ({"vehicle.mass": -1.0}, "mass"),
+    ({"vehicle.volume": -0.5}, "volume"),
+    ({f"vehicle.added_mass[{i}]": (-1.0 if i == 1 else 0.0) for i in range(1, 37)}, "added_mass"),
+    ({"arm.q_start.shoulder_pitch": 1.5}, "q_start"),  # 86 deg, outside Table 1.2's +-60 deg
+    ({"arm.mass_air": 0.0}, "mass_air"),
+])
+def test_invalid_parameter_fails_at_initialisation_naming_it(uvms_fmus, override, param):
+    with pytest.raises(InitializationError) as e:
+        scenario_run_with(uvms_fmus, override)
+    assert param in str(e.value)
+
+
+def scenario_run_with(uvms_fmus, override):
+    from uvms_fmu.master import simulate as sim
+
+    scn = scenario.load_scenario(STOWED)
+    spec = read_ssd(uvms_fmus / SSD_NAME)
+    params = scenario.fmu_parameters(scn, spec)
+    params.update(override)
+    return sim(spec, 0.1, 0.01, progress=False, parameter_overrides=params)
+
+
+@pytest.mark.parametrize("text,field", [
+    ("[scenario]\nstop_time = 10.0\n", "[scenario] step"),
+    ("[scenario]\nstop_time = 10.0\nstep = 0.01\n[trajectory]\nq_start_deg = [0, 90, 0, 0, -90, 0]\n", "[trajectory] q_start_deg"),
+    ("[scenario]\nstop_time = 10.0\nstep = 0.01\n[trajectory]\nq_start_deg = [0, 0, 0]\n", "[trajectory] q_start_deg"),
+    ("[scenario]\nstop_time = 10.0\nstep = 0.01\nordering = 'random'\n[trajectory]\nq_start_deg = [0,0,0,0,-90,0]\n", "[scenario] ordering"),
+    ("[scenario]\nstop_time = 10.0\nstep = 0.01\nsystem = 'nowhere.ssd'\n[trajectory]\nq_start_deg = [0,0,0,0,-90,0]\n", "[scenario] system"),
+    ("[scenario]\nstop_time = 10.0\nstep = 0.01\n[parameters]\n'minerva2.mass' = -3.0\n[trajectory]\nq_start_deg = [0,0,0,0,-90,0]\n", "[parameters] minerva2.mass"),
+    ("[scenario\n", "<file>"),
+])
+def test_malformed_scenario_names_file_and_field(tmp_path, text, field):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    with pytest.raises(ScenarioError) as e:
+        scenario.load_scenario(p)
+    assert str(p) in str(e.value) and field in str(e.value)
+
+
+def test_cli_reports_a_user_error_in_one_line(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text("[scenario]\nstop_time = -1.0\nstep = 0.01\n")
+    for args in (["run", str(p)], ["run", str(tmp_path / "missing.toml")]):
+        r = subprocess.run([sys.executable, "-m", "uvms_fmu.cli", *args], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and "Traceback" not in r.stderr
+        assert args[1] in lines[0]
+
+
+def test_cli_help_on_every_command():
+    from uvms_fmu.cli import build_parser
+
+    p = build_parser()
+    sub = next(a for a in p._actions if a.dest == "command")
+    for name in sub.choices:
+        r = subprocess.run([sys.executable, "-m", "uvms_fmu.cli", name, "--help"], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0 and "usage: uvms " + name in r.stdout
