@@ -107,6 +107,14 @@ def _cmd_calibrate(args) -> int:
     return 0
 
 
+def _cmd_docs(args) -> int:
+    from .docgen import update_all
+
+    changed = update_all()
+    print("updated: " + ", ".join(changed) if changed else "generated docs are up to date")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="uvms", description="Co-simulation of the Minerva 2 ROV with a Schilling Orion 7R arm (Groenstad 2019) as FMI 2.0 FMUs.")
     sub = p.add_subparsers(dest="command", required=True, metavar="command")
@@ -145,6 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("calibrate", help="re-run the calibration of the centre of buoyancy (and mount, --set thesis) against the thesis's pitches")
     c.add_argument("--set", default="default", choices=("default", "thesis"), help="which parameter set to calibrate")
     c.set_defaults(fn=_cmd_calibrate)
+
+    d = sub.add_parser("docs", help="regenerate the FMU and parameter tables in README.md and docs/")
+    d.set_defaults(fn=_cmd_docs)
     return p
 
 
