@@ -43,6 +43,13 @@ WIRING = [
     ("coupling", "gravity_base", "arm", "gravity_base"),
     ("coupling", "water_velocity_base", "arm", "water_velocity_base"),
     ("coupling", "tau_manipulator", "vehicle", "tau_manipulator"),
+    # interface-inertia coupling (used when vehicle.coupling = 1)
+    ("arm", "wrench_base_free", "coupling", "wrench_base_free"),
+    ("arm", "locked_inertia", "coupling", "locked_inertia"),
+    ("arm", "wrench_base_free_rate", "coupling", "wrench_base_free_rate"),
+    ("coupling", "tau_manipulator_free_rate", "vehicle", "tau_manipulator_free_rate"),
+    ("coupling", "tau_manipulator_free", "vehicle", "tau_manipulator_free"),
+    ("coupling", "interface_inertia", "vehicle", "interface_inertia"),
 ]
 SSD_NAME = "SystemStructure.ssd"
 SSP_ARCHIVE = "uvms.ssp"

@@ -30,6 +30,9 @@ class Minerva2Hydrodynamics(TableSlave):
         Var("tau_manipulator", "input", "continuous", U_TAU, "wrench of the manipulator on the vehicle at CO [X Y Z K M N], N and N.m, body frame b", [0.0] * 6, GEN),
         Var("thruster_force", "input", "continuous", "N", "force of thrusters 1-7 along their axes (Tables 1.3-1.4), N", [0.0] * 7),
         Var("tau_control", "input", "continuous", U_TAU, "generalised control force at CO [X Y Z K M N], N and N.m, body frame b (added to the thrust)", [0.0] * 6, GEN),
+        Var("tau_manipulator_free", "input", "continuous", U_TAU, "free wrench of the manipulator at CO (coupling = 1), N and N.m, body frame b", [0.0] * 6, GEN),
+        Var("tau_manipulator_free_rate", "input", "continuous", ("N/s",) * 3 + ("N.m/s",) * 3, "rate of tau_manipulator_free provided by the arm (extrapolation = 2), N/s and N.m/s, body frame b", [0.0] * 6, GEN),
+        Var("interface_inertia", "input", "continuous", U_M66, "manipulator locked inertia at CO added to M_RB + M_A (coupling = 1), body frame b, row-major [1..36]", [0.0] * 36),
         Var("current_ned", "input", "continuous", "m/s", "ocean current velocity, m/s, NED (irrotational, eq. 3.4-3.5)", [0.0] * 3, NED),
         # ---- outputs (state at the end of the step; no direct feedthrough)
         Var("position_ned", "output", "continuous", "m", "position of CO, m, NED", [0.0] * 3, NED),
@@ -52,6 +55,8 @@ class Minerva2Hydrodynamics(TableSlave):
         Var("position_ned_0", "parameter", "fixed", "m", "initial position of CO, m, NED", [0.0] * 3, NED),
         Var("euler_0", "parameter", "fixed", "rad", "initial roll, pitch, yaw, rad", [0.0] * 3, ("roll", "pitch", "yaw")),
         Var("nu_0", "parameter", "fixed", U_NU, "initial body velocity, m/s and rad/s, body frame b", [0.0] * 6, DOF),
+        Var("coupling", "parameter", "fixed", "1", "manipulator coupling: 0 delayed wrench (tau_manipulator), 1 interface inertia (interface_inertia + tau_manipulator_free)", 0, type="Integer", min=0, max=1),
+        Var("extrapolation", "parameter", "fixed", "1", "manipulator wrench over each step: 0 held constant, 1 linear from its last two exchanged values, 2 linear with the rate the arm provides (tau_manipulator_free_rate, coupling = 1 only)", 0, type="Integer", min=0, max=2),
         Var("n_substeps", "parameter", "fixed", "1", "RK4 sub-steps per communication step", 1, type="Integer", min=1),
     )
 
@@ -60,27 +65,56 @@ class Minerva2Hydrodynamics(TableSlave):
         self.model = veh.VehicleModel.from_parameters(parameter_set(self, PARAMS))
         self.x = np.concatenate([v.position_ned_0, euler_to_quat(*v.euler_0), v.nu_0])
         self.n_sub = int(v.n_substeps)
-        self._write_outputs(self._tau())
+        self.interface = int(v.coupling) == 1
+        self.extrapolation = int(v.extrapolation)
+        if self.extrapolation == 2 and not self.interface:
+            raise ValueError("parameter 'extrapolation' = 2 (arm-provided rate) needs 'coupling' = 1 (interface inertia)")
+        self.extrapolate = self.extrapolation > 0
+        self.w_prev = None  # manipulator wrench exchanged at the previous communication point
+        self.M_prev = None  # interface inertia exchanged at the previous communication point
+        self._write_outputs(self._tau(), self._m_inv())
+
+    def _wrench(self):
+        return self.v.tau_manipulator_free if self.interface else self.v.tau_manipulator
 
     def _tau(self):
         v = self.v
-        return v.tau_manipulator + v.tau_control + veh.thrust(self.model, v.thruster_force)
+        return self._wrench() + v.tau_control + veh.thrust(self.model, v.thruster_force)
 
-    def _write_outputs(self, tau):
+    def _m_inv(self, M_b=None):
+        if not self.interface:
+            return None
+        if M_b is None:
+            M_b = self.v.interface_inertia.reshape(6, 6)
+        return np.linalg.inv(self.model.M_RB + self.model.M_A + M_b)
+
+    def _write_outputs(self, tau, M_inv):
         v, x = self.v, self.x
         v.position_ned = x[:3]
         v.quaternion = x[3:7]
         v.euler = quat_to_euler(x[3:7])
         v.nu = x[7:13]
-        v.nu_dot = veh.accelerations(self.model, x[3:7], x[7:13], tau, v.current_ned)
+        v.nu_dot = veh.accelerations(self.model, x[3:7], x[7:13], tau, v.current_ned, M_inv)
 
     def step(self, t, h):
         tau = self._tau()
-        self.x = veh.integrate(self.model, self.x, h, self.n_sub, tau, self.v.current_ned)
-        self._write_outputs(tau)
+        w = self._wrench().copy()
+        rate, M_inv = None, None
+        if self.interface:
+            M_b = self.v.interface_inertia.reshape(6, 6).copy()
+            # with extrapolation the inertia is taken at mid-step (linear in time, like the wrench)
+            M_inv = self._m_inv(M_b if not (self.extrapolate and self.M_prev is not None) else 1.5 * M_b - 0.5 * self.M_prev)
+            self.M_prev = M_b
+        if self.extrapolation == 2:
+            rate = self.v.tau_manipulator_free_rate.copy()
+        elif self.extrapolation == 1 and self.w_prev is not None:
+            rate = (w - self.w_prev) / h
+        self.w_prev = w
+        self.x = veh.integrate(self.model, self.x, h, self.n_sub, tau, self.v.current_ned, tau_rate=rate, M_inv=M_inv)
+        self._write_outputs(tau if rate is None else tau + h * rate, M_inv)
 
     def hidden_state(self):
-        return self.x
+        return (self.x, self.w_prev, self.M_prev)
 
     def restore_hidden_state(self, s):
-        self.x = s
+        self.x, self.w_prev, self.M_prev = s

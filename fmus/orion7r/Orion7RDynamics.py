@@ -23,6 +23,7 @@ U_TW = ("m/s",) * 3 + ("rad/s",) * 3
 U_AC = ("m/s2",) * 3 + ("rad/s2",) * 3
 U_WR = ("N",) * 3 + ("N.m",) * 3
 MODES = ("trajectory", "inputs", "torque")  # mode parameter: 0, 1, 2
+U_M66 = tuple(("kg", "kg.m", "kg.m", "kg.m2")[2 * (i >= 3) + (j >= 3)] for i in range(6) for j in range(6))
 
 
 class Orion7RDynamics(TableSlave):
@@ -47,6 +48,9 @@ class Orion7RDynamics(TableSlave):
         Var("qdd", "output", "continuous", "rad/s2", "joint accelerations, rad/s2", [0.0] * 6, J),
         Var("tau", "output", "continuous", "N.m", "joint torques (inverse dynamics; = tau_in in mode 2), N.m", [0.0] * 6, J),
         Var("wrench_base", "output", "continuous", U_WR, "reaction wrench of the arm on its base: force and moment about frame 0's origin, N and N.m, frame 0", [0.0] * 6, WR),
+        Var("wrench_base_free", "output", "continuous", U_WR, "base reaction wrench the arm would apply if the base twist components stayed constant (A0 = [w0 x v0, 0]); wrench_base = wrench_base_free - locked_inertia * (base_acceleration - [w0 x v0, 0]); N and N.m, frame 0", [0.0] * 6, WR),
+        Var("wrench_base_free_rate", "output", "continuous", ("N/s",) * 3 + ("N.m/s",) * 3, "time derivative of wrench_base_free over the coming step: backward difference over the last step, or, right after a kink of the trajectory (or at the start), a forward difference along the trajectory; N/s and N.m/s, frame 0", [0.0] * 6, WR),
+        Var("locked_inertia", "output", "continuous", U_M66, "6x6 spatial inertia of the arm with locked joints about frame 0's origin, frame 0, row-major as locked_inertia[1..36] (thesis eq. 6.23, base block)", [0.0] * 36),
         Var("ee_position", "output", "continuous", "m", "end-effector (frame 6 origin) position, m, frame 0 (eq. 4.6)", [0.0] * 3, XYZ),
         Var("ee_euler_zyz", "output", "continuous", "rad", "end-effector Z-Y-Z Euler angles alpha, beta, gamma (eq. 4.8-4.10), rad, relative to frame 0", [0.0] * 3, ("alpha", "beta", "gamma")),
         # ---- parameters
@@ -79,6 +83,7 @@ class Orion7RDynamics(TableSlave):
                 raise ValueError(f"parameter '{name}' (rad): {exc.reason}") from None
         self.traj = JointTrajectory(np.array(v.q_start), np.array(v.q_end), float(v.t_start), float(v.duration), PROFILES[int(v.profile)])
         self.y = np.concatenate([v.q_start, v.qd_0])  # joint state of mode 2
+        self.prev = None  # (t, wrench_base_free) of the last output
         self._outputs(self.time)
 
     def _joint_motion(self, t):
@@ -95,8 +100,32 @@ class Orion7RDynamics(TableSlave):
         v = self.v
         q, qd, qdd = self._joint_motion(t)
         kin = arm.forward_kinematics(self.model, q)
-        tau, F0 = arm.inverse_dynamics(self.model, q, qd, qdd, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, v.wrench_ee, kin)
+        V0, A0 = v.base_twist, v.base_acceleration
+        tau, F0 = arm.inverse_dynamics(self.model, q, qd, qdd, V0, A0, v.gravity_base, v.water_velocity_base, v.wrench_ee, kin)
+        M0 = arm.locked_inertia(self.model, q, kin)
+        # free wrench: F0 is affine in A0 with slope -M0 (eq. 6.23); remove the part of A0 that is
+        # not the frame's own velocity product w0 x v0
+        dA = A0.copy()
+        dA[:3] -= np.cross(V0[3:], V0[:3])
+        F_free = F0 + M0 @ dA
         v.q, v.qd, v.qdd, v.tau, v.wrench_base = q, qd, qdd, tau, F0
+        v.wrench_base_free = F_free
+        v.locked_inertia = M0.ravel()
+        v.wrench_base_free_rate = self._free_rate(t, F_free, V0, A0 - dA)
+        self.prev = (t, F_free)
+
+    def _free_rate(self, t, F_free, V0, A0_free):
+        """Rate of the free wrench over the coming step (see the variable's description)."""
+        kink = self.prev is None or any(self.prev[0] < b <= t + 1e-12 for b in self.traj.breakpoints)
+        if self.mode == "trajectory" and kink:
+            eps = 1e-6
+            q, qd, qdd = self.traj(t + eps)
+            v = self.v
+            _, F1 = arm.inverse_dynamics(self.model, q, qd, qdd, V0, A0_free, v.gravity_base, v.water_velocity_base, v.wrench_ee)
+            return (F1 - F_free) / eps
+        if self.prev is None or t <= self.prev[0]:
+            return np.zeros(6)
+        return (F_free - self.prev[1]) / (t - self.prev[0])
         v.ee_position = kin.o[6]
         v.ee_euler_zyz = arm.zyz_euler(kin.R[6])
 
@@ -114,7 +143,7 @@ class Orion7RDynamics(TableSlave):
         self._outputs(t + h)
 
     def hidden_state(self):
-        return self.y
+        return (self.y, self.prev)
 
     def restore_hidden_state(self, s):
-        self.y = s
+        self.y, self.prev = s

@@ -46,7 +46,8 @@ return ``False`` (pythonfmu reports that as ``fmi2Discard``; the instance stays 
 ``compute_outputs()`` (optional, for direct feedthrough): recomputes the outputs from the
 current inputs and state; the base calls it lazily when an output is read after an input was
 set (and after every step), so a stateless FMU's outputs follow its inputs within a
-communication point.
+communication point. Before ``setup()`` (an ``fmi2GetReal`` in initialisation mode) outputs
+keep their start values.
 
 ``hidden_state() -> object`` / ``restore_hidden_state(s)`` (optional): internal state that is
 not an FMI variable (integrator memory, ...). ``fmi2GetFMUstate`` stores a deep copy of it
@@ -205,6 +206,7 @@ class TableSlave(Fmi2Slave):
         self._has_compute = type(self).compute_outputs is not TableSlave.compute_outputs
         self._dirty = False          # outputs must be recomputed before the next get
         self._nonfinite = False      # a non-finite Real was set since the last check
+        self._set_up = False         # setup() has run (exit_initialization_mode)
         self._register_all(reals, others)
 
     @classmethod
@@ -292,6 +294,7 @@ class TableSlave(Fmi2Slave):
         except ValueError as e:
             # pythonfmu turns an exception into an FMI error status carrying repr(e)
             raise ValueError(f"{self.instance_name}: setup failed: {e}") from None
+        self._set_up = True
         self._dirty = self._has_compute
 
     def _check_parameter_bounds(self) -> None:
@@ -333,7 +336,9 @@ class TableSlave(Fmi2Slave):
 
     # --- fast Real access (value reference == index in self._real) -------------------------
     def get_real(self, vrs: list[int]) -> list[float]:
-        if self._dirty:
+        # before setup() (fmi2GetReal in initialisation mode, as libcosim does) the model is
+        # not built yet: outputs keep their start values until exit_initialization_mode
+        if self._dirty and self._set_up:
             self._dirty = False
             self.compute_outputs()
         try:
