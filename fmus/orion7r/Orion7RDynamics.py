@@ -113,6 +113,8 @@ class Orion7RDynamics(TableSlave):
         v.locked_inertia = M0.ravel()
         v.wrench_base_free_rate = self._free_rate(t, F_free, V0, A0 - dA)
         self.prev = (t, F_free)
+        v.ee_position = kin.o[6]
+        v.ee_euler_zyz = arm.zyz_euler(kin.R[6])
 
     def _free_rate(self, t, F_free, V0, A0_free):
         """Rate of the free wrench over the coming step (see the variable's description)."""
@@ -126,8 +128,6 @@ class Orion7RDynamics(TableSlave):
         if self.prev is None or t <= self.prev[0]:
             return np.zeros(6)
         return (F_free - self.prev[1]) / (t - self.prev[0])
-        v.ee_position = kin.o[6]
-        v.ee_euler_zyz = arm.zyz_euler(kin.R[6])
 
     def step(self, t, h):
         if self.mode == "torque":
