@@ -31,8 +31,8 @@ def _run_one(path, args) -> dict:
     out = Path(args.out) / scn.slug
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "results.csv"
-    print(f"{scn.name}: {scn.stop_time:g} s at a {args.step or scn.step:g} s macro step ({args.ordering or scn.ordering})")
-    res = scenario.run(scn, step=args.step, ordering=args.ordering, progress=None if not args.quiet else False, output_csv=csv_path)
+    print(f"{scn.name}: {scn.stop_time:g} s at a {args.step or scn.step:g} s macro step ({args.ordering or scn.ordering}, {args.coupling or scn.coupling} coupling)")
+    res = scenario.run(scn, step=args.step, ordering=args.ordering, coupling=args.coupling, progress=None if not args.quiet else False, output_csv=csv_path)
     to_csv(res, csv_path)
     ref = None
     if args.reference:
@@ -115,6 +115,36 @@ def _cmd_docs(args) -> int:
     return 0
 
 
+def _cmd_env(args) -> int:
+    import shlex
+
+    from .engines import python_host_env
+
+    env = python_host_env()
+    print("# environment for a non-Python FMI host (ecos CLI, C/C++ masters) to load the uvms FMUs")
+    print(f"# with this Python ({sys.executable}); use in a subshell: ( eval \"$(uvms env)\"; ecos simulate ... )")
+    for key, value in env.items():
+        print(f"export {key}={shlex.quote(value)}")
+    return 0
+
+
+def _cmd_engines(args) -> int:
+    from . import scenario
+    from .engines import run_scenario, write_csv, write_scenario_ssp
+
+    scn = scenario.load_scenario(args.scenario)
+    out = Path(args.out) / scn.slug
+    archive, folder = write_scenario_ssp(scn, out)
+    ssp = folder if args.folder else archive
+    csv_path = out / f"{args.engine}.csv"
+    print(f"{scn.name}: {args.stop_time or scn.stop_time:g} s at {scn.step:g} s in {args.engine} from {ssp}")
+    res = run_scenario(scn, args.engine, ssp, stop_time=args.stop_time, out_csv=csv_path if args.engine == "ecos-cli" else None)
+    if args.engine != "ecos-cli":
+        write_csv(res, csv_path)
+    print(f"  wrote {csv_path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="uvms", description="Co-simulation of the Minerva 2 ROV with a Schilling Orion 7R arm (Groenstad 2019) as FMI 2.0 FMUs.")
     sub = p.add_subparsers(dest="command", required=True, metavar="command")
@@ -127,6 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default: results/); one sub-folder per scenario")
         sp.add_argument("--step", type=float, help="macro step in s (default: the scenario's)")
         sp.add_argument("--ordering", choices=("gauss-seidel", "jacobi", "jacobi-delayed"), help="master ordering (default: the scenario's)")
+        sp.add_argument("--coupling", choices=("delayed", "delayed+extrapolation", "interface-inertia", "interface-inertia+extrapolation", "iterated"), help="vehicle-arm coupling variant (default: the scenario's; docs/coupling.md)")
         sp.add_argument("--reference", action="store_true", help="also compute the monolithic reference and draw it dashed")
         sp.add_argument("--no-plot", action="store_true", help="write the CSV only")
         sp.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -156,6 +187,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     d = sub.add_parser("docs", help="regenerate the FMU and parameter tables in README.md and docs/")
     d.set_defaults(fn=_cmd_docs)
+
+    e = sub.add_parser("env", help="print the shell `export` lines a non-Python FMI host (ecos CLI, a C/C++ master) needs to load these pythonfmu FMUs with this Python",
+                       description="Print LD_PRELOAD (shared libpython), PYTHONPATH (site-packages with numpy), PYTHONHOME (with this interpreter's own libpython) and LD_LIBRARY_PATH (libtbb for ecos) as `export` lines; use them in a subshell: ( eval \"$(uvms env)\"; ecos simulate --path fmus/uvms.ssp --stepSize 0.01 --stopTime 10.005 --parameterSet default ). Fails with a message if this Python has no shared libpython.")
+    e.set_defaults(fn=_cmd_env)
+
+    en = sub.add_parser("engines", help="run a scenario in a third-party engine (libcosim, ecos, ecos-cli) from its SSP and write results/<scenario>/<engine>.csv")
+    en.add_argument("scenario", help="scenario file, e.g. scenarios/8.3.2_downwards_moving.toml (or its file name)")
+    en.add_argument("--engine", choices=("libcosim", "ecos", "ecos-cli"), default="libcosim", help="engine (default: libcosim)")
+    en.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default: results/); the scenario SSP is written there too")
+    en.add_argument("--stop-time", type=float, help="stop time in s (default: the scenario's)")
+    en.add_argument("--folder", action="store_true", help="run the folder form of the SSP instead of the .ssp archive")
+    en.set_defaults(fn=_cmd_engines)
     return p
 
 

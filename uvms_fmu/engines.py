@@ -43,6 +43,8 @@ from typing import Any, Iterable, Mapping, Optional, Sequence
 
 import numpy as np
 
+from .errors import UvmsFmuError
+
 __all__ = ["ENGINES", "SCENARIO_VARIABLES", "python_host_env", "host_environ", "find_libpython",
            "find_tbb_dir", "run_libcosim", "run_ecos", "run_ecos_cli", "ecos_binary",
            "read_ecos_csv", "ssp_parameter_sets", "write_scenario_ssp", "run_scenario",
@@ -62,7 +64,7 @@ SCENARIO_VARIABLES: tuple[str, ...] = tuple(
                                  "wrist_pitch", "wrist_roll")])
 
 
-class HostEnvironmentError(RuntimeError):
+class HostEnvironmentError(UvmsFmuError, RuntimeError):
     """A shared library a non-Python host needs (libpython, libtbb) is missing."""
 
 

@@ -11,6 +11,8 @@ A scenario file::
     stop_time = 60.0                      # s
     step = 0.01                           # macro (communication) step, s
     ordering = "gauss-seidel"             # master ordering (uvms_fmu.master.ORDERINGS)
+    coupling = "interface-inertia+extrapolation"  # or "delayed", "interface-inertia",
+                                          # "delayed+extrapolation", "iterated" (docs/coupling.md)
 
     [trajectory]                          # prescribed joint motion (arm FMU mode 0)
     q_start_deg = [0, -60, 60, 0, -90, 0] # eq. 8.5
@@ -49,6 +51,15 @@ SCENARIO_DIR = REPO / "scenarios"
 DEFAULT_SYSTEM = REPO / "fmus" / "SystemStructure.ssd"
 FMU_PARAM_MAPS = {"vehicle": VEHICLE_PARAMS, "arm": ARM_PARAMS, "coupling": MOUNT_PARAMS}
 ORDERINGS = ("gauss-seidel", "jacobi", "jacobi-delayed")
+#: coupling variant -> (vehicle.coupling, vehicle.extrapolation, iterated); docs/coupling.md
+COUPLINGS = {
+    "delayed": (0, 0, False),
+    "delayed+extrapolation": (0, 1, False),
+    "interface-inertia": (1, 0, False),
+    "interface-inertia+extrapolation": (1, 2, False),
+    "iterated": (0, 3, True),
+}
+DEFAULT_COUPLING = "interface-inertia+extrapolation"
 
 
 @dataclass
@@ -60,6 +71,7 @@ class Scenario:
     stop_time: float
     step: float
     ordering: str
+    coupling: str
     trajectory: JointTrajectory
     system: Path
     parameters: dict[str, Any] = field(default_factory=dict)
@@ -116,6 +128,9 @@ def load_scenario(path: str | Path) -> Scenario:
     ordering = _get(s, "ordering", str, path, "scenario", "gauss-seidel")
     if ordering not in ORDERINGS:
         raise ScenarioError(path, "[scenario] ordering", f"{ordering!r} is not one of {', '.join(ORDERINGS)}")
+    coupling = _get(s, "coupling", str, path, "scenario", DEFAULT_COUPLING)
+    if coupling not in COUPLINGS:
+        raise ScenarioError(path, "[scenario] coupling", f"{coupling!r} is not one of {', '.join(COUPLINGS)}")
     pset = _get(s, "parameter_set", str, path, "scenario", "default")
     params = raw.get("parameters", {})
     try:
@@ -166,6 +181,7 @@ def load_scenario(path: str | Path) -> Scenario:
         stop_time=stop,
         step=step,
         ordering=ordering,
+        coupling=coupling,
         trajectory=JointTrajectory(qs[0], qs[1], t_start, duration, profile),
         parameters=params,
         fmu_parameters=fmu_params,
@@ -184,7 +200,7 @@ def _scalar_names(md_cache: dict, fmu: Path, var: str) -> list[str]:
     return names
 
 
-def fmu_parameters(scn: Scenario, spec) -> dict[str, Any]:
+def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str, Any]:
     """``{"instance.scalar": value}`` for the master: the parameter set mapped onto the FMUs'
     parameters, the trajectory onto the arm's, then the scenario's raw FMU parameters."""
     paths = {inst: spec.fmu_path(inst) for inst in FMU_PARAM_MAPS}
@@ -215,10 +231,18 @@ def fmu_parameters(scn: Scenario, spec) -> dict[str, Any]:
     put("arm", "t_start", float(tr.t_start))
     put("arm", "duration", float(tr.duration) if tr.duration > 0 else 1.0)
     put("arm", "profile", PROFILES.index(tr.profile))
+    c, e, _ = COUPLINGS[coupling or scn.coupling]
+    put("vehicle", "coupling", c)
+    put("vehicle", "extrapolation", e)
     for k, v in scn.fmu_parameters.items():
         inst, var = k.split(".", 1)
         put(inst, var, v)
     return out
+
+
+#: exchanged variables checked by the iterated coupling (base acceleration and wrench)
+ITERATION_VARS = [f"coupling.base_acceleration.{c}" for c in ("vx", "vy", "vz", "wx", "wy", "wz")] + [
+    f"coupling.tau_manipulator.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]
 
 
 RECORD = (
@@ -232,11 +256,14 @@ RECORD = (
 
 
 def run(scn: Scenario, system: Path | None = None, step: float | None = None, ordering: str | None = None,
-        progress: bool | None = None, output_csv: Path | None = None, stop_time: float | None = None, **master_kw):
+        progress: bool | None = None, output_csv: Path | None = None, stop_time: float | None = None,
+        coupling: str | None = None, iterate=None, **master_kw):
     """Co-simulate a scenario with the project's master; returns the master's structured array.
 
-    ``system`` replaces the scenario's system file (an SSD, .ssp archive or folder)."""
-    from .master import simulate
+    ``system`` replaces the scenario's system file (an SSD, .ssp archive or folder);
+    ``coupling`` the scenario's coupling variant (:data:`COUPLINGS`); ``iterate`` the
+    :class:`~uvms_fmu.master.IterationOptions` of the iterated variant."""
+    from .master import IterationOptions, simulate
     from .ssp import read_ssd
     from .system import FMU_DIR, ensure_built
 
@@ -247,12 +274,19 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
     for inst in FMU_PARAM_MAPS:
         if inst not in spec.components:
             raise ScenarioError(system, f"component {inst!r}", "missing: the system must have the vehicle, arm and coupling FMUs")
-    params = fmu_parameters(scn, spec)
+    coupling = coupling or scn.coupling
+    if coupling not in COUPLINGS:
+        raise ScenarioError(scn.path, "coupling", f"{coupling!r} is not one of {', '.join(COUPLINGS)}")
+    params = fmu_parameters(scn, spec, coupling)
+    if COUPLINGS[coupling][2]:
+        ordering = "jacobi"  # the iterated step is a repeated Jacobi step (uvms_fmu.master)
+        iterate = iterate or IterationOptions(rel_tol=1e-9, abs_tol=1e-9, max_iter=20, vars=tuple(ITERATION_VARS), hold="end")
     return simulate(
         spec,
         stop_time=stop_time or scn.stop_time,
         step=step or scn.step,
         ordering=ordering or scn.ordering,
+        iterate=iterate,
         record=RECORD,
         progress=progress,
         parameter_overrides=params,

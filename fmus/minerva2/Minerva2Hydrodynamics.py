@@ -56,7 +56,7 @@ class Minerva2Hydrodynamics(TableSlave):
         Var("euler_0", "parameter", "fixed", "rad", "initial roll, pitch, yaw, rad", [0.0] * 3, ("roll", "pitch", "yaw")),
         Var("nu_0", "parameter", "fixed", U_NU, "initial body velocity, m/s and rad/s, body frame b", [0.0] * 6, DOF),
         Var("coupling", "parameter", "fixed", "1", "manipulator coupling: 0 delayed wrench (tau_manipulator), 1 interface inertia (interface_inertia + tau_manipulator_free)", 0, type="Integer", min=0, max=1),
-        Var("extrapolation", "parameter", "fixed", "1", "manipulator wrench over each step: 0 held constant, 1 linear from its last two exchanged values, 2 linear with the rate the arm provides (tau_manipulator_free_rate, coupling = 1 only)", 0, type="Integer", min=0, max=2),
+        Var("extrapolation", "parameter", "fixed", "1", "manipulator wrench over each step: 0 held constant, 1 linear, extrapolated from its last two exchanged values, 2 linear with the rate the arm provides (tau_manipulator_free_rate, coupling = 1 only), 3 linear from the value of the previous communication point to the current input (iterated coupling, where the input is the end-of-step value)", 0, type="Integer", min=0, max=3),
         Var("n_substeps", "parameter", "fixed", "1", "RK4 sub-steps per communication step", 1, type="Integer", min=1),
     )
 
@@ -109,6 +109,9 @@ class Minerva2Hydrodynamics(TableSlave):
             rate = self.v.tau_manipulator_free_rate.copy()
         elif self.extrapolation == 1 and self.w_prev is not None:
             rate = (w - self.w_prev) / h
+        elif self.extrapolation == 3 and self.w_prev is not None:
+            rate = (w - self.w_prev) / h
+            tau = tau - w + self.w_prev  # start from the previous value, end at the input
         self.w_prev = w
         self.x = veh.integrate(self.model, self.x, h, self.n_sub, tau, self.v.current_ned, tau_rate=rate, M_inv=M_inv)
         self._write_outputs(tau if rate is None else tau + h * rate, M_inv)

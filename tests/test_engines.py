@@ -1,0 +1,250 @@
+"""The five thesis scenarios in third-party FMI engines, from the SSP, against the project's
+master (uvms_fmu.engines; docs/other_tools.md).
+
+Every scenario is written as an SSP whose inline parameter set 'default' holds exactly
+``scenario.fmu_parameters`` (what the master gets), then run for the full 60 s at 10 ms in
+OSP libcosim (libcosimpy, each run in a subprocess, in parallel with the rest) and in ecos
+(ecospy in-process); one scenario also in the ecos command-line tool, a non-Python host, with
+the environment printed by ``uvms env``. Compared variables: vehicle position and Euler
+angles, arm joint torques (uvms_fmu.engines.SCENARIO_VARIABLES).
+
+Figures measured 2026-12-13 on the project's 2-core machine (Debian 12, CPython 3.11.7,
+libcosimpy 0.0.6 / libcosim 0.11.2, ecospy 0.7.2). Bounds are about twice the measured value.
+
+* libcosim = ecos = the master with the engines' initialisation
+  (``engines.run_master_engine_init``) to <= 4.8e-12 (torques, N.m), 1.5e-13 m, 1.2e-14 rad:
+  asserted 1e-9 in every unit. ecos equals that master bit for bit in the hold scenarios.
+* ecos keeps time as an accumulated float (t_1000 = 9.999999999999831 s, not 10 s): in the
+  constant-rate scenarios (8.2.2, 8.3.2) the arm's trajectory then ends one step later in ecos
+  than in libcosim and the master (integer ns / k*h). Before t_start + duration the agreement
+  is 1e-9 as above; from there on the measured difference is bounded (ECOS_TIME_DRIFT).
+* The project's master in 'jacobi-delayed' differs from the engines by its initialisation
+  only: it resolves the coupling's direct feedthrough at t = 0, the engines copy the outputs
+  read after fmi2ExitInitializationMode (the coupling's from its start inputs), so the first
+  step of the vehicle and the arm sees different inputs (MASTER_JD_VS_ENGINES).
+* Orderings and reference: JD_VS_GS, JD_VS_REF, ENGINES_VS_REF (max over 60 s).
+* Archive (.ssp) and folder forms give bit-identical results in both engines (20 s).
+"""
+from __future__ import annotations
+
+import os
+import shlex
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+from uvms_fmu import engines, scenario
+from uvms_fmu.system import SSD_NAME
+
+V = engines.SCENARIO_VARIABLES
+POS = [q for q in V if ".position_ned." in q]
+ANG = [q for q in V if ".euler." in q]
+TAU = [q for q in V if ".tau." in q]
+SCENARIOS = [p.stem for p in scenario.list_scenarios()]
+ENGINE_TOL = 1e-9              # m, rad, N.m; measured <= 4.8e-12
+FOLDER_STOP = 20.0             # s, folder-form runs (compared with the first 20 s of the archive's)
+
+# (position m, angle rad, torque N.m), measured max over 60 s; bound = 2x
+ECOS_TIME_DRIFT = {"8.2.2_extended_moving": (1.10e-4, 2.88e-5, 1.03),
+                   "8.3.2_downwards_moving": (6.48e-6, 2.74e-6, 0.107)}
+MASTER_JD_VS_ENGINES = {"8.1_stowed": (3.31e-3, 1.01e-3, 1.51),
+                        "8.2.1_extended_still": (3.42e-3, 1.67e-3, 25.3),
+                        "8.2.2_extended_moving": (3.42e-3, 1.67e-3, 25.3),
+                        "8.3.1_downwards_still": (3.38e-3, 1.49e-3, 15.2),
+                        "8.3.2_downwards_moving": (3.38e-3, 1.50e-3, 15.1)}
+# (position m, angle rad)
+JD_VS_GS = {"8.1_stowed": (3.27e-3, 5.30e-4), "8.2.1_extended_still": (4.96e-3, 9.63e-4),
+            "8.2.2_extended_moving": (5.49e-2, 1.43e-2), "8.3.1_downwards_still": (4.56e-3, 6.80e-4),
+            "8.3.2_downwards_moving": (3.59e-3, 7.78e-4)}
+JD_VS_REF = {"8.1_stowed": (3.77e-3, 6.13e-4), "8.2.1_extended_still": (5.73e-3, 1.11e-3),
+             "8.2.2_extended_moving": (6.38e-2, 1.65e-2), "8.3.1_downwards_still": (5.30e-3, 7.80e-4),
+             "8.3.2_downwards_moving": (4.11e-3, 9.02e-4)}
+ENGINES_VS_REF = {"8.1_stowed": (4.91e-3, 1.13e-3), "8.2.1_extended_still": (7.44e-3, 1.67e-3),
+                  "8.2.2_extended_moving": (6.22e-2, 1.59e-2), "8.3.1_downwards_still": (6.90e-3, 1.48e-3),
+                  "8.3.2_downwards_moving": (5.52e-3, 1.58e-3)}
+GS_VS_REF = {"8.1_stowed": (5.08e-4, 8.30e-5), "8.2.1_extended_still": (7.66e-4, 1.44e-4),
+             "8.2.2_extended_moving": (8.90e-3, 2.21e-3), "8.3.1_downwards_still": (7.47e-4, 1.01e-4),
+             "8.3.2_downwards_moving": (5.15e-4, 1.24e-4)}
+
+
+def _engines_available() -> str | None:
+    try:
+        import libcosimpy  # noqa: F401
+        engines._preload_tbb()
+        import ecospy  # noqa: F401
+    except Exception as e:  # pragma: no cover - CI installs them (.ci/run)
+        return f"{type(e).__name__}: {e}"
+    return None
+
+
+_MISSING = _engines_available()
+if _MISSING:  # pragma: no cover
+    print(f"test_engines: skipped, an engine cannot be imported: {_MISSING}; "
+          f"`pip install -e .[test]` installs libcosimpy, ecospy and tbb")
+pytestmark = pytest.mark.skipif(_MISSING is not None, reason=f"engine not installed: {_MISSING}")
+
+
+def maxdiff(a, b, names, n=None):
+    return max(float(np.abs(np.asarray(a[q])[:n] - np.asarray(b[q])[:n]).max()) for q in names)
+
+
+@pytest.fixture(scope="module")
+def runs(uvms_fmus, tmp_path_factory):
+    """Every scenario in libcosim (archive 60 s, folder 20 s; in a background subprocess
+    thread), ecos (archive 60 s, folder 20 s), the master with the engines' initialisation,
+    the master in 'jacobi-delayed' and 'gauss-seidel', and the monolithic reference."""
+    d = tmp_path_factory.mktemp("engine_ssp")
+    ssd = uvms_fmus / SSD_NAME
+    out = {}
+    with ThreadPoolExecutor(1) as pool:
+        jobs = {}
+        for name in SCENARIOS:
+            scn = scenario.load_scenario(name + ".toml")
+            archive, folder = engines.write_scenario_ssp(scn, d, uvms_fmus)
+            out[name] = {"scn": scn, "archive": archive, "folder": folder}
+            jobs[name] = (pool.submit(engines.run_libcosim, archive, scn.stop_time, scn.step),
+                          pool.submit(engines.run_libcosim, folder, FOLDER_STOP, scn.step))
+        for name in SCENARIOS:
+            r = out[name]
+            scn = r["scn"]
+            r["ecos"] = engines.run_ecos(r["archive"], scn.stop_time, scn.step)
+            r["ecos_folder"] = engines.run_ecos(r["folder"], FOLDER_STOP, scn.step)
+            r["master_engine_init"] = engines.run_master_engine_init(scn, ssd)
+            r["jd"] = scenario.run(scn, system=ssd, ordering="jacobi-delayed", progress=False)
+            r["gs"] = scenario.run(scn, system=ssd, ordering="gauss-seidel", progress=False)
+            ref = scenario.reference(scn, t_eval=r["gs"]["time"])
+            r["ref"] = {**{q: ref.p_n[:, i] for i, q in enumerate(POS)},
+                        **{q: ref.euler[:, i] for i, q in enumerate(ANG)}}
+        for name in SCENARIOS:
+            out[name]["libcosim"], out[name]["libcosim_folder"] = (j.result() for j in jobs[name])
+    return out
+
+
+def test_scenario_ssp_carries_the_masters_parameters(runs, uvms_fmus):
+    from uvms_fmu.ssp import read_ssd
+
+    for name in SCENARIOS:
+        r = runs[name]
+        expected = scenario.fmu_parameters(r["scn"], read_ssd(uvms_fmus / SSD_NAME))
+        for form in ("archive", "folder"):
+            got = engines.ssp_parameter_sets(r[form])
+            assert list(got) == ["default"]
+            assert got["default"] == {k: float(v) for k, v in expected.items()}, (name, form)
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_libcosim_equals_master_with_engine_initialisation(runs, name):
+    r = runs[name]
+    assert len(r["libcosim"]["time"]) == 6001
+    np.testing.assert_allclose(r["libcosim"]["time"], r["master_engine_init"]["time"], rtol=0, atol=1e-12)
+    for group in (POS, ANG, TAU):
+        assert maxdiff(r["libcosim"], r["master_engine_init"], group) < ENGINE_TOL, group
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_ecos_equals_master_with_engine_initialisation(runs, name):
+    r = runs[name]
+    ec, me, scn = r["ecos"], r["master_engine_init"], r["scn"]
+    assert len(ec["time"]) == 6001
+    np.testing.assert_allclose(ec["time"], me["time"], rtol=0, atol=1e-11)   # float drift
+    if name not in ECOS_TIME_DRIFT:
+        for group in (POS, ANG, TAU):
+            assert maxdiff(ec, me, group) < ENGINE_TOL, group
+        return
+    t_end = scn.trajectory.t_start + scn.trajectory.duration
+    n = int(np.searchsorted(me["time"], t_end - 1e-6))      # samples before the end of motion
+    for group in (POS, ANG, TAU):
+        assert maxdiff(ec, me, group, n) < ENGINE_TOL, group
+    for group, bound in zip((POS, ANG, TAU), ECOS_TIME_DRIFT[name]):
+        d = maxdiff(ec, me, group)
+        assert 0.5 * bound < d < 2 * bound, (group[0], d, bound)
+    # the cause: ecos's 1000th communication point is just before 10 s
+    assert ec["time"][1000] < 10.0 == me["time"][1000]
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_libcosim_equals_ecos(runs, name):
+    r = runs[name]
+    n = None if name not in ECOS_TIME_DRIFT else 1000
+    for group in (POS, ANG, TAU):
+        assert maxdiff(r["libcosim"], r["ecos"], group, n) < ENGINE_TOL, group
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_archive_and_folder_forms_give_identical_results(runs, name):
+    r = runs[name]
+    n = int(round(FOLDER_STOP / r["scn"].step)) + 1
+    for eng in ("libcosim", "ecos"):
+        for q in ("time",) + V:
+            np.testing.assert_array_equal(r[f"{eng}_folder"][q], r[eng][q][:n], err_msg=f"{eng} {q}")
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_masters_jacobi_delayed_differs_from_the_engines_by_its_initialisation(runs, name):
+    """The project's 'jacobi-delayed' resolves the coupling at t = 0, the engines do not."""
+    r = runs[name]
+    for group, bound in zip((POS, ANG, TAU), MASTER_JD_VS_ENGINES[name]):
+        d = maxdiff(r["jd"], r["libcosim"], group)
+        assert 0.5 * bound < d < 2 * bound, (group[0], d, bound)
+    # identical initial samples of the FMUs with state, different first step
+    for q in POS + ANG:
+        assert r["jd"][q][0] == r["libcosim"][q][0]
+    assert maxdiff(r["jd"], r["libcosim"], TAU, 2) > 1.0          # N.m, after the first step
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_orderings_and_reference_differences(runs, name):
+    r = runs[name]
+    for table, a, b in ((JD_VS_GS, "jd", "gs"), (JD_VS_REF, "jd", "ref"), (ENGINES_VS_REF, "libcosim", "ref"),
+                        (GS_VS_REF, "gs", "ref")):
+        for group, bound in zip((POS, ANG), table[name]):
+            d = maxdiff(r[a], r[b], group)
+            assert d < 2 * bound, (a, b, group[0], d, bound)
+    # the delayed exchange is further from the reference than Gauss-Seidel in every scenario
+    assert maxdiff(r["jd"], r["ref"], ANG) > 3 * maxdiff(r["gs"], r["ref"], ANG)
+
+
+# ------------------------------------------------------------------------------------------
+def _uvms_env_exports() -> str:
+    r = subprocess.run([sys.executable, "-m", "uvms_fmu.cli", "env"], capture_output=True, text=True, check=True)
+    return r.stdout
+
+
+def test_uvms_env_prints_the_host_environment():
+    text = _uvms_env_exports()
+    exports = dict(line[len("export "):].split("=", 1) for line in text.splitlines() if line.startswith("export "))
+    host = engines.python_host_env()
+    assert {k: shlex.split(v)[0] for k, v in exports.items()} == host
+    lib, _ = engines.find_libpython()
+    assert host["LD_PRELOAD"] == lib and os.path.exists(lib)
+    assert os.path.exists(os.path.join(host["LD_LIBRARY_PATH"], "libtbb.so.12"))
+    assert any(os.path.isdir(os.path.join(p, "numpy")) for p in host["PYTHONPATH"].split(os.pathsep))
+
+
+def test_ecos_cli_non_python_host_matches_the_master(runs, tmp_path):
+    """`eval "$(uvms env)"; ecos simulate ...` on the 8.3.1 scenario SSP, 60 s. The CSV has 6
+    decimals; the simulation itself runs at full precision (the rounding happens only when
+    printing, it does not propagate), so the CSV equals the master and ecospy to the
+    rounding, 5e-7 (measured 4.9999e-7), plus float noise: asserted 5e-7 + 1e-9."""
+    name = "8.3.1_downwards_still"
+    r = runs[name]
+    cmd = engines.ecos_cli_command(r["archive"], r["scn"].stop_time, r["scn"].step)
+    script = f'eval "$({shlex.quote(sys.executable)} -m uvms_fmu.cli env)" && {shlex.join(cmd)}'
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
+    p = subprocess.run(["bash", "-c", script], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    rows = (tmp_path / f"{r['archive'].stem}.csv").read_text().splitlines()
+    assert len(rows) == 6002                                  # header + t = 0 ... 60 s
+    (tmp_path / "trim.csv").write_text("\n".join(rows) + "\n")
+    cli = engines.read_ecos_csv(tmp_path / "trim.csv", V)
+    np.testing.assert_allclose(cli["time"], r["master_engine_init"]["time"], rtol=0, atol=1e-9)
+    for q in V:
+        assert np.abs(cli[q] - r["master_engine_init"][q]).max() <= 5e-7 + 1e-9, q
+        assert np.abs(cli[q] - r["ecos"][q]).max() <= 5e-7 + 1e-9, q
+    # and the engine helper gives the same CSV
+    again = engines.run_ecos_cli(r["archive"], 2.0, r["scn"].step, tmp_path / "short.csv")
+    for q in V:
+        np.testing.assert_array_equal(again[q], cli[q][:201])
