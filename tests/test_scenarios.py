@@ -2,9 +2,12 @@
 against the monolithic reference of the physics core (uvms_fmu.reference, an independent
 solution of the coupled equations of ch. 6 with DOP853 at rtol 1e-10).
 
-Tolerances at the default 10 ms macro step come from the one-step delay of the coupling
-(measured on 2026-12-13: 0.8e-4 to 1.5e-4 rad in pitch, 2.2e-3 rad in the yaw that drifts to
-2.5 rad in 8.2.2, 0.9 cm in position); each is set at about twice the measured value.
+Two couplings at the default 10 ms macro step (docs/coupling.md), measured on 2026-12-13 over
+60 s: the plain delayed exchange, 0.8e-4 to 1.5e-4 rad in pitch, 2.2e-3 rad in the yaw that
+drifts to 2.5 rad in 8.2.2, 0.9 cm in position; the scenarios' default, interface inertia with
+wrench extrapolation, 0.7e-6 to 1.3e-6 rad in the still cases, 1.0e-6 rad in 8.3.2 and 1.4e-5
+rad in 8.2.2's drifting yaw (roll and pitch there 1e-6). Tolerances are about twice the
+measured values, and the default must be at least 10 times tighter than the delayed exchange.
 """
 import numpy as np
 import pytest
@@ -13,8 +16,8 @@ from uvms_fmu import scenario
 from uvms_fmu.system import SSD_NAME
 
 SCENARIOS = [p.name for p in scenario.list_scenarios()]
-TOL_ANGLE = {"roll": 3e-4, "pitch": 3e-4, "yaw": 5e-3}  # rad
-TOL_POS = 0.02  # m
+TOL_DELAYED = {"roll": 3e-4, "pitch": 3e-4, "yaw": 5e-3, "pos": 0.02}  # rad, m
+TOL_DEFAULT = {"roll": 1e-5, "pitch": 1e-5, "yaw": 3e-5, "pos": 1e-3}  # rad, m
 
 
 def test_five_thesis_scenarios_exist():
@@ -22,30 +25,43 @@ def test_five_thesis_scenarios_exist():
     assert secs == ["8.1", "8.2.1", "8.2.2", "8.3.1", "8.3.2"]
 
 
+def _errors(res, ref):
+    eul = ref.euler
+    out = {a: np.abs(res[f"vehicle.euler.{a}"] - eul[:, i]).max() for i, a in enumerate(("roll", "pitch", "yaw"))}
+    pos = np.column_stack([res[f"vehicle.position_ned.{c}"] for c in ("north", "east", "down")])
+    out["pos"] = np.abs(pos - ref.p_n).max()
+    return out
+
+
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_scenario_agrees_with_monolithic_reference(uvms_fmus, name):
     scn = scenario.load_scenario(name)
-    res = scenario.run(scn, system=uvms_fmus / SSD_NAME, progress=False)
-    ref = scenario.reference(scn, t_eval=res["time"])
-    eul = ref.euler
-    for i, a in enumerate(("roll", "pitch", "yaw")):
-        err = np.abs(res[f"vehicle.euler.{a}"] - eul[:, i]).max()
-        assert err < TOL_ANGLE[a], (a, err)
-    pos = np.column_stack([res[f"vehicle.position_ned.{c}"] for c in ("north", "east", "down")])
-    assert np.abs(pos - ref.p_n).max() < TOL_POS
+    ref = None
+    errs = {}
+    for coupling, tol in (("delayed", TOL_DELAYED), (scn.coupling, TOL_DEFAULT)):
+        res = scenario.run(scn, system=uvms_fmus / SSD_NAME, progress=False, coupling=coupling)
+        ref = ref or scenario.reference(scn, t_eval=res["time"])
+        errs[coupling] = e = _errors(res, ref)
+        for k, v in e.items():
+            assert v < tol[k], (coupling, k, v)
+    assert scn.coupling == "interface-inertia+extrapolation"
+    worst = lambda e: max(e["roll"], e["pitch"], e["yaw"])
+    assert worst(errs[scn.coupling]) * 10 < worst(errs["delayed"])
     # and the response is not trivial: the UVMS sinks (every case of ch. 8) and pitches
     assert res["vehicle.position_ned.down"][-1] > 10.0
     assert np.abs(res["vehicle.euler.pitch"]).max() > 0.03
 
 
-def test_error_shrinks_with_the_macro_step(uvms_fmus):
-    """8.3.2 over 20 s: the max pitch error against the reference falls about linearly with the
-    macro step (one-step delay: first order; accepted order 0.8-1.3)."""
+@pytest.mark.parametrize("coupling,lo,hi", [("delayed", 0.8, 1.3), ("interface-inertia+extrapolation", 1.7, 2.3)])
+def test_error_shrinks_with_the_macro_step(uvms_fmus, coupling, lo, hi):
+    """8.3.2 over 20 s: the max pitch error against the reference falls with the macro step,
+    linearly for the delayed exchange (first order), quadratically with interface inertia and
+    the arm-provided wrench rate (second order)."""
     scn = scenario.load_scenario("8.3.2_downwards_moving.toml")
     errs = []
     for h in (0.04, 0.02, 0.01):
-        res = scenario.run(scn, system=uvms_fmus / SSD_NAME, step=h, stop_time=20.0, progress=False)
+        res = scenario.run(scn, system=uvms_fmus / SSD_NAME, step=h, stop_time=20.0, progress=False, coupling=coupling)
         ref = scenario.reference(scn, t_eval=res["time"], stop_time=20.0)
         errs.append(np.abs(res["vehicle.euler.pitch"] - ref.euler[:, 1]).max())
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
-    assert np.all((orders > 0.8) & (orders < 1.3)), (errs, orders)
+    assert np.all((orders > lo) & (orders < hi)), (errs, orders)

@@ -145,6 +145,15 @@ def _cmd_engines(args) -> int:
     return 0
 
 
+def _cmd_study(args) -> int:
+    from . import study
+
+    steps = tuple(args.steps) if args.steps else study.STEPS
+    study.run_study(Path(args.out), steps=steps, case_names=args.cases, workers=args.workers)
+    print(f"wrote {Path(args.out) / 'study.csv'}, study_table.md, convergence.png")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="uvms", description="Co-simulation of the Minerva 2 ROV with a Schilling Orion 7R arm (Groenstad 2019) as FMI 2.0 FMUs.")
     sub = p.add_subparsers(dest="command", required=True, metavar="command")
@@ -184,6 +193,13 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("calibrate", help="re-run the calibration of the centre of buoyancy (and mount, --set thesis) against the thesis's pitches")
     c.add_argument("--set", default="default", choices=("default", "thesis"), help="which parameter set to calibrate")
     c.set_defaults(fn=_cmd_calibrate)
+
+    st = sub.add_parser("study", help="coupling convergence/stability study: every scenario and stress case, coupling variant, ordering and macro step 1-100 ms (takes about 20 min)")
+    st.add_argument("--out", default="docs/study", help="output folder (default: docs/study)")
+    st.add_argument("--steps", type=float, nargs="+", help="macro steps in s (default: 0.001 0.002 0.005 0.01 0.02 0.05 0.1)")
+    st.add_argument("--cases", nargs="+", help="case names (default: all; see uvms_fmu/study.py)")
+    st.add_argument("--workers", type=int, default=2, help="parallel processes (default 2)")
+    st.set_defaults(fn=_cmd_study)
 
     d = sub.add_parser("docs", help="regenerate the FMU and parameter tables in README.md and docs/")
     d.set_defaults(fn=_cmd_docs)

@@ -249,6 +249,7 @@ RECORD = (
     [f"vehicle.position_ned.{c}" for c in ("north", "east", "down")]
     + [f"vehicle.euler.{c}" for c in ("roll", "pitch", "yaw")]
     + [f"arm.q.{c}" for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
+    + [f"arm.qd.{c}" for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
     + [f"arm.tau.{c}" for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
     + [f"arm.ee_position.{c}" for c in "xyz"]
     + ["coupling.mount_power"]
