@@ -121,6 +121,10 @@ def test_arm_fmu_equals_physics_core(uvms_fmus, model):
             assert np.allclose(fmu.get("q"), q, atol=1e-14)
             assert np.allclose(fmu.get("tau"), tau, rtol=1e-12, atol=1e-10)
             assert np.allclose(fmu.get("wrench_base"), F0, rtol=1e-12, atol=1e-10)
+            # interface-inertia outputs: locked inertia (eq. 6.23) and the wrench at A0 = [w0 x v0, 0]
+            assert np.allclose(fmu.get("locked_inertia"), arm.locked_inertia(A, q).ravel(), rtol=1e-12, atol=1e-12)
+            A0f = np.concatenate([np.cross(V0[3:], V0[:3]), np.zeros(3)])
+            assert np.allclose(fmu.get("wrench_base_free"), arm.inverse_dynamics(A, q, qd, qdd, V0, A0f, g0, vw, Fe)[1], rtol=1e-10, atol=1e-9)
             p, R = arm.end_effector_pose(A, q)
             assert np.allclose(fmu.get("ee_position"), p, atol=1e-14)
             assert np.allclose(fmu.get("ee_euler_zyz"), arm.zyz_euler(R), atol=1e-12)

@@ -344,6 +344,18 @@ def inverse_dynamics(
     recursion ``w_i = w_{i-1} + qd_i z_{i-1}`` etc. is a cumulative sum over the links and the
     backward recursion (eq. 4.38-4.39 with inertial forces) a reversed one.
     """
+    tau, F0, _, _ = _rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin)
+    return tau, F0
+
+
+def inverse_dynamics_and_locked_inertia(model: ArmModel, q, qd, qdd, V0=None, A0=None, g0=None, v_w0=None, F_ee=None, kin=None):
+    """:func:`inverse_dynamics` and :func:`locked_inertia` of the same configuration in one call
+    (they share the link poses): returns ``(tau, F0, M0)``."""
+    tau, F0, c, Iw = _rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin)
+    return tau, F0, _locked_inertia(model.mass, c, Iw)
+
+
+def _rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin):
     kin = kin or forward_kinematics(model, q)
     T = kin.T
     z = T[:6, :3, 2]
@@ -416,7 +428,7 @@ def inverse_dynamics(
     n_cum = n_cum_O - vcross(o[:6], f_cum)  # about o_{i-1}
     tau = (z * n_cum).sum(axis=1)
     F0 = np.concatenate((-f_cum[0], -n_cum_O[0]))
-    return tau, F0
+    return tau, F0, c, Iw
 
 
 _ZERO3 = np.zeros(3)
@@ -480,17 +492,23 @@ def locked_inertia(model: ArmModel, q: np.ndarray, kin: Kinematics | None = None
     (the base block of eq. 6.23): ``-F0 = M_bb A0 + ...`` for ``A0 = [a_0, wdot_0]``."""
     kin = kin or forward_kinematics(model, q)
     c, _, Iw = _link_world(model, kin)
-    m = model.mass
-    mt = m.sum()
-    mc = (m[:, None] * c).sum(axis=0)
-    S = np.array([[0, -mc[2], mc[1]], [mc[2], 0, -mc[0]], [-mc[1], mc[0], 0]])
-    cc = np.einsum("i,ij->", m, c * c)
-    Ic = Iw.sum(axis=0) + cc * np.eye(3) - np.einsum("i,ix,iy->xy", m, c, c)
+    return _locked_inertia(model.mass, c, Iw)
+
+
+def _locked_inertia(m: np.ndarray, c: np.ndarray, Iw: np.ndarray) -> np.ndarray:
+    """Spatial inertia about the origin of link masses ``m`` (n,) at ``c`` (n,3) with inertias ``Iw``
+    (n,3,3) about their centres: ``[[m I, -S(mc)], [S(mc), sum I + m (c.c I - c c^T)]]``."""
+    mc = m @ c
+    mcc = (m[:, None] * c).T @ c  # sum m c c^T
     M = np.zeros((6, 6))
-    M[:3, :3] = mt * np.eye(3)
-    M[:3, 3:] = -S
-    M[3:, :3] = S
-    M[3:, 3:] = Ic
+    M[0, 0] = M[1, 1] = M[2, 2] = m.sum()
+    M[3:, 3:] = Iw.sum(axis=0) - mcc
+    M[3, 3] += mcc[0, 0] + mcc[1, 1] + mcc[2, 2]
+    M[4, 4] += mcc[0, 0] + mcc[1, 1] + mcc[2, 2]
+    M[5, 5] += mcc[0, 0] + mcc[1, 1] + mcc[2, 2]
+    x, y, z = mc.tolist()
+    M[4, 0], M[5, 0], M[3, 1], M[5, 1], M[3, 2], M[4, 2] = z, -y, -z, x, y, -x
+    M[0, 4], M[0, 5], M[1, 3], M[1, 5], M[2, 3], M[2, 4] = z, -y, -z, x, y, -x
     return M
 
 

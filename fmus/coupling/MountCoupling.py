@@ -53,19 +53,36 @@ class MountCoupling(TableSlave):
         ps = parameter_set(self, PARAMS)
         self.mount = mnt.MountModel.from_parameters(ps)
         self.g_n = np.array([0.0, 0.0, ps["environment.g"]])
+        # the inputs are two contiguous groups in the value array: vehicle motion, arm wrenches;
+        # compute_outputs runs after every set, so it redoes only the group that changed
+        names = [x.name for x in self.VARIABLES if x.causality == "input"]
+        sizes = [x.size for x in self.VARIABLES if x.causality == "input"]
+        edges = np.cumsum([0] + sizes)
+        k = names.index("wrench_base")
+        assert all(x.causality == "input" for x in self.VARIABLES[: len(names)]), "inputs must come first"
+        self._groups = (slice(0, int(edges[k])), slice(int(edges[k]), int(edges[-1])))
+        self._last = [np.full(g.stop - g.start, np.nan) for g in self._groups]
 
     def compute_outputs(self):
         v, m = self.v, self.mount
-        V0 = mnt.base_twist(m, v.nu)
-        v.base_twist = V0
-        v.base_acceleration = mnt.base_acceleration(m, v.nu, v.nu_dot)
-        v.gravity_base = mnt.ned_vector_in_base(m, v.quaternion, self.g_n)
-        v.water_velocity_base = mnt.ned_vector_in_base(m, v.quaternion, v.current_ned)
-        v.tau_manipulator = mnt.wrench_to_body(m, v.wrench_base)
-        v.mount_power = mnt.power(v.wrench_base, V0)
-        v.tau_manipulator_free = mnt.wrench_to_body(m, v.wrench_base_free)
-        v.tau_manipulator_free_rate = mnt.wrench_to_body(m, v.wrench_base_free_rate)
-        v.interface_inertia = mnt.inertia_to_body(m, v.locked_inertia.reshape(6, 6)).ravel()
+        motion, wrench = (not np.array_equal(self.real[g], last) for g, last in zip(self._groups, self._last))
+        if motion:
+            v.base_twist = mnt.base_twist(m, v.nu)
+            v.base_acceleration = mnt.base_acceleration(m, v.nu, v.nu_dot)
+            v.gravity_base = mnt.ned_vector_in_base(m, v.quaternion, self.g_n)
+            v.water_velocity_base = mnt.ned_vector_in_base(m, v.quaternion, v.current_ned)
+        if wrench:
+            v.tau_manipulator = mnt.wrench_to_body(m, v.wrench_base)
+            v.tau_manipulator_free = mnt.wrench_to_body(m, v.wrench_base_free)
+            v.tau_manipulator_free_rate = mnt.wrench_to_body(m, v.wrench_base_free_rate)
+            v.interface_inertia = mnt.inertia_to_body(m, v.locked_inertia.reshape(6, 6)).ravel()
+        if motion or wrench:
+            v.mount_power = mnt.power(v.wrench_base, v.base_twist)
+        for g, last in zip(self._groups, self._last):
+            last[:] = self.real[g]
+
+    def restore_hidden_state(self, s):
+        self._last = [np.full(g.stop - g.start, np.nan) for g in self._groups]  # recompute after a rollback
 
     def step(self, t, h):
         self.compute_outputs()

@@ -101,12 +101,11 @@ class Orion7RDynamics(TableSlave):
         q, qd, qdd = self._joint_motion(t)
         kin = arm.forward_kinematics(self.model, q)
         V0, A0 = v.base_twist, v.base_acceleration
-        tau, F0 = arm.inverse_dynamics(self.model, q, qd, qdd, V0, A0, v.gravity_base, v.water_velocity_base, v.wrench_ee, kin)
-        M0 = arm.locked_inertia(self.model, q, kin)
+        tau, F0, M0 = arm.inverse_dynamics_and_locked_inertia(self.model, q, qd, qdd, V0, A0, v.gravity_base, v.water_velocity_base, v.wrench_ee, kin)
         # free wrench: F0 is affine in A0 with slope -M0 (eq. 6.23); remove the part of A0 that is
         # not the frame's own velocity product w0 x v0
         dA = A0.copy()
-        dA[:3] -= np.cross(V0[3:], V0[:3])
+        dA[:3] -= arm._cross3(V0[3:], V0[:3])
         F_free = F0 + M0 @ dA
         v.q, v.qd, v.qdd, v.tau, v.wrench_base = q, qd, qdd, tau, F0
         v.wrench_base_free = F_free
