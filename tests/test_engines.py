@@ -194,7 +194,7 @@ def test_masters_jacobi_delayed_differs_from_the_engines_by_its_initialisation(r
     # identical initial samples of the FMUs with state, different first step
     for q in POS + ANG:
         assert r["jd"][q][0] == r["libcosim"][q][0]
-    assert maxdiff(r["jd"], r["libcosim"], TAU, 2) > 1.0          # N.m, after the first step
+    assert maxdiff(r["jd"], r["libcosim"], TAU, 4) > 1e-3         # N.m, within the first 3 steps
 
 
 @pytest.mark.parametrize("name", SCENARIOS)

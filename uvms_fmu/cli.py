@@ -154,6 +154,13 @@ def _cmd_study(args) -> int:
     return 0
 
 
+def _cmd_report(args) -> int:
+    from .report import generate
+
+    print(f"wrote {generate(Path(args.docs))}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="uvms", description="Co-simulation of the Minerva 2 ROV with a Schilling Orion 7R arm (Groenstad 2019) as FMI 2.0 FMUs.")
     sub = p.add_subparsers(dest="command", required=True, metavar="command")
@@ -200,6 +207,10 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--cases", nargs="+", help="case names (default: all; see uvms_fmu/study.py)")
     st.add_argument("--workers", type=int, default=2, help="parallel processes (default 2)")
     st.set_defaults(fn=_cmd_study)
+
+    rp = sub.add_parser("report", help="regenerate the validation report against the thesis (docs/validation.md and docs/figures/)")
+    rp.add_argument("--docs", default=str(Path(__file__).resolve().parents[1] / "docs"), help="docs folder (default: the repository's docs/)")
+    rp.set_defaults(fn=_cmd_report)
 
     d = sub.add_parser("docs", help="regenerate the FMU and parameter tables in README.md and docs/")
     d.set_defaults(fn=_cmd_docs)

@@ -13,7 +13,8 @@ Semantics (``t_k = start_time + k*step``; all values in the FMUs' units, SI here
   (system parameters, then ``parameter_overrides``; typed Real/Integer/Boolean/String from the
   model description), ``fmi2EnterInitializationMode`` / ``fmi2ExitInitializationMode``; then
   the outputs are read and propagated to the connected inputs, resolving direct-feedthrough
-  outputs (below). Every ordering starts from this consistent point.
+  outputs (below; not in ``'jacobi-delayed'``, which copies them as read, like libcosim and
+  ecos).
 * **Feedthrough resolution**: an output whose ModelStructure ``dependencies`` name inputs of
   its FMU (absent attribute = all inputs, FMI 2.0 section 2.2.8) is *feedthrough*. At a
   communication point these outputs are evaluated in topological order of the variable
@@ -28,7 +29,9 @@ Semantics (``t_k = start_time + k*step``; all values in the FMUs' units, SI here
   feedthrough outputs are resolved at ``t_{k+1}``.
 * ``'jacobi-delayed'``: the libcosim/ecos fixed-step semantics: every FMU, feedthrough ones
   included, steps with the inputs set at ``t_k``; then all outputs are read and copied to the
-  connected inputs; no resolution, so each feedthrough hop adds one step of delay.
+  connected inputs; no resolution, so each feedthrough hop adds one step of delay. At
+  initialisation, too, the outputs read after ``fmi2ExitInitializationMode`` are copied as they
+  are (a feedthrough FMU's outputs then follow its start inputs), as those engines do.
 * **Iterated** (``ordering='jacobi', iterate=IterationOptions(...)``): each macro step is a Jacobi step repeated
   with every FMU rolled back (``fmi2GetFMUstate``/``fmi2SetFMUstate``) and its inputs held at
   the mean of start and latest end-of-step values (``hold='mean'``, default) or at the
@@ -582,7 +585,11 @@ class Master:
             return [op] if op else []
 
         full_plan = plan(self.batches, vals)
-        self.init_ops = [op for c in self.comp_list for op in gets_all(c)] + full_plan
+        self.init_ops = [op for c in self.comp_list for op in gets_all(c)]
+        if self.ordering != "jacobi-delayed":
+            # libcosim and ecos copy the outputs read after initialisation as they are; the other
+            # orderings first resolve the feedthrough outputs at t_0
+            self.init_ops += full_plan
 
         # Gauss-Seidel: batches affected by each component's step
         affected: dict[str, list] = {}

@@ -32,7 +32,8 @@ VARIANTS = (
     ("iterated", "jacobi"),
 )
 STABLE_BOUND = 0.1  # rad: a run whose attitude error exceeds this (or that fails) is unstable
-DURATION = 20.0  # s, as the independent prototype of the issue
+DURATION = 10.0  # s: covers the moving part of every scenario (10 s) and the first pitch swings
+ITERATED_MIN_STEP = 0.005  # s: the iterated variant costs ~8 steps per step; below 5 ms it is left out
 
 
 def cases() -> dict[str, sc.Scenario]:
@@ -92,6 +93,8 @@ def run_study(out_dir: Path, steps=STEPS, case_names=None, workers: int = 2, pro
         ref = sc.reference(scn, t_eval=t_eval, stop_time=DURATION)
         for coupling, ordering in VARIANTS:
             for h in steps:
+                if coupling == "iterated" and h < ITERATED_MIN_STEP:
+                    continue
                 jobs.append((name, scn, coupling, ordering, h, ref.euler, ref.p_n, ref_dt, system))
         progress(f"reference of {name} done")
     rows = []

@@ -98,6 +98,11 @@ class Orion7RDynamics(TableSlave):
 
     def _outputs(self, t):
         v = self.v
+        # hosts that add up the step in floating point (ecos) reach a trajectory breakpoint at
+        # 9.999999999999831 s instead of 10 s: snap to it, so the kink falls on the same step
+        for b in self.traj.breakpoints:
+            if abs(t - b) <= 1e-9 * max(1.0, abs(b)):
+                t = b
         q, qd, qdd = self._joint_motion(t)
         kin = arm.forward_kinematics(self.model, q)
         V0, A0 = v.base_twist, v.base_acceleration
