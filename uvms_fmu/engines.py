@@ -48,8 +48,7 @@ from .errors import UvmsFmuError
 __all__ = ["ENGINES", "SCENARIO_VARIABLES", "python_host_env", "host_environ", "find_libpython",
            "find_tbb_dir", "run_libcosim", "run_ecos", "run_ecos_cli", "ecos_binary",
            "read_ecos_csv", "ssp_parameter_sets", "write_scenario_ssp", "run_scenario",
-           "write_csv", "HostEnvironmentError", "engine_init_master",
-           "run_master_engine_init"]
+           "write_csv", "HostEnvironmentError"]
 
 ENGINES = ("libcosim", "ecos", "ecos-cli")
 
@@ -514,40 +513,3 @@ def run_scenario(scn, engine: str, ssp_path, stop_time: Optional[float] = None,
 # ------------------------------------------------------------------------------------------
 # the project's master with the engines' initialisation
 # ------------------------------------------------------------------------------------------
-def engine_init_master(system, **kw):
-    """A :class:`uvms_fmu.master.Master` with ``ordering='jacobi-delayed'`` whose
-    initialisation is that of libcosim and ecos: the outputs are read once after
-    ``fmi2ExitInitializationMode`` and copied to the connected inputs, WITHOUT resolving the
-    direct-feedthrough outputs at t = 0 (the coupling's outputs are those of its start
-    inputs). The project's master resolves them (``init_ops`` = reads + feedthrough plan) in
-    every ordering; that is the only difference between its 'jacobi-delayed' and the engines
-    (docs/other_tools.md). The step loop is the master's own."""
-    from .master import Master
-
-    class _EngineInitMaster(Master):
-        def _prepare_ops(self) -> None:
-            super()._prepare_ops()
-            # jacobi-delayed step_ops set every input before the steps and read every output
-            # after them, so no set op was dropped as redundant: only init_ops change
-            n_reads = sum(1 for c in self.comp_list if self.block[c.name][1])
-            self.init_ops = self.init_ops[:n_reads]
-
-    kw = dict(kw)
-    if kw.setdefault("ordering", "jacobi-delayed") != "jacobi-delayed":
-        raise ValueError("engine_init_master is for ordering='jacobi-delayed'")
-    return _EngineInitMaster(system, **kw)
-
-
-def run_master_engine_init(scn, system, stop_time: Optional[float] = None,
-                           step: Optional[float] = None):
-    """Scenario ``scn`` in :func:`engine_init_master` over ``system`` (an SSD, .ssp or folder
-    without scenario parameters), with ``scenario.fmu_parameters`` as overrides, recording
-    :data:`uvms_fmu.scenario.RECORD`; returns the master's structured array."""
-    from . import scenario as scenario_mod
-    from .ssp import read_ssd
-
-    spec = read_ssd(system)
-    m = engine_init_master(spec, record=scenario_mod.RECORD,
-                           parameter_overrides=scenario_mod.fmu_parameters(scn, spec),
-                           order=["vehicle", "coupling", "arm"])
-    return m.run(stop_time or scn.stop_time, step or scn.step, progress=False)
