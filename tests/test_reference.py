@@ -95,10 +95,17 @@ def test_torque_driven_matches_prescribed_with_its_torques(model):
     assert np.abs(r2.euler - r1.euler).max() < 1e-6
 
 
-@pytest.mark.parametrize("pset,target", [("default", "stowed")])
-def test_calibrated_default_reproduces_stowed_pitch(pset, target):
+def test_calibrated_default_reproduces_stowed_pitch():
     """The recorded r_b of minerva2.toml gives the thesis's stowed steady pitch 0.04 rad
     (sections 8.1, 9.1) within 0.001 rad."""
-    ps = load_parameters(pset)
+    ps = load_parameters("default")
     p = calibration.steady_pitch(ps, calibration.STOWED)
     assert abs(abs(p) - calibration.TARGET_STOWED) < 1e-3
+
+
+def test_thesis_set_is_the_recorded_compromise():
+    """The 'thesis' set (thesis_calibrated.toml) gives the recorded least-squares compromise:
+    0.0479 rad stowed (thesis 0.04) and 0.1446 rad extended (thesis 0.150), to 5e-4 rad."""
+    ps = load_parameters("thesis")
+    assert abs(abs(calibration.steady_pitch(ps, calibration.STOWED)) - 0.0479) < 5e-4
+    assert abs(abs(calibration.steady_pitch(ps, calibration.EXTENDED)) - 0.1446) < 5e-4

@@ -149,7 +149,8 @@ def _cmd_study(args) -> int:
     from . import study
 
     steps = tuple(args.steps) if args.steps else study.STEPS
-    study.run_study(Path(args.out), steps=steps, case_names=args.cases, workers=args.workers)
+    variants = study.VARIANTS if not args.coupling else tuple(v for v in study.VARIANTS if v[0] in args.coupling)
+    study.run_study(Path(args.out), steps=steps, case_names=args.cases, workers=args.workers, variants=variants, merge=bool(args.coupling or args.cases))
     print(f"wrote {Path(args.out) / 'study.csv'}, study_table.md, convergence.png")
     return 0
 
@@ -206,6 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--steps", type=float, nargs="+", help="macro steps in s (default: 0.001 0.002 0.005 0.01 0.02 0.05 0.1)")
     st.add_argument("--cases", nargs="+", help="case names (default: all; see uvms_fmu/study.py)")
     st.add_argument("--workers", type=int, default=2, help="parallel processes (default 2)")
+    st.add_argument("--coupling", nargs="+", help="redo only these coupling variants and merge them into the existing study.csv")
     st.set_defaults(fn=_cmd_study)
 
     rp = sub.add_parser("report", help="regenerate the validation report against the thesis (docs/validation.md and docs/figures/)")

@@ -72,7 +72,20 @@ def _one(args):
     return row
 
 
-def run_study(out_dir: Path, steps=STEPS, case_names=None, workers: int = 2, progress=print) -> list[dict]:
+def _read_csv(path: Path) -> list[dict]:
+    rows = []
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            for k in ("step_s", "err_roll", "err_pitch", "err_yaw", "err_pos", "wall_s"):
+                r[k] = float(r[k])
+            r["stable"] = r["stable"] == "True"
+            rows.append(r)
+    return rows
+
+
+def run_study(out_dir: Path, steps=STEPS, case_names=None, workers: int = 2, progress=print, variants=VARIANTS, merge=False) -> list[dict]:
+    """Run the study; with ``merge`` the new rows replace the matching ones of an existing
+    ``study.csv`` in ``out_dir`` (to redo one variant)."""
     import tempfile
 
     from .system import SSD_NAME, build_all
@@ -91,7 +104,7 @@ def run_study(out_dir: Path, steps=STEPS, case_names=None, workers: int = 2, pro
         scn = allc[name]
         t_eval = np.linspace(0.0, DURATION, int(round(DURATION / ref_dt)) + 1)
         ref = sc.reference(scn, t_eval=t_eval, stop_time=DURATION)
-        for coupling, ordering in VARIANTS:
+        for coupling, ordering in variants:
             for h in steps:
                 if coupling == "iterated" and h < ITERATED_MIN_STEP:
                     continue
@@ -103,6 +116,13 @@ def run_study(out_dir: Path, steps=STEPS, case_names=None, workers: int = 2, pro
             rows.append(row)
             if i % 20 == 0:
                 progress(f"{i + 1}/{len(jobs)} runs")
+    if merge and (out_dir / "study.csv").exists():
+        new = {(r["case"], r["coupling"], r["ordering"], r["step_s"]) for r in rows}
+        old = [r for r in _read_csv(out_dir / "study.csv") if (r["case"], r["coupling"], r["ordering"], r["step_s"]) not in new]
+        rows = old + rows
+        order = {n: i for i, n in enumerate(cases())}
+        vorder = {v: i for i, v in enumerate(VARIANTS)}
+        rows.sort(key=lambda r: (order.get(r["case"], 99), vorder.get((r["coupling"], r["ordering"]), 99), r["step_s"]))
     write(rows, out_dir)
     return rows
 
