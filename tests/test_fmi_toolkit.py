@@ -177,7 +177,7 @@ def test_fmu_runs_without_uvms_fmu_installed(toys, tmp_path):
     code = f"""
 import importlib.util, json, sys
 repo = {str(REPO)!r}
-sys.path[:] = [p for p in sys.path if p not in ('', '.') and not p.startswith(repo)]
+sys.path[:] = [p for p in sys.path if p not in ('', '.') and (not p.startswith(repo) or 'site-packages' in p)]
 sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()]
 assert importlib.util.find_spec('uvms_fmu') is None, 'uvms_fmu visible to the host'
 from fmpy import simulate_fmu
