@@ -33,9 +33,14 @@ REPEAT = 3
 
 
 def _master(scn, ssd, coupling=None, step=None):
+    """The master exactly as ``scenario.run`` builds it (iterated: Jacobi with iteration)."""
     spec = read_ssd(ssd)
+    coupling = coupling or scn.coupling
     params = sc.fmu_parameters(scn, spec, coupling)
-    return Master(spec, record=sc.RECORD, parameter_overrides=params, order=["vehicle", "coupling", "arm"]), step or scn.step
+    kw = {}
+    if sc.COUPLINGS[coupling][2]:
+        kw = dict(ordering="jacobi", iterate=sc.default_iteration())
+    return Master(spec, record=sc.RECORD, parameter_overrides=params, order=["vehicle", "coupling", "arm"], **kw), step or scn.step
 
 
 def master_step_cost(scn, ssd, coupling=None, n=(200, 1200)) -> float:

@@ -391,11 +391,12 @@ def _rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin):
     Nin = Ih[:, :, 1] + Y[12:18]
     # inertial force minus applied forces (weight, buoyancy, drag, end-effector wrench)
     if g0 is not None:
-        fg = model.mass[:, None] * g0
-        fb = (-model.rho * model.volume)[:, None] * g0
-        pos = [c, c, P[:, :, 1]]
-        frc = [Fin, -fg, -fb]
-        Fnet = Fin - fg - fb
+        # weight m g0 at c and buoyancy -rho V g0 at b: net force (m - rho V) g0 and moment
+        # (m c - rho V b) x g0 about frame 0's origin
+        wet = model.mass - model.rho * model.volume
+        Fnet = Fin - wet[:, None] * g0
+        mb = model.mass[:, None] * c - (model.rho * model.volume)[:, None] * P[:, :, 1]
+        pos, frc = [c, mb], [Fin, np.broadcast_to(-g0, (6, 3))]
     else:
         pos, frc, Fnet = [c], [Fin], Fin
     if drag:
@@ -414,8 +415,8 @@ def _rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin):
     G = Nin + mom[:6]
     k = 6
     if g0 is not None:
-        G = G + mom[6:12] + mom[12:18]
-        k = 18
+        G = G + mom[6:12]
+        k = 12
     if drag:
         G = G + mom[k:].reshape(6, n, 3).sum(axis=1)
     if F_ee is not None:

@@ -240,6 +240,13 @@ def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str
     return out
 
 
+def default_iteration():
+    """IterationOptions of the ``iterated`` coupling (see ITERATION_VARS)."""
+    from .master import IterationOptions
+
+    return IterationOptions(rel_tol=1e-8, abs_tol=1e-6, max_iter=30, vars=tuple(ITERATION_VARS), hold="end")
+
+
 #: exchanged variables checked by the iterated coupling (base acceleration and wrench); the
 #: default tolerance is 1e-6 (m/s2, rad/s2, N, N m) + 1e-8 relative, above the round-off
 #: (~1e-9 N m) at which the fixed point stagnates
@@ -283,7 +290,7 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
     params = fmu_parameters(scn, spec, coupling)
     if COUPLINGS[coupling][2]:
         ordering = "jacobi"  # the iterated step is a repeated Jacobi step (uvms_fmu.master)
-        iterate = iterate or IterationOptions(rel_tol=1e-8, abs_tol=1e-6, max_iter=30, vars=tuple(ITERATION_VARS), hold="end")
+        iterate = iterate or default_iteration()
     return simulate(
         spec,
         stop_time=stop_time or scn.stop_time,
