@@ -137,7 +137,7 @@ def main():
     scn = sc.load_scenario("8.3.2_downwards_moving.toml")
     raw = raw_fmu_costs(scn, ssd)
     per_step = master_step_cost(scn, ssd)
-    print(f"\ncost of one 10 ms macro step, 8.3.2 (default coupling), us:")
+    print("\ncost of one 10 ms macro step, 8.3.2 (default coupling), us:")
     for k, v in raw.items():
         print(f"  {k:10s} raw set+doStep+get {v * 1e6:8.1f}")
     s = sum(raw.values())

@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from uvms_fmu import thrusters, vehicle as veh
 from uvms_fmu.rotations import (euler_rate_matrix, euler_to_quat, euler_to_rot, quat_rate, quat_to_euler,
-                                quat_to_rot, skew)
+                                quat_to_rot)
 
 
 def random_state(rng, scale=0.5):

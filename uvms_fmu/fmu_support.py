@@ -15,6 +15,21 @@ from .errors import ParameterError
 from .params import SCHEMA, ParameterSet, load_parameters
 
 
+# ---- component names and units shared by the FMU variable tables (docs/glossary.md)
+XYZ = ("x", "y", "z")
+NED = ("north", "east", "down")
+DOF = ("u", "v", "w", "p", "q", "r")  # nu, body frame b
+GEN = ("X", "Y", "Z", "K", "M", "N")  # generalised force at CO, body frame b
+TW = ("vx", "vy", "vz", "wx", "wy", "wz")  # twist / acceleration in frame 0
+WR = ("fx", "fy", "fz", "mx", "my", "mz")  # wrench in frame 0
+JOINTS = ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")  # Table 1.2
+U_VEL = ("m/s",) * 3 + ("rad/s",) * 3
+U_ACC = ("m/s2",) * 3 + ("rad/s2",) * 3
+U_WRENCH = ("N",) * 3 + ("N.m",) * 3
+U_WRENCH_RATE = ("N/s",) * 3 + ("N.m/s",) * 3
+#: units of a 6x6 spatial inertia, row-major: kg, kg.m off the diagonal blocks, kg.m2
+U_M66 = tuple(("kg", "kg.m", "kg.m", "kg.m2")[2 * (i >= 3) + (j >= 3)] for i in range(6) for j in range(6))
+
 #: FMU parameter -> physics key, per FMU (the adapters in fmus/ and the scenario runner use these)
 VEHICLE_PARAMS = {
     "mass": "minerva2.mass",

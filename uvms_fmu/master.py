@@ -60,7 +60,6 @@ import re
 import shutil
 import sys
 import tempfile
-import time as _time
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path

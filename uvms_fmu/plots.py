@@ -24,7 +24,7 @@ def response_figure(res, title: str, path: Path, ref=None) -> Path:
         if ref is not None:
             ax.plot(ref.t, ref.p_n[:, ("north", "east", "down").index(c)], "--", color=line.get_color(), lw=1)
     ax.set_ylabel("displacement [m]")
-    ax.set_title(f"(a) displacement of CO, NED")
+    ax.set_title("(a) displacement of CO, NED")
     ax.legend(loc="best", fontsize=8)
     ax = axes[1]
     eul = ref.euler if ref is not None else None

@@ -273,7 +273,7 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
     ``system`` replaces the scenario's system file (an SSD, .ssp archive or folder);
     ``coupling`` the scenario's coupling variant (:data:`COUPLINGS`); ``iterate`` the
     :class:`~uvms_fmu.master.IterationOptions` of the iterated variant."""
-    from .master import IterationOptions, simulate
+    from .master import simulate
     from .ssp import read_ssd
     from .system import FMU_DIR, ensure_built
 

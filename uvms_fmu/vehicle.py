@@ -22,7 +22,7 @@ import numpy as np
 
 from . import thrusters
 from .params import ParameterSet
-from .rotations import normalize_quat, quat_rate, quat_to_euler, quat_to_rot, skew
+from .rotations import normalize_quat, quat_to_euler, skew
 
 STATE_SIZE = 13
 

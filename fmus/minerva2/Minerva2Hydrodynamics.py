@@ -5,18 +5,11 @@ import numpy as np
 from uvms_fmu import vehicle as veh
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.fmu_support import VEHICLE_PARAMS, defaults, parameter_set
+from uvms_fmu.fmu_support import DOF, GEN, NED, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, XYZ, VEHICLE_PARAMS, defaults, parameter_set
 from uvms_fmu.rotations import euler_to_quat, quat_to_euler
 
 PARAMS = VEHICLE_PARAMS
 D = defaults(PARAMS)
-XYZ = ("x", "y", "z")
-NED = ("north", "east", "down")
-DOF = ("u", "v", "w", "p", "q", "r")
-GEN = ("X", "Y", "Z", "K", "M", "N")
-U_NU = ("m/s",) * 3 + ("rad/s",) * 3
-U_TAU = ("N",) * 3 + ("N.m",) * 3
-U_M66 = tuple(("kg", "kg.m", "kg.m", "kg.m2")[2 * (i >= 3) + (j >= 3)] for i in range(6) for j in range(6))
 I33 = tuple(f"{a}{b}" for a in XYZ for b in XYZ)
 
 
@@ -27,19 +20,19 @@ class Minerva2Hydrodynamics(TableSlave):
     DEFAULT_EXPERIMENT = (0.0, 60.0, 0.01)
     VARIABLES = (
         # ---- inputs
-        Var("tau_manipulator", "input", "continuous", U_TAU, "wrench of the manipulator on the vehicle at CO [X Y Z K M N], N and N.m, body frame b", [0.0] * 6, GEN),
+        Var("tau_manipulator", "input", "continuous", U_WRENCH, "wrench of the manipulator on the vehicle at CO [X Y Z K M N], N and N.m, body frame b", [0.0] * 6, GEN),
         Var("thruster_force", "input", "continuous", "N", "force of thrusters 1-7 along their axes (Tables 1.3-1.4), N", [0.0] * 7),
-        Var("tau_control", "input", "continuous", U_TAU, "generalised control force at CO [X Y Z K M N], N and N.m, body frame b (added to the thrust)", [0.0] * 6, GEN),
-        Var("tau_manipulator_free", "input", "continuous", U_TAU, "free wrench of the manipulator at CO (coupling = 1), N and N.m, body frame b", [0.0] * 6, GEN),
-        Var("tau_manipulator_free_rate", "input", "continuous", ("N/s",) * 3 + ("N.m/s",) * 3, "rate of tau_manipulator_free provided by the arm (extrapolation = 2), N/s and N.m/s, body frame b", [0.0] * 6, GEN),
+        Var("tau_control", "input", "continuous", U_WRENCH, "generalised control force at CO [X Y Z K M N], N and N.m, body frame b (added to the thrust)", [0.0] * 6, GEN),
+        Var("tau_manipulator_free", "input", "continuous", U_WRENCH, "free wrench of the manipulator at CO (coupling = 1), N and N.m, body frame b", [0.0] * 6, GEN),
+        Var("tau_manipulator_free_rate", "input", "continuous", U_WRENCH_RATE, "rate of tau_manipulator_free provided by the arm (extrapolation = 2), N/s and N.m/s, body frame b", [0.0] * 6, GEN),
         Var("interface_inertia", "input", "continuous", U_M66, "manipulator locked inertia at CO added to M_RB + M_A (coupling = 1), body frame b, row-major [1..36]", [0.0] * 36),
         Var("current_ned", "input", "continuous", "m/s", "ocean current velocity, m/s, NED (irrotational, eq. 3.4-3.5)", [0.0] * 3, NED),
         # ---- outputs (state at the end of the step; no direct feedthrough)
         Var("position_ned", "output", "continuous", "m", "position of CO, m, NED", [0.0] * 3, NED),
         Var("quaternion", "output", "continuous", "1", "attitude quaternion [eta eps1 eps2 eps3] (eq. 2.10-2.17), body to NED", [1.0, 0.0, 0.0, 0.0], ("eta", "eps1", "eps2", "eps3")),
         Var("euler", "output", "continuous", "rad", "ZYX Euler angles roll, pitch, yaw (eq. 2.6), rad, body relative to NED", [0.0] * 3, ("roll", "pitch", "yaw")),
-        Var("nu", "output", "continuous", U_NU, "body velocity [u v w p q r], m/s and rad/s, body frame b at CO", [0.0] * 6, DOF),
-        Var("nu_dot", "output", "continuous", ("m/s2",) * 3 + ("rad/s2",) * 3, "body acceleration d(nu)/dt, m/s2 and rad/s2, body frame b at CO", [0.0] * 6, DOF),
+        Var("nu", "output", "continuous", U_VEL, "body velocity [u v w p q r], m/s and rad/s, body frame b at CO", [0.0] * 6, DOF),
+        Var("nu_dot", "output", "continuous", U_ACC, "body acceleration d(nu)/dt, m/s2 and rad/s2, body frame b at CO", [0.0] * 6, DOF),
         # ---- parameters
         Var("mass", "parameter", "fixed", "kg", "vehicle mass (eq. 7.1), kg", D["mass"], min=0.0),
         Var("r_g", "parameter", "fixed", "m", "centre of gravity, m, body frame b", D["r_g"], XYZ),
@@ -54,7 +47,7 @@ class Minerva2Hydrodynamics(TableSlave):
         Var("thruster_max_force", "parameter", "fixed", "N", "saturation of each thruster force, N", D["thruster_max_force"], min=0.0),
         Var("position_ned_0", "parameter", "fixed", "m", "initial position of CO, m, NED", [0.0] * 3, NED),
         Var("euler_0", "parameter", "fixed", "rad", "initial roll, pitch, yaw, rad", [0.0] * 3, ("roll", "pitch", "yaw")),
-        Var("nu_0", "parameter", "fixed", U_NU, "initial body velocity, m/s and rad/s, body frame b", [0.0] * 6, DOF),
+        Var("nu_0", "parameter", "fixed", U_VEL, "initial body velocity, m/s and rad/s, body frame b", [0.0] * 6, DOF),
         Var("coupling", "parameter", "fixed", "1", "manipulator coupling: 0 delayed wrench (tau_manipulator), 1 interface inertia (interface_inertia + tau_manipulator_free)", 0, type="Integer", min=0, max=1),
         Var("extrapolation", "parameter", "fixed", "1", "manipulator wrench over each step: 0 held constant, 1 linear, extrapolated from its last two exchanged values, 2 linear with the rate the arm provides (tau_manipulator_free_rate, coupling = 1 only), 3 linear from the value of the previous communication point to the current input (iterated coupling, where the input is the end-of-step value)", 0, type="Integer", min=0, max=3),
         Var("n_substeps", "parameter", "fixed", "1", "RK4 sub-steps per communication step", 1, type="Integer", min=1),

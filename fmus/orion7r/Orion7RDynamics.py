@@ -1,29 +1,18 @@
 """FMU adapter: Schilling Orion 7R manipulator dynamics on a moving base (thesis ch. 4-5), a thin
 layer over ``uvms_fmu.manipulator`` and ``uvms_fmu.trajectory``. fmus/orion7r/README.md."""
-import math
-
 import numpy as np
 
 from uvms_fmu import manipulator as arm
 from uvms_fmu.errors import ParameterError
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.fmu_support import ARM_PARAMS, defaults, parameter_set
+from uvms_fmu.fmu_support import JOINTS, TW, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, WR, XYZ, ARM_PARAMS, defaults, parameter_set
 from uvms_fmu.params import check_joint_range
-from uvms_fmu.rotations import normalize_quat
 from uvms_fmu.trajectory import PROFILES, JointTrajectory
 
 PARAMS = ARM_PARAMS
 D = defaults(PARAMS)
-J = ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")  # Table 1.2
-XYZ = ("x", "y", "z")
-TW = ("vx", "vy", "vz", "wx", "wy", "wz")
-WR = ("fx", "fy", "fz", "mx", "my", "mz")
-U_TW = ("m/s",) * 3 + ("rad/s",) * 3
-U_AC = ("m/s2",) * 3 + ("rad/s2",) * 3
-U_WR = ("N",) * 3 + ("N.m",) * 3
 MODES = ("trajectory", "inputs", "torque")  # mode parameter: 0, 1, 2
-U_M66 = tuple(("kg", "kg.m", "kg.m", "kg.m2")[2 * (i >= 3) + (j >= 3)] for i in range(6) for j in range(6))
 
 
 class Orion7RDynamics(TableSlave):
@@ -33,34 +22,34 @@ class Orion7RDynamics(TableSlave):
     DEFAULT_EXPERIMENT = (0.0, 60.0, 0.01)
     VARIABLES = (
         # ---- inputs
-        Var("base_twist", "input", "continuous", U_TW, "base twist: velocity of frame 0's origin and angular velocity, m/s and rad/s, arm base frame 0", [0.0] * 6, TW),
-        Var("base_acceleration", "input", "continuous", U_AC, "absolute acceleration of frame 0's origin and angular acceleration, m/s2 and rad/s2, frame 0", [0.0] * 6, TW),
+        Var("base_twist", "input", "continuous", U_VEL, "base twist: velocity of frame 0's origin and angular velocity, m/s and rad/s, arm base frame 0", [0.0] * 6, TW),
+        Var("base_acceleration", "input", "continuous", U_ACC, "absolute acceleration of frame 0's origin and angular acceleration, m/s2 and rad/s2, frame 0", [0.0] * 6, TW),
         Var("gravity_base", "input", "continuous", "m/s2", "gravity acceleration vector in frame 0 (|g| = 9.81 upright: [0 0 -9.81])", [0.0, 0.0, -9.81], XYZ),
         Var("water_velocity_base", "input", "continuous", "m/s", "water (current) velocity, m/s, frame 0", [0.0] * 3, XYZ),
-        Var("wrench_ee", "input", "continuous", U_WR, "external wrench on the end effector (payload, contact): force and moment about the ee origin, N and N.m, frame 0", [0.0] * 6, WR),
-        Var("q_in", "input", "continuous", "rad", "joint angles (mode 1 'inputs'), rad", [0.0] * 6, J),
-        Var("qd_in", "input", "continuous", "rad/s", "joint rates (mode 1), rad/s", [0.0] * 6, J),
-        Var("qdd_in", "input", "continuous", "rad/s2", "joint accelerations (mode 1), rad/s2", [0.0] * 6, J),
-        Var("tau_in", "input", "continuous", "N.m", "joint torques (mode 2 'torque'), N.m", [0.0] * 6, J),
+        Var("wrench_ee", "input", "continuous", U_WRENCH, "external wrench on the end effector (payload, contact): force and moment about the ee origin, N and N.m, frame 0", [0.0] * 6, WR),
+        Var("q_in", "input", "continuous", "rad", "joint angles (mode 1 'inputs'), rad", [0.0] * 6, JOINTS),
+        Var("qd_in", "input", "continuous", "rad/s", "joint rates (mode 1), rad/s", [0.0] * 6, JOINTS),
+        Var("qdd_in", "input", "continuous", "rad/s2", "joint accelerations (mode 1), rad/s2", [0.0] * 6, JOINTS),
+        Var("tau_in", "input", "continuous", "N.m", "joint torques (mode 2 'torque'), N.m", [0.0] * 6, JOINTS),
         # ---- outputs (at the end of each step, from the inputs held over it)
-        Var("q", "output", "continuous", "rad", "joint angles q_i (DH theta_i minus offset, Table 4.1), rad", [0.0] * 6, J),
-        Var("qd", "output", "continuous", "rad/s", "joint rates, rad/s", [0.0] * 6, J),
-        Var("qdd", "output", "continuous", "rad/s2", "joint accelerations, rad/s2", [0.0] * 6, J),
-        Var("tau", "output", "continuous", "N.m", "joint torques (inverse dynamics; = tau_in in mode 2), N.m", [0.0] * 6, J),
-        Var("wrench_base", "output", "continuous", U_WR, "reaction wrench of the arm on its base: force and moment about frame 0's origin, N and N.m, frame 0", [0.0] * 6, WR),
-        Var("wrench_base_free", "output", "continuous", U_WR, "base reaction wrench the arm would apply if the base twist components stayed constant (A0 = [w0 x v0, 0]); wrench_base = wrench_base_free - locked_inertia * (base_acceleration - [w0 x v0, 0]); N and N.m, frame 0", [0.0] * 6, WR),
-        Var("wrench_base_free_rate", "output", "continuous", ("N/s",) * 3 + ("N.m/s",) * 3, "time derivative of wrench_base_free over the coming step: backward difference over the last step, or, right after a kink of the trajectory (or at the start), a forward difference along the trajectory; N/s and N.m/s, frame 0", [0.0] * 6, WR),
+        Var("q", "output", "continuous", "rad", "joint angles q_i (DH theta_i minus offset, Table 4.1), rad", [0.0] * 6, JOINTS),
+        Var("qd", "output", "continuous", "rad/s", "joint rates, rad/s", [0.0] * 6, JOINTS),
+        Var("qdd", "output", "continuous", "rad/s2", "joint accelerations, rad/s2", [0.0] * 6, JOINTS),
+        Var("tau", "output", "continuous", "N.m", "joint torques (inverse dynamics; = tau_in in mode 2), N.m", [0.0] * 6, JOINTS),
+        Var("wrench_base", "output", "continuous", U_WRENCH, "reaction wrench of the arm on its base: force and moment about frame 0's origin, N and N.m, frame 0", [0.0] * 6, WR),
+        Var("wrench_base_free", "output", "continuous", U_WRENCH, "base reaction wrench the arm would apply if the base twist components stayed constant (A0 = [w0 x v0, 0]); wrench_base = wrench_base_free - locked_inertia * (base_acceleration - [w0 x v0, 0]); N and N.m, frame 0", [0.0] * 6, WR),
+        Var("wrench_base_free_rate", "output", "continuous", U_WRENCH_RATE, "time derivative of wrench_base_free over the coming step: backward difference over the last step, or, right after a kink of the trajectory (or at the start), a forward difference along the trajectory; N/s and N.m/s, frame 0", [0.0] * 6, WR),
         Var("locked_inertia", "output", "continuous", U_M66, "6x6 spatial inertia of the arm with locked joints about frame 0's origin, frame 0, row-major as locked_inertia[1..36] (thesis eq. 6.23, base block)", [0.0] * 36),
         Var("ee_position", "output", "continuous", "m", "end-effector (frame 6 origin) position, m, frame 0 (eq. 4.6)", [0.0] * 3, XYZ),
         Var("ee_euler_zyz", "output", "continuous", "rad", "end-effector Z-Y-Z Euler angles alpha, beta, gamma (eq. 4.8-4.10), rad, relative to frame 0", [0.0] * 3, ("alpha", "beta", "gamma")),
         # ---- parameters
         Var("mode", "parameter", "fixed", "1", "0: trajectory from parameters (thesis), 1: q, qd, qdd from inputs, 2: torque-driven", 0, type="Integer", min=0, max=2),
-        Var("q_start", "parameter", "fixed", "rad", "trajectory start configuration (and initial q in mode 2), rad", np.radians([0, 0, 0, 0, -90, 0]).tolist(), J),
-        Var("q_end", "parameter", "fixed", "rad", "trajectory end configuration, rad", np.radians([0, 0, 0, 0, -90, 0]).tolist(), J),
+        Var("q_start", "parameter", "fixed", "rad", "trajectory start configuration (and initial q in mode 2), rad", np.radians([0, 0, 0, 0, -90, 0]).tolist(), JOINTS),
+        Var("q_end", "parameter", "fixed", "rad", "trajectory end configuration, rad", np.radians([0, 0, 0, 0, -90, 0]).tolist(), JOINTS),
         Var("t_start", "parameter", "fixed", "s", "trajectory start time, s", 0.0, min=0.0),
         Var("duration", "parameter", "fixed", "s", "trajectory duration, s", 10.0, min=0.0),
         Var("profile", "parameter", "fixed", "1", "trajectory profile: 0 hold, 1 constant rate (thesis 8.2.2, 8.3.2), 2 quintic rest-to-rest", 0, type="Integer", min=0, max=2),
-        Var("qd_0", "parameter", "fixed", "rad/s", "initial joint rates in mode 2, rad/s", [0.0] * 6, J),
+        Var("qd_0", "parameter", "fixed", "rad/s", "initial joint rates in mode 2, rad/s", [0.0] * 6, JOINTS),
         Var("drag_enabled", "parameter", "fixed", "1", "Morison drag on the links (eq. 3.21) on/off", D["drag_enabled"], type="Boolean"),
         Var("mass_air", "parameter", "fixed", "kg", "arm mass in air incl. gripper (Table 1.1), kg", D["mass_air"], min=0.0),
         Var("mass_water", "parameter", "fixed", "kg", "arm weight in water (Table 1.1), kg", D["mass_water"]),
