@@ -15,11 +15,6 @@ from uvms_fmu.system import SSD_NAME
 STOWED = "8.1_stowed.toml"
 
 
-def _run(uvms_fmus, **kw):
-    scn = scenario.load_scenario(STOWED)
-    return scenario.run(scn, system=uvms_fmus / SSD_NAME, progress=False, stop_time=0.5, **kw)
-
-
 def test_nan_input_stops_naming_fmu_variable_time_and_keeps_results(uvms_fmus, tmp_path):
     """A signal FMU feeding the vehicle's tau_control.X outputs NaN from its step ending at
     0.3 s; stepped before the vehicle (Gauss-Seidel), it hands the NaN to the vehicle's step
@@ -41,6 +36,14 @@ def test_nan_input_stops_naming_fmu_variable_time_and_keeps_results(uvms_fmus, t
     assert len(data) == 30 and data["time"][-1] == pytest.approx(0.29)
 
 
+def scenario_run_with(uvms_fmus, override):
+    scn = scenario.load_scenario(STOWED)
+    spec = read_ssd(uvms_fmus / SSD_NAME)
+    params = scenario.fmu_parameters(scn, spec)
+    params.update(override)
+    return simulate(spec, 0.1, 0.01, progress=False, parameter_overrides=params)
+
+
 @pytest.mark.parametrize("override,param", [
     ({"vehicle.mass": -1.0}, "mass"),
     ({"vehicle.volume": -0.5}, "volume"),
@@ -51,17 +54,7 @@ def test_nan_input_stops_naming_fmu_variable_time_and_keeps_results(uvms_fmus, t
 def test_invalid_parameter_fails_at_initialisation_naming_it(uvms_fmus, override, param):
     with pytest.raises(InitializationError) as e:
         scenario_run_with(uvms_fmus, override)
-    assert param in str(e.value)
-
-
-def scenario_run_with(uvms_fmus, override):
-    from uvms_fmu.master import simulate as sim
-
-    scn = scenario.load_scenario(STOWED)
-    spec = read_ssd(uvms_fmus / SSD_NAME)
-    params = scenario.fmu_parameters(scn, spec)
-    params.update(override)
-    return sim(spec, 0.1, 0.01, progress=False, parameter_overrides=params)
+    assert f"parameter '{param}'" in str(e.value), str(e.value)
 
 
 @pytest.mark.parametrize("text,field", [
