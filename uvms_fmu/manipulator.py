@@ -22,7 +22,7 @@ cylinder's centre.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -35,8 +35,9 @@ _I2 = np.array([2, 0, 1])
 
 
 def vcross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (n, 3) arrays (np.cross is 6x slower on small arrays)."""
-    return a.take(_I1, axis=1) * b.take(_I2, axis=1) - a.take(_I2, axis=1) * b.take(_I1, axis=1)
+    """Cross product over the last axis of (..., 3) arrays, broadcasting the others (np.cross
+    is 6x slower on small arrays)."""
+    return a.take(_I1, axis=-1) * b.take(_I2, axis=-1) - a.take(_I2, axis=-1) * b.take(_I1, axis=-1)
 
 
 def _revcumsum(x: np.ndarray) -> np.ndarray:
@@ -74,6 +75,13 @@ class ArmModel:
     lengths: np.ndarray  # (6,) m cylinder lengths
     K: np.ndarray  # (6, 4, 4) constant part Trans_z(d) Trans_x(a) Rot_x(alpha) of each A_i
     points: np.ndarray  # (6, 4, 2 + n) homogeneous [com, cob, drag points] in frame i
+    wet_mass: np.ndarray = field(init=False)  # (6,) kg, mass - rho volume (derived)
+    displaced_mass: np.ndarray = field(init=False)  # (6,) kg, rho volume (derived)
+
+    def __post_init__(self):
+        # derived, so that dataclasses.replace(model, rho=...) stays consistent
+        object.__setattr__(self, "displaced_mass", self.rho * self.volume)
+        object.__setattr__(self, "wet_mass", self.mass - self.rho * self.volume)
 
     @property
     def total_mass(self) -> float:
@@ -176,13 +184,11 @@ def forward_kinematics(model: ArmModel, q: np.ndarray) -> Kinematics:
     th = q + model.offset
     ct, st = np.cos(th), np.sin(th)
     dtype = complex if q.dtype.kind == "c" else float
-    Rz = np.zeros((N_JOINTS, 4, 4), dtype=dtype)
+    Rz = _RZ_TEMPLATE.astype(dtype)
     Rz[:, 0, 0] = ct
     Rz[:, 1, 1] = ct
     Rz[:, 1, 0] = st
     Rz[:, 0, 1] = -st
-    Rz[:, 2, 2] = 1.0
-    Rz[:, 3, 3] = 1.0
     A = Rz @ model.K
     T = np.empty((7, 4, 4), dtype=dtype)
     T[0] = _EYE4
@@ -372,37 +378,40 @@ def _rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin):
     a0 = zero3 if A0 is None else A0[:3]
     zqd = z * qd[:, None]
     w = w0 + acc(zqd, axis=0)
-    w_prev = np.concatenate((w0[None], w[:-1]))
-    al = wd0 + acc(z * qdd[:, None] + vcross(w_prev, zqd), axis=0)
+    # w_{i-1} x (qd_i z_{i-1}) = w_i x (qd_i z_{i-1}), as w_i - w_{i-1} is parallel to z_{i-1}
+    al = wd0 + acc(z * qdd[:, None] + vcross(w, zqd), axis=0)
     drag = model.drag_enabled
-    if drag:
-        n = P.shape[2] - 2
-        pts = P[:, :, 2:].transpose(0, 2, 1)  # (6, n, 3)
-        rp = (pts - o[1:, None, :]).reshape(-1, 3)
-        X = vcross(np.concatenate((al, w, al, w, np.repeat(w, n, axis=0))), np.concatenate((dvec, dvec, rc, rc, rp)))
-    else:
-        X = vcross(np.concatenate((al, w, al, w)), np.concatenate((dvec, dvec, rc, rc)))
+    # al x d, w x d, al x rc, w x rc in one cross product (stacked rows are the cheapest)
+    X = vcross(np.concatenate((al, w, al, w)), np.concatenate((dvec, dvec, rc, rc)))
+    al_d, w_d, al_rc, w_rc = X[0:6], X[6:12], X[12:18], X[18:24]
     Iw = R1 @ model.inertia @ R1.transpose(0, 2, 1)
-    Ih = Iw @ np.stack((w, al), axis=2)  # (6, 3, 2): I w, I alpha
-    Y = vcross(np.concatenate((w, w, w)), np.concatenate((X[6:12], X[18:24], Ih[:, :, 0])))
-    a_o = a0 + acc(X[0:6] + Y[0:6], axis=0)  # absolute acceleration of origins 1..6
-    a_c = a_o + X[12:18] + Y[6:12]
+    wa = np.empty((6, 3, 2))
+    wa[:, :, 0] = w
+    wa[:, :, 1] = al
+    Ih = Iw @ wa  # (6, 3, 2): I w, I alpha
+    Y = vcross(np.concatenate((w, w, w)), np.concatenate((w_d, w_rc, Ih[:, :, 0])))  # w x (w x d), w x (w x rc), w x I w
+    a_o = a0 + acc(al_d + Y[0:6], axis=0)  # absolute acceleration of origins 1..6
+    a_c = a_o + al_rc + Y[6:12]
     Fin = model.mass[:, None] * a_c
     Nin = Ih[:, :, 1] + Y[12:18]
     # inertial force minus applied forces (weight, buoyancy, drag, end-effector wrench)
     if g0 is not None:
         # weight m g0 at c and buoyancy -rho V g0 at b: net force (m - rho V) g0 and moment
         # (m c - rho V b) x g0 about frame 0's origin
-        wet = model.mass - model.rho * model.volume
-        Fnet = Fin - wet[:, None] * g0
-        mb = model.mass[:, None] * c - (model.rho * model.volume)[:, None] * P[:, :, 1]
-        pos, frc = [c, mb], [Fin, np.broadcast_to(-g0, (6, 3))]
+        Fnet = Fin - model.wet_mass[:, None] * g0
+        mb = model.mass[:, None] * c - model.displaced_mass[:, None] * P[:, :, 1]
+        mg = np.empty((6, 3))
+        mg[:] = -g0
+        pos, frc = [c, mb], [Fin, mg]
     else:
         pos, frc, Fnet = [c], [Fin], Fin
     if drag:
+        n = P.shape[2] - 2
+        pts = P[:, :, 2:].transpose(0, 2, 1)  # (6, n, 3)
+        rp = (pts - o[1:, None, :]).reshape(-1, 3)
         v0 = zero3 if V0 is None else V0[:3]
-        v_o = v0 + acc(X[6:12], axis=0)
-        v_rel = np.repeat(v_o, n, axis=0) + X[24:]
+        v_o = v0 + acc(w_d, axis=0)
+        v_rel = np.repeat(v_o, n, axis=0) + vcross(np.repeat(w, n, axis=0), rp)
         if v_w0 is not None:
             v_rel = v_rel - v_w0
         e = np.repeat((R1 @ model.drag_axis[:, :, None])[:, :, 0], n, axis=0)
@@ -434,6 +443,8 @@ def _rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin):
 
 _ZERO3 = np.zeros(3)
 _EYE4 = np.eye(4)
+_RZ_TEMPLATE = np.zeros((N_JOINTS, 4, 4))
+_RZ_TEMPLATE[:, 2, 2] = _RZ_TEMPLATE[:, 3, 3] = 1.0
 
 
 def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
