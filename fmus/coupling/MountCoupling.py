@@ -51,11 +51,12 @@ class MountCoupling(TableSlave):
         k = names.index("wrench_base")
         assert all(x.causality == "input" for x in self.VARIABLES[: len(names)]), "inputs must come first"
         self._groups = (slice(0, int(edges[k])), slice(int(edges[k]), int(edges[-1])))
-        self._last = [np.full(g.stop - g.start, np.nan) for g in self._groups]
+        self._last = [b"", b""]
 
     def compute_outputs(self):
         v, m = self.v, self.mount
-        motion, wrench = (not np.array_equal(self.real[g], last) for g, last in zip(self._groups, self._last))
+        now = [self.real[g].tobytes() for g in self._groups]  # cheaper than np.array_equal
+        motion, wrench = now[0] != self._last[0], now[1] != self._last[1]
         if motion:
             v.base_twist = mnt.base_twist(m, v.nu)
             v.base_acceleration = mnt.base_acceleration(m, v.nu, v.nu_dot)
@@ -68,11 +69,10 @@ class MountCoupling(TableSlave):
             v.interface_inertia = mnt.inertia_to_body(m, v.locked_inertia.reshape(6, 6)).ravel()
         if motion or wrench:
             v.mount_power = mnt.power(v.wrench_base, v.base_twist)
-        for g, last in zip(self._groups, self._last):
-            last[:] = self.real[g]
+        self._last = now
 
     def restore_hidden_state(self, s):
-        self._last = [np.full(g.stop - g.start, np.nan) for g in self._groups]  # recompute after a rollback
+        self._last = [b"", b""]  # recompute after a rollback
 
     def step(self, t, h):
         self.compute_outputs()

@@ -72,7 +72,9 @@ class Minerva2Hydrodynamics(TableSlave):
 
     def _tau(self):
         v = self.v
-        return self._wrench() + v.tau_control + veh.thrust(self.model, v.thruster_force)
+        tau = self._wrench() + v.tau_control
+        f = v.thruster_force
+        return tau + veh.thrust(self.model, f) if f.any() else tau
 
     def _m_inv(self, M_b=None):
         if not self.interface:
