@@ -73,6 +73,7 @@ class Orion7RDynamics(TableSlave):
         self.traj = JointTrajectory(np.array(v.q_start), np.array(v.q_end), float(v.t_start), float(v.duration), PROFILES[int(v.profile)])
         self.y = np.concatenate([v.q_start, v.qd_0])  # joint state of mode 2
         self.prev = None  # (t, wrench_base_free) of the last output
+        self.prev2 = None  # the one before it, when no trajectory kink lies between
         self._outputs(self.time)
 
     def _joint_motion(self, t):
@@ -104,23 +105,31 @@ class Orion7RDynamics(TableSlave):
         v.q, v.qd, v.qdd, v.tau, v.wrench_base = q, qd, qdd, tau, F0
         v.wrench_base_free = F_free
         v.locked_inertia = M0.ravel()
-        v.wrench_base_free_rate = self._free_rate(t, F_free, V0, A0 - dA)
+        rate, kink = self._free_rate(t, F_free, V0, A0 - dA)
+        v.wrench_base_free_rate = rate
+        self.prev2 = None if kink else self.prev
         self.prev = (t, F_free)
         v.ee_position = kin.o[6]
         v.ee_euler_zyz = arm.zyz_euler(kin.R[6])
 
     def _free_rate(self, t, F_free, V0, A0_free):
-        """Rate of the free wrench over the coming step (see the variable's description)."""
+        """Rate of the free wrench over the coming step (see the variable's description) and
+        whether a trajectory kink was just crossed."""
         kink = self.prev is None or any(self.prev[0] < b <= t + 1e-12 for b in self.traj.breakpoints)
         if self.mode == "trajectory" and kink:
             eps = 1e-6
             q, qd, qdd = self.traj(t + eps)
             v = self.v
             _, F1 = arm.inverse_dynamics(self.model, q, qd, qdd, V0, A0_free, v.gravity_base, v.water_velocity_base, v.wrench_ee)
-            return (F1 - F_free) / eps
+            return (F1 - F_free) / eps, True
         if self.prev is None or t <= self.prev[0]:
-            return np.zeros(6)
-        return (F_free - self.prev[1]) / (t - self.prev[0])
+            return np.zeros(6), kink
+        h = t - self.prev[0]
+        if self.prev2 is not None and abs((self.prev[0] - self.prev2[0]) - h) < 1e-9 * h:
+            # the slope whose linear wrench over the coming step has the impulse of the
+            # quadratic through the last three values: (11 F_k - 16 F_k-1 + 5 F_k-2) / 6h
+            return (11.0 * F_free - 16.0 * self.prev[1] + 5.0 * self.prev2[1]) / (6.0 * h), kink
+        return (F_free - self.prev[1]) / h, kink
 
     def step(self, t, h):
         if self.mode == "torque":
@@ -136,7 +145,7 @@ class Orion7RDynamics(TableSlave):
         self._outputs(t + h)
 
     def hidden_state(self):
-        return (self.y, self.prev)
+        return (self.y, self.prev, self.prev2)
 
     def restore_hidden_state(self, s):
-        self.y, self.prev = s
+        self.y, self.prev, self.prev2 = s
