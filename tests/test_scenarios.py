@@ -5,9 +5,10 @@ solution of the coupled equations of ch. 6 with DOP853 at rtol 1e-10).
 Two couplings at the default 10 ms macro step (docs/coupling.md), measured on 2026-12-13 over
 60 s: the plain delayed exchange, 0.8e-4 to 1.5e-4 rad in pitch, 2.2e-3 rad in the yaw that
 drifts to 2.5 rad in 8.2.2, 0.9 cm in position; the scenarios' default, interface inertia with
-wrench extrapolation, 0.7e-6 to 1.3e-6 rad in the still cases, 1.0e-6 rad in 8.3.2 and 1.4e-5
-rad in 8.2.2's drifting yaw (roll and pitch there 1e-6). Tolerances are about twice the
-measured values, and the default must be at least 10 times tighter than the delayed exchange.
+the arm's three-point wrench rate, 0.8e-8 to 1.3e-8 rad in the still cases, 4.3e-7 rad in 8.3.2,
+and in 8.2.2 4.6e-7 rad in roll and pitch but 1.55e-5 rad in its drifting yaw. Tolerances are
+about twice the measured values (the 1e-5 target of docs/coupling.md for roll and pitch), and
+the default must be at least 10 times tighter than the delayed exchange.
 """
 import numpy as np
 import pytest
