@@ -25,7 +25,8 @@ def heavy(k):
 def test_heavy_arm_delayed_diverges_interface_inertia_stays_accurate(uvms_fmus):
     """Arm mass and volume x10 at a 10 ms step (the added-mass instability of staggered schemes):
     the delayed exchange blows up within 20 s (measured: NaN at about 1 s), interface inertia with
-    extrapolation stays within 1e-3 rad of the reference (measured 1.0e-4 rad)."""
+    extrapolation stays within 1e-3 rad of the reference (measured 1.0e-4 rad over 20 s with the
+    two-point wrench rate, 1.4e-6 rad over 10 s with the three-point one)."""
     scn = heavy(10)
     T = 20.0
     ref = scenario.reference(scn, stop_time=T)
