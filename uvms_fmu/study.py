@@ -148,6 +148,11 @@ def largest_stable_step(rows, case, coupling, ordering) -> float:
     return best
 
 
+def rewrite(out_dir: Path) -> None:
+    """Regenerate the table and the plot from an existing ``study.csv``."""
+    write(_read_csv(Path(out_dir) / "study.csv"), out_dir)
+
+
 def write(rows: list[dict], out_dir: Path) -> None:
     out_dir = Path(out_dir)
     keys = ["case", "coupling", "ordering", "step_s", "err_roll", "err_pitch", "err_yaw", "err_pos", "stable", "wall_s"]
@@ -179,12 +184,13 @@ def _plot(rows, path, case_names):
     n = len(case_names)
     cols = 3
     fig, axes = plt.subplots(math.ceil(n / cols), cols, figsize=(14, 3.6 * math.ceil(n / cols)), squeeze=False)
+    colors = dict(zip(VARIANTS, plt.rcParams["axes.prop_cycle"].by_key()["color"]))  # fixed per variant
     for ax, case in zip(axes.flat, case_names):
         for coupling, ordering in VARIANTS:
             pts = sorted((r["step_s"], max(r["err_roll"], r["err_pitch"], r["err_yaw"])) for r in rows
                          if r["case"] == case and r["coupling"] == coupling and r["ordering"] == ordering and r["stable"])
-            if pts:
-                ax.loglog([p[0] for p in pts], [p[1] for p in pts], "o-" if ordering == "gauss-seidel" else "s--", ms=3, label=f"{coupling}, {ordering}")
+            ax.loglog([p[0] for p in pts], [p[1] for p in pts], "o-" if ordering == "gauss-seidel" else "s--", ms=3,
+                      color=colors[(coupling, ordering)], label=f"{coupling}, {ordering}")
         ax.set_title(case, fontsize=9)
         ax.set_xlabel("macro step [s]")
         ax.set_ylabel("max attitude error [rad]")
