@@ -201,3 +201,19 @@ def test_ecos_cli_non_python_host_matches_the_master(runs, tmp_path):
     again = engines.run_ecos_cli(r["archive"], 2.0, r["scn"].step, tmp_path / "short.csv")
     for q in V:
         np.testing.assert_array_equal(again[q], cli[q][:201])
+
+
+def test_uvms_engines_command_writes_the_engine_csv(uvms_fmus, tmp_path):
+    """`uvms engines SCENARIO --engine ecos --stop-time 1` writes results/<scenario>/ecos.csv,
+    equal to the master's 'jacobi-delayed' run of the same scenario to 1e-9 (the engine tests
+    above; the CSV carries 17 significant digits)."""
+    name = "8.3.1_downwards_still"
+    r = subprocess.run([sys.executable, "-m", "uvms_fmu.cli", "engines", f"{name}.toml", "--engine", "ecos",
+                        "--stop-time", "1.0", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    data = np.genfromtxt(tmp_path / name / "ecos.csv", delimiter=",", names=True, deletechars="")
+    assert len(data) == 101
+    jd = scenario.run(scenario.load_scenario(name + ".toml"), system=uvms_fmus / SSD_NAME,
+                      ordering="jacobi-delayed", stop_time=1.0, progress=False)
+    for q in V:
+        assert np.abs(data[q] - jd[q]).max() < ENGINE_TOL, q
