@@ -83,10 +83,6 @@ class ArmModel:
         object.__setattr__(self, "displaced_mass", self.rho * self.volume)
         object.__setattr__(self, "wet_mass", self.mass - self.rho * self.volume)
 
-    @property
-    def total_mass(self) -> float:
-        return float(self.mass.sum())
-
     @classmethod
     def from_parameters(cls, ps: ParameterSet) -> "ArmModel":
         alpha, a, d = ps["orion7r.dh_alpha"], ps["orion7r.dh_a"], ps["orion7r.dh_d"]

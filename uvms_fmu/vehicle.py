@@ -22,7 +22,7 @@ import numpy as np
 
 from . import thrusters
 from .params import ParameterSet
-from .rotations import normalize_quat, quat_to_euler, skew
+from .rotations import normalize_quat, skew
 
 STATE_SIZE = 13
 
@@ -83,11 +83,6 @@ def restoring_force(W: float, B: float, r_g: np.ndarray, r_b: np.ndarray, R_nb: 
     f_g = W * k
     f_b = -B * k
     return -np.concatenate([f_g + f_b, np.cross(r_g, f_g) + np.cross(r_b, f_b)])
-
-
-def euler_angles(quat: np.ndarray) -> np.ndarray:
-    """Derived ZYX Euler angles ``[phi, theta, psi]`` (eq. 2.6) of a state's quaternion."""
-    return quat_to_euler(quat)
 
 
 # --------------------------------------------------------------------------------------------
@@ -299,14 +294,6 @@ def integrate(
     return x
 
 
-def kinetic_energy(model: VehicleModel, nu: np.ndarray, v_c_n_b: np.ndarray | None = None) -> float:
-    """Kinetic energy ``0.5 nu^T M_RB nu + 0.5 nu_r^T M_A nu_r`` (J)."""
-    nu_r = nu.copy()
-    if v_c_n_b is not None:
-        nu_r[:3] -= v_c_n_b
-    return 0.5 * float(nu @ model.M_RB @ nu) + 0.5 * float(nu_r @ model.M_A @ nu_r)
-
-
 __all__ = [
     "VehicleModel",
     "rigid_body_mass",
@@ -320,6 +307,4 @@ __all__ = [
     "rk4_step",
     "initial_state",
     "thrust",
-    "euler_angles",
-    "kinetic_energy",
 ]
