@@ -98,6 +98,24 @@ class IterationNotConvergedError(CoSimulationError):
         self.threshold = threshold
 
 
+class RunInterrupted(UvmsFmuError):
+    """A run was stopped on request (SIGINT/SIGTERM) between two macro steps.
+
+    Attributes: ``reason`` (e.g. ``'SIGINT'``), ``time`` (s, the last communication point
+    completed), ``stop_time`` (s), ``results`` (rows recorded so far, as
+    :class:`CoSimulationError`)."""
+
+    def __init__(self, message: str, *, reason: str, time: Optional[float] = None,
+                 stop_time: Optional[float] = None, results: Any = None):
+        super().__init__(message)
+        self.reason, self.time, self.stop_time, self.results = reason, time, stop_time, results
+
+
+class ResourceLimitError(UvmsFmuError, ValueError):
+    """A run would not fit: too many macro steps, result larger than the free memory or disk
+    space. Raised before the run starts; the message states the estimate and the limit."""
+
+
 # ---- physics-side errors (params.py, manipulator.py); keep these when editing this file ----
 class ParameterError(UvmsFmuError, ValueError):
     """A parameter value is invalid. ``key`` names it, ``origin`` the file or FMU it came from."""

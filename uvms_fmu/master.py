@@ -39,8 +39,12 @@ Semantics (``t_k = start_time + k*step``; all values in the FMUs' units, SI here
   ``abs_tol + rel_tol*|value|`` between two iterations;
   :class:`~uvms_fmu.errors.IterationNotConvergedError` after ``max_iter`` iterations.
 
-Recording: every connection source (``'comp.var'``) plus the ``record`` names, at every
-communication point (a connected input equals its source). An FMU error status stops the run
+Recording: every connection source (``'comp.var'``; unless ``record_connections=False``)
+plus the ``record`` names, at every communication point (every ``record_every``-th one, the
+first and last always; a connected input equals its source). Rows are kept in memory and
+returned, or, with ``sink=`` a :class:`uvms_fmu.results.ResultWriter`, streamed to a file in
+chunks (memory bounded whatever the run length; written under a temporary name, renamed when
+complete, kept as ``results.partial.*`` with the time reached otherwise). An FMU error status stops the run
 with :class:`~uvms_fmu.errors.CoSimulationError` naming the instance, the variable of the
 FMU's log message and the time, with the rows recorded so far attached (and written to
 ``output_csv`` when given). Instances are terminated and freed in all cases.
@@ -56,6 +60,7 @@ import ctypes
 import difflib
 import logging
 import math
+import os
 import re
 import shutil
 import sys
@@ -63,12 +68,12 @@ import tempfile
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Literal, Mapping, Optional, Sequence, Union
+from typing import Any, Callable, Iterable, Literal, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
 from .errors import (CoSimulationError, InitializationError, IterationNotConvergedError,
-                     SystemDefinitionError)
+                     ResourceLimitError, RunInterrupted, SystemDefinitionError)
 from .ssp import SystemSpec, read_ssd
 
 __all__ = ["simulate", "Master", "IterationOptions", "to_csv", "ORDERINGS"]
@@ -179,6 +184,21 @@ def _split(qname: str, comps: Mapping[str, _Comp], what: str) -> tuple[_Comp, st
     return comps[comp], var
 
 
+def _available_memory() -> Optional[int]:
+    """Bytes of memory available to a new allocation (Linux ``MemAvailable``), or ``None``."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
 def to_csv(results: np.ndarray, path: Union[str, Path]) -> Path:
     """Write a results array (structured, ``'time'`` first) as CSV with a header row."""
     path = Path(path)
@@ -197,6 +217,8 @@ class Master:
         ordering: ``'gauss-seidel'``, ``'jacobi'`` or ``'jacobi-delayed'``.
         order: Gauss-Seidel stepping order (instance names); default: component order.
         record: extra variables to record, qualified (``'vehicle.nu.u'``).
+        record_connections: also record every connection source (default ``True``, the
+            historical behaviour); ``False`` records only ``record``.
         iterate: :class:`IterationOptions` for the iterated mode (Jacobi-based), or ``None``.
         parameter_overrides: ``{'comp.var': value}`` applied after the system's parameters.
         base_dir: folder relative FMU sources resolve against (default ``system.base_dir``,
@@ -222,6 +244,7 @@ class Master:
         parameter_overrides: Optional[Mapping[str, Any]] = None,
         base_dir: Optional[Union[str, Path]] = None,
         logging_on: bool = True,
+        record_connections: bool = True,
     ):
         if not isinstance(system, SystemSpec):
             system = read_ssd(system)
@@ -246,6 +269,7 @@ class Master:
         self._params = self._collect_parameters(system.parameters, parameter_overrides or {})
         self._build_graph(system.connections)
         self._record_names = list(dict.fromkeys(record))
+        self._record_connections = bool(record_connections)
         self._build_layout()
         self.order = self._stepping_order(order)
         self._messages: dict[str, deque] = {c.name: deque(maxlen=100) for c in self.comp_list}
@@ -331,8 +355,9 @@ class Master:
             if fv not in needed[fc]:
                 needed[fc].append(fv)
         self.columns: list[tuple[str, str, str]] = []   # (column name, comp, var to read)
-        for (fc, fv) in dict.fromkeys((fc, fv) for (fc, fv, _, _) in self.connections):
-            self.columns.append((f"{fc}.{fv}", fc, fv))
+        if self._record_connections:
+            for (fc, fv) in dict.fromkeys((fc, fv) for (fc, fv, _, _) in self.connections):
+                self.columns.append((f"{fc}.{fv}", fc, fv))
         for qname in self._record_names:
             c, var = _split(qname, self.comps, "record")
             v = c.var(var, "record")
@@ -450,9 +475,17 @@ class Master:
                 d = tempfile.mkdtemp(prefix=f"uvms_{c.path.stem}_")
                 self._extract_dirs.append(d)
                 unzipped[key] = extract(str(c.path), unzipdir=d)
-            c.fmu = FMU2Slave(guid=c.md.guid, unzipDirectory=unzipped[key],
-                              modelIdentifier=c.md.coSimulation.modelIdentifier,
-                              instanceName=c.name)
+            try:
+                c.fmu = FMU2Slave(guid=c.md.guid, unzipDirectory=unzipped[key],
+                                  modelIdentifier=c.md.coSimulation.modelIdentifier,
+                                  instanceName=c.name)
+            except Exception as e:
+                from fmpy import platform
+                text = " ".join(str(e).split()) or type(e).__name__
+                raise SystemDefinitionError(
+                    f"component {c.name!r}: FMU {c.path} cannot be loaded on {platform} "
+                    f"(binaries/{platform}/{c.md.coSimulation.modelIdentifier}.so): "
+                    f"{text}") from None
         for c in self.comp_list:
             self._call(c, "instantiate", start_time, lambda: c.fmu.instantiate(
                 callbacks=self._callbacks, loggingOn=self.logging_on))
@@ -700,45 +733,111 @@ class Master:
         start_time: float = 0.0,
         progress: Optional[bool] = None,
         output_csv: Optional[Union[str, Path]] = None,
-    ) -> np.ndarray:
+        sink: Any = None,
+        record_every: int = 1,
+        interrupt: Optional[Callable[[], Optional[str]]] = None,
+    ) -> Any:
         """Simulate from ``start_time`` to ``stop_time`` (s) with macro step ``step`` (s).
+
+        Args:
+            output_csv: also write the returned rows there (``to_csv``, 17 digits), on
+                success and on failure (in-memory mode only).
+            sink: a :class:`uvms_fmu.results.ResultWriter` (``open(names)``,
+                ``write(block)``, ``commit()``, ``abort(reason, t_reached)``): rows are
+                handed to it in chunks of :data:`uvms_fmu.results.CHUNK_ROWS` rows instead
+                of being kept, so memory does not grow with the run. It is committed on
+                success and aborted (partial file marked with the time reached) on any
+                failure or interrupt; ``run`` then returns the sink.
+            record_every: record every N-th communication point (N >= 1); ``t_0`` and the
+                last point are always recorded.
+            interrupt: polled once per macro step; a non-empty return value (e.g.
+                ``'SIGINT'``) stops the run with :class:`~uvms_fmu.errors.RunInterrupted`
+                after the step in progress. Signal handlers that only set a flag read here
+                keep the interrupt out of the FMUs' own (Python) code.
 
         Returns:
             numpy structured array: ``'time'`` (s) then one float64 column per recorded
-            variable (``'comp.var'``), one row per communication point.
+            variable (``'comp.var'``), one row per recorded communication point; or the
+            ``sink`` when given.
 
         Raises:
             ValueError: ``step`` <= 0 or the interval is not a whole number of steps.
+            ResourceLimitError: the in-memory result would not fit in the available memory.
             InitializationError, CoSimulationError, IterationNotConvergedError: see the module
-                docstring; ``.results`` holds the rows recorded so far.
+                docstring; ``.results`` holds the rows recorded so far (with a sink: its
+                decimated preview).
+            RunInterrupted: ``interrupt`` returned a reason.
         """
         if not (step > 0 and math.isfinite(step)):
             raise ValueError(f"step = {step!r} s must be a positive finite number")
         span = stop_time - start_time
+        if not math.isfinite(span):
+            raise ValueError(f"stop_time - start_time = {span!r} s must be finite")
         n_steps = int(round(span / step))
         if n_steps < 1 or abs(n_steps * step - span) > 1e-9 * max(1.0, abs(span)):
             raise ValueError(f"stop_time - start_time = {span!r} s is not a positive whole "
                              f"number of steps of {step!r} s")
+        if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
+            raise ValueError(f"record_every = {record_every!r} must be an integer >= 1")
+        every = record_every
+        n_rows = n_steps // every + 1 + (1 if n_steps % every else 0)
+        ncol = len(self.columns) + 1
         if progress is None:
             progress = sys.stderr.isatty()
+        if sink is None:
+            need = n_rows * ncol * 8
+            avail = _available_memory()
+            if avail is not None and need > avail:
+                raise ResourceLimitError(
+                    f"{n_steps} steps of {step!r} s to {stop_time!r} s: the in-memory result "
+                    f"({n_rows} rows x {ncol} columns x 8 B = {need / 2**30:.3g} GiB) exceeds "
+                    f"the available memory ({avail / 2**30:.3g} GiB); record fewer points "
+                    "(record_every) or stream to a file (sink=uvms_fmu.results.ResultWriter)")
+            buf = np.full((n_rows, ncol), np.nan)
+        else:
+            from .results import CHUNK_ROWS
+            buf = np.full((min(CHUNK_ROWS, n_rows), ncol), np.nan)
+            sink.open(["time"] + [col[0] for col in self.columns])
+        cap = len(buf)
         self.vals = np.zeros(self.n_slots)
         self.mix = np.zeros(self.n_slots)
         col_idx = np.array([self.slot[(c, v)] for (_, c, v) in self.columns], dtype=np.intp)
-        rec = np.full((n_steps + 1, len(self.columns)), np.nan)
-        times = start_time + step * np.arange(n_steps + 1)
-        done = 0             # rows of rec that are complete
-        k = 0
+        fill = 0             # rows of buf that are complete
+        flushed = 0          # rows handed to the sink
+        t_done: Optional[float] = None   # last communication point completed
         t = start_time
         phase = "instantiate"
         for q in self._messages.values():
             q.clear()
+
+        def flush() -> None:
+            nonlocal fill, flushed
+            if sink is not None and fill:
+                sink.write(buf[:fill])
+                flushed += fill
+                fill = 0
+
+        def results_so_far() -> np.ndarray:
+            if sink is None:
+                return self._results(buf, fill)
+            return sink.preview() if getattr(sink, "names", None) else self._results(buf, 0)
+
+        def stop(reason: str, text: str) -> None:
+            flush()
+            if sink is not None:
+                sink.abort(text, t_done)
+            raise RunInterrupted(text, reason=reason, time=t_done, stop_time=stop_time,
+                                 results=results_so_far())
+
         try:
             self._instantiate(start_time, stop_time)
             self._prepare_ops()
             phase = "initialize"
             self._exec(self.init_ops, t, step, 1)
-            np.take(self.vals, col_idx, out=rec[0], mode="clip")
-            done = 1
+            buf[0, 0] = start_time
+            np.take(self.vals, col_idx, out=buf[0, 1:], mode="clip")
+            fill = 1
+            t_done = start_time
             phase = "step"
             bar = None
             if progress:
@@ -746,53 +845,81 @@ class Master:
                 bar = tqdm(total=n_steps, unit="step", desc=self.system.name, leave=False)
             chunk = max(1, n_steps // 200)
             try:
-                if self.iterate is None:
-                    ops, exec_ = self.step_ops, self._exec
-                    vals = self.vals
-                    take = np.take
-                    for k in range(n_steps):
-                        t = float(times[k])
-                        exec_(ops, t, step, 1)
-                        take(vals, col_idx, out=rec[k + 1], mode="clip")
-                        done = k + 2
-                        if bar is not None and (k + 1) % chunk == 0:
-                            bar.update(chunk)
-                else:
-                    for k in range(n_steps):
-                        t = float(times[k])
+                ops, exec_ = self.step_ops, self._exec
+                vals = self.vals
+                take = np.take
+                iterated = self.iterate is not None
+                last = n_steps - 1
+                for k in range(n_steps):
+                    if interrupt is not None:
+                        why = interrupt()
+                        if why:
+                            stop(why, f"interrupted by {why} at t = {t_done:.9g} s of "
+                                      f"{stop_time:.9g} s")
+                    t = start_time + step * k
+                    if iterated:
                         self._iterated_step(t, step)
-                        np.take(self.vals, col_idx, out=rec[k + 1], mode="clip")
-                        done = k + 2
-                        if bar is not None and (k + 1) % chunk == 0:
-                            bar.update(chunk)
+                    else:
+                        exec_(ops, t, step, 1)
+                    t_done = start_time + step * (k + 1)
+                    if (k + 1) % every == 0 or k == last:
+                        if fill == cap:
+                            flush()
+                        row = buf[fill]
+                        row[0] = t_done
+                        take(vals, col_idx, out=row[1:], mode="clip")
+                        fill += 1
+                    if bar is not None and (k + 1) % chunk == 0:
+                        bar.update(chunk)
             finally:
                 if bar is not None:
                     bar.close()
+            flush()
         except _Fail as f:
             c = self.comp_list[f.idx]
             if f.status >= 4:
                 c.fatal = True
-            results = self._results(times, rec, done)
-            if output_csv is not None:
+            flush()
+            results = results_so_far()
+            err = self._error(c, f, phase, results)
+            if sink is not None:
+                sink.abort(str(err), t_done)
+            elif output_csv is not None:
                 to_csv(results, output_csv)
-            raise self._error(c, f, phase, results) from None
+            raise err from None
         except IterationNotConvergedError as e:
-            e.results = self._results(times, rec, done)
-            if output_csv is not None:
+            flush()
+            e.results = results_so_far()
+            if sink is not None:
+                sink.abort(str(e), t_done)
+            elif output_csv is not None:
                 to_csv(e.results, output_csv)
+            raise
+        except RunInterrupted:
+            raise
+        except BaseException as e:
+            # KeyboardInterrupt, SystemExit, MemoryError, a bug: keep what was recorded
+            if sink is not None:
+                try:
+                    flush()
+                except Exception:
+                    pass
+                sink.abort(f"{type(e).__name__}: {e}".rstrip(": "), t_done)
             raise
         finally:
             self._free_all()
-        results = self._results(times, rec, done)
+        if sink is not None:
+            sink.commit()
+            return sink
+        results = self._results(buf, fill)
         if output_csv is not None:
             to_csv(results, output_csv)
         return results
 
-    def _results(self, times: np.ndarray, rec: np.ndarray, n: int) -> np.ndarray:
+    def _results(self, rec: np.ndarray, n: int) -> np.ndarray:
         names = ["time"] + [col[0] for col in self.columns]
         out = np.zeros(n, dtype=[(nm, "f8") for nm in names])
-        out["time"] = times[:n]
-        for j, nm in enumerate(names[1:]):
+        for j, nm in enumerate(names):
             out[nm] = rec[:n, j]
         return out
 
@@ -874,12 +1001,18 @@ def simulate(
     parameter_overrides: Optional[Mapping[str, Any]] = None,
     output_csv: Optional[Union[str, Path]] = None,
     base_dir: Optional[Union[str, Path]] = None,
-) -> np.ndarray:
+    record_connections: bool = True,
+    sink: Any = None,
+    record_every: int = 1,
+    interrupt: Optional[Callable[[], Optional[str]]] = None,
+) -> Any:
     """Build a :class:`Master` and run it once (arguments as there and in :meth:`Master.run`).
 
     ``progress=None`` shows a tqdm bar only when stderr is a terminal.
     """
     m = Master(system, ordering=ordering, order=order, record=record, iterate=iterate,
-               parameter_overrides=parameter_overrides, base_dir=base_dir)
+               parameter_overrides=parameter_overrides, base_dir=base_dir,
+               record_connections=record_connections)
     return m.run(stop_time, step, start_time=start_time, progress=progress,
-                 output_csv=output_csv)
+                 output_csv=output_csv, sink=sink, record_every=record_every,
+                 interrupt=interrupt)
