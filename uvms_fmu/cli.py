@@ -1,19 +1,125 @@
 """Command line: ``uvms <command>``; ``uvms --help`` and ``uvms <command> --help`` explain each.
 
-A user's mistake (missing or malformed scenario or system file, bad parameter, failing run) is
-reported as one line on stderr with exit code 2, never a traceback; results computed before a
-failure are kept on disk.
+A user's mistake (missing or malformed scenario or system file, unknown key, bad value, bad
+FMU, bad output path, a run too large to fit) is reported as ONE line on stderr naming the
+file, the key or variable and what is wrong, with exit code 2, never a traceback (an
+unexpected internal error: one line, exit 1; ``UVMS_DEBUG=1`` shows its traceback).
+
+``uvms run`` streams its results to disk (:mod:`uvms_fmu.results`): written under a temporary
+name and renamed to ``results.csv`` (or ``.npz``) when complete. A failed run, or one stopped
+by SIGINT (Ctrl-C, exit 130) or SIGTERM (exit 143), leaves ``results.partial.<ext>`` and
+``results.partial.json`` (time reached, stop time, reason) and never touches an earlier
+complete ``results.<ext>``; the FMUs are terminated and their temporary folders removed. The
+signals are turned into a flag polled between macro steps, so they never interrupt an FMU's
+own code.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
+import math
+import os
+import re
+import signal
 import sys
 from pathlib import Path
 
-from .errors import UvmsFmuError
+from .errors import OutputPathError, RunInterrupted, ScenarioError, UvmsFmuError
 
 DEFAULT_OUT = Path("results")
+EXIT_CODES = {"SIGINT": 130, "SIGTERM": 143}
+
+
+class _Stop(BaseException):
+    """Raised by the signal handler outside the master's step loop."""
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.name = name
+
+
+class _Signals:
+    """SIGINT/SIGTERM -> flag while a run is in progress (polled by the master between macro
+    steps), -> :class:`_Stop` elsewhere."""
+
+    def __init__(self):
+        self.received = None
+        self.deferred = 0
+
+    def install(self):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handler)
+
+    def _handler(self, signum, frame):
+        self.received = signal.Signals(signum).name
+        if not self.deferred:
+            raise _Stop(self.received)
+
+    def poll(self):
+        return self.received
+
+    @contextlib.contextmanager
+    def defer(self):
+        self.deferred += 1
+        try:
+            yield
+        finally:
+            self.deferred -= 1
+        if self.received and not self.deferred:
+            raise _Stop(self.received)
+
+
+SIGNALS = _Signals()
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse with its usage errors on one line (exit 2)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
+def _positive_float(option):
+    def conv(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+        if not (math.isfinite(v) and v > 0):
+            raise argparse.ArgumentTypeError(f"{text} s must be a positive, finite number of seconds")
+        return v
+    conv.__name__ = option
+    return conv
+
+
+def _positive_int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{v} must be >= 1")
+    return v
+
+
+def _precision(text):
+    if text == "full":
+        return "full"
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not 'full' or a number of significant digits 1..17") from None
+    if not 1 <= v <= 17:
+        raise argparse.ArgumentTypeError(f"{v} significant digits: must be 1..17 or 'full'")
+    return v
+
+
+def _patterns(text):
+    pats = [p.strip() for p in text.split(",")]
+    if not all(pats):
+        raise argparse.ArgumentTypeError(f"{text!r}: empty pattern (PATTERN[,PATTERN...], e.g. 'vehicle.nu.*,arm.tau.*')")
+    return pats
 
 
 def _cmd_build(args) -> int:
@@ -23,26 +129,66 @@ def _cmd_build(args) -> int:
     return 0
 
 
+def _out_folder(base: str, sub: str) -> Path:
+    """``base/sub``, created; :class:`OutputPathError` naming ``--out`` if impossible."""
+    b = Path(base)
+    if b.exists() and not b.is_dir():
+        raise OutputPathError(f"--out {base}: exists and is not a folder (--out names the results folder)")
+    out = b / sub
+    if out.exists() and not out.is_dir():
+        raise OutputPathError(f"--out {base}: {out} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputPathError(f"--out {base}: cannot create folder {out}: {e.strerror}") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise OutputPathError(f"--out {base}: folder {out} is not writable")
+    return out
+
+
 def _run_one(path, args) -> dict:
-    from . import plots, scenario
-    from .master import to_csv
+    from . import scenario
+    from .results import SUFFIX, ResultWriter
 
     scn = scenario.load_scenario(path)
-    out = Path(args.out) / scn.slug
-    out.mkdir(parents=True, exist_ok=True)
-    csv_path = out / "results.csv"
-    print(f"{scn.name}: {scn.stop_time:g} s at a {args.step or scn.step:g} s macro step ({args.ordering or scn.ordering}, {args.coupling or scn.coupling} coupling)")
-    res = scenario.run(scn, step=args.step, ordering=args.ordering, coupling=args.coupling, progress=None if not args.quiet else False, output_csv=csv_path)
-    to_csv(res, csv_path)
+    step = args.step if args.step is not None else scn.step
+    scenario.check_step(scn.stop_time, step, scn.path, "[scenario] stop_time", "--step" if args.step is not None else "[scenario] step")
+    out = _out_folder(args.out, scn.slug)
+    target = out / f"results{SUFFIX[args.format]}"
+    if target.exists() and not target.is_file():
+        raise OutputPathError(f"--out {args.out}: {target} exists and is not a file")
+    if args.record:
+        record = list(scenario.SUMMARY_RECORD) + [p for ps in args.record for p in ps]
+    else:
+        record = list(scenario.RECORD)
+    coupling = args.coupling or scn.coupling
+    ordering = "jacobi" if scenario.COUPLINGS[coupling][2] else (args.ordering or scn.ordering)
+    every = f", every {args.record_every} steps" if args.record_every > 1 else ""
+    print(f"{scn.name}: {scn.stop_time:g} s at a {step:g} s macro step ({ordering}, {coupling} coupling{every})", flush=True)
+    writer = ResultWriter(target, args.format, precision=args.precision, stop_time=scn.stop_time,
+                          summary=scenario.SUMMARY_RECORD)
+    try:
+        with SIGNALS.defer():
+            scenario.run(scn, step=step, ordering=args.ordering, coupling=args.coupling,
+                         progress=None if not args.quiet else False, record=record,
+                         record_connections=False, sink=writer, record_every=args.record_every,
+                         interrupt=SIGNALS.poll)
+    except BaseException:
+        if writer.state == "open":
+            writer.abort("stopped before the run completed", None)
+        raise
+    preview = writer.preview()
     ref = None
     if args.reference:
-        ref = scenario.reference(scn, t_eval=res["time"])
+        ref = scenario.reference(scn, t_eval=preview["time"])
     if not args.no_plot:
-        png = plots.response_figure(res, f"{scn.name} (thesis {scn.thesis_section})", out / "response.png", ref)
-        print(f"  wrote {csv_path} and {png}")
+        from . import plots
+
+        png = plots.response_figure(preview, f"{scn.name} (thesis {scn.thesis_section})", out / "response.png", ref)
+        print(f"  wrote {target} ({writer.rows} rows) and {png}")
     else:
-        print(f"  wrote {csv_path}")
-    return scenario.summary_row(scn.slug, res)
+        print(f"  wrote {target} ({writer.rows} rows)")
+    return scenario.summary_row(scn.slug, writer)
 
 
 def _print_summary(rows, path: Path | None):
@@ -73,16 +219,22 @@ def _cmd_run_all(args) -> int:
 
 
 def _cmd_summary(args) -> int:
-    import numpy as np
+    from .results import read_results
+    from .scenario import summary_row
 
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise OutputPathError(f"--out {args.out}: exists and is not a folder")
     rows = []
-    for p in sorted(Path(args.out).glob("*/results.csv")):
-        data = np.genfromtxt(p, delimiter=",", names=True, deletechars="")
-        from .scenario import summary_row
-
+    for p in sorted(list(Path(args.out).glob("*/results.csv")) + list(Path(args.out).glob("*/results.npz"))):
+        data = read_results(p)
+        for col in ("vehicle.position_ned.down", "vehicle.euler.roll", "vehicle.euler.pitch", "vehicle.euler.yaw"):
+            if col not in data.dtype.names:
+                raise UvmsFmuError(f"{p}: column {col!r} missing (not a `uvms run` result)")
+        if not len(data):
+            raise UvmsFmuError(f"{p}: no rows")
         rows.append(summary_row(p.parent.name, data))
     if not rows:
-        raise UvmsFmuError(f"{args.out}: no */results.csv found; run `uvms run-all` first")
+        raise UvmsFmuError(f"{args.out}: no */results.csv or */results.npz found; run `uvms run-all` first")
     _print_summary(rows, Path(args.out) / "summary.csv")
     return 0
 
@@ -163,7 +315,7 @@ def _cmd_report(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="uvms", description="Co-simulation of the Minerva 2 ROV with a Schilling Orion 7R arm (Groenstad 2019) as FMI 2.0 FMUs.")
+    p = _OneLineParser(prog="uvms", description="Co-simulation of the Minerva 2 ROV with a Schilling Orion 7R arm (Groenstad 2019) as FMI 2.0 FMUs.")
     sub = p.add_subparsers(dest="command", required=True, metavar="command")
 
     b = sub.add_parser("build", help="build the three FMUs and the SSP system (fmus/*.fmu, SystemStructure.ssd, uvms.ssp, ssp/)")
@@ -172,12 +324,20 @@ def build_parser() -> argparse.ArgumentParser:
 
     def run_opts(sp):
         sp.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default: results/); one sub-folder per scenario")
-        sp.add_argument("--step", type=float, help="macro step in s (default: the scenario's)")
+        sp.add_argument("--step", type=_positive_float("--step"), help="macro step in s, positive and dividing the stop time (default: the scenario's)")
         sp.add_argument("--ordering", choices=("gauss-seidel", "jacobi", "jacobi-delayed"), help="master ordering (default: the scenario's)")
         sp.add_argument("--coupling", choices=("delayed", "delayed+extrapolation", "interface-inertia", "interface-inertia+extrapolation", "iterated"), help="vehicle-arm coupling variant (default: the scenario's; docs/coupling.md)")
         sp.add_argument("--reference", action="store_true", help="also compute the monolithic reference and draw it dashed")
         sp.add_argument("--no-plot", action="store_true", help="write the CSV only")
         sp.add_argument("--quiet", action="store_true", help="no progress bar")
+        sp.add_argument("--record", type=_patterns, action="append", metavar="PATTERN[,PATTERN]",
+                        help="glob patterns over 'instance.variable' Real variables to record, e.g. 'vehicle.nu.*,arm.tau.*' (repeatable); "
+                             "the summary columns (vehicle position_ned and euler, arm q) are always recorded. Default: those plus arm qd, tau, "
+                             "ee_position and coupling.mount_power")
+        sp.add_argument("--record-every", type=_positive_int, default=1, metavar="N", help="record every N-th macro step (default 1; t = 0 and the last point always)")
+        sp.add_argument("--format", choices=("csv", "npz"), default="csv", help="results file: csv (default) or npz (float64 chunks, exact, compact; uvms_fmu.results.read_results)")
+        sp.add_argument("--precision", type=_precision, default=10, metavar="DIGITS|full",
+                        help="CSV significant digits 1..17 (default 10); 'full' = 17 (%%.17g), which round-trips every float64")
 
     r = sub.add_parser("run", help="run one scenario: CSV and plots (displacement, orientation, joint angles) in results/<scenario>/")
     r.add_argument("scenario", help="scenario file, e.g. scenarios/8.3.2_downwards_moving.toml (or its file name)")
@@ -204,9 +364,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     st = sub.add_parser("study", help="coupling convergence/stability study: every scenario and stress case, coupling variant, ordering and macro step 1-100 ms (takes about 20 min)")
     st.add_argument("--out", default="docs/study", help="output folder (default: docs/study)")
-    st.add_argument("--steps", type=float, nargs="+", help="macro steps in s (default: 0.001 0.002 0.005 0.01 0.02 0.05 0.1)")
+    st.add_argument("--steps", type=_positive_float("--steps"), nargs="+", help="macro steps in s (default: 0.001 0.002 0.005 0.01 0.02 0.05 0.1)")
     st.add_argument("--cases", nargs="+", help="case names (default: all; see uvms_fmu/study.py)")
-    st.add_argument("--workers", type=int, default=2, help="parallel processes (default 2)")
+    st.add_argument("--workers", type=_positive_int, default=2, help="parallel processes (default 2)")
     st.add_argument("--coupling", nargs="+", help="redo only these coupling variants and merge them into the existing study.csv")
     st.set_defaults(fn=_cmd_study)
 
@@ -225,23 +385,58 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("scenario", help="scenario file, e.g. scenarios/8.3.2_downwards_moving.toml (or its file name)")
     en.add_argument("--engine", choices=("libcosim", "ecos", "ecos-cli"), default="libcosim", help="engine (default: libcosim)")
     en.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default: results/); the scenario SSP is written there too")
-    en.add_argument("--stop-time", type=float, help="stop time in s (default: the scenario's)")
+    en.add_argument("--stop-time", type=_positive_float("--stop-time"), help="stop time in s (default: the scenario's)")
     en.add_argument("--folder", action="store_true", help="run the folder form of the SSP instead of the .ssp archive")
     en.set_defaults(fn=_cmd_engines)
     return p
 
 
+def _one_line(text: str) -> str:
+    return re.sub(r"\s*\n\s*", " | ", str(text).strip())
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    SIGNALS.install()
+    prog = f"uvms {args.command}"
     try:
         return args.fn(args)
-    except UvmsFmuError as exc:
-        print(f"uvms {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+    except _Stop as s:
+        print(f"{prog}: stopped by {s.name}", file=sys.stderr)
+        return EXIT_CODES.get(s.name, 1)
+    except RunInterrupted as e:
+        where = _partial_note(e)
+        print(f"{prog}: {_one_line(e)}{where}", file=sys.stderr)
+        return EXIT_CODES.get(e.reason, 1)
     except KeyboardInterrupt:
-        print(f"uvms {args.command}: interrupted", file=sys.stderr)
+        print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+    except UvmsFmuError as exc:
+        print(f"{prog}: error: {_one_line(exc)}{_partial_note(exc)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"{prog}: error: out of memory", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        name = f"{exc.filename}: " if exc.filename else ""
+        print(f"{prog}: error: {name}{exc.strerror or _one_line(exc)}", file=sys.stderr)
+        return 2
+    except Exception as exc:
+        if os.environ.get("UVMS_DEBUG"):
+            raise
+        print(f"{prog}: internal error: {type(exc).__name__}: {_one_line(exc)} (UVMS_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 1
+
+
+def _partial_note(exc) -> str:
+    from .results import ResultWriter
+
+    w = ResultWriter.last_aborted
+    if w is None or w.final_path is None:
+        return ""
+    t = f"{w.t_reached:.9g} s" if w.t_reached is not None else "?"
+    return f"; partial results ({w.rows} rows, to t = {t}) in {w.final_path}, marked in {w.marker.name}"
 
 
 if __name__ == "__main__":

@@ -116,6 +116,10 @@ class ResourceLimitError(UvmsFmuError, ValueError):
     space. Raised before the run starts; the message states the estimate and the limit."""
 
 
+class OutputPathError(UvmsFmuError):
+    """An output path cannot be used (a file where a folder is needed, not writable, ...)."""
+
+
 # ---- physics-side errors (params.py, manipulator.py); keep these when editing this file ----
 class ParameterError(UvmsFmuError, ValueError):
     """A parameter value is invalid. ``key`` names it, ``origin`` the file or FMU it came from."""

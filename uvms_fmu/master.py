@@ -797,7 +797,7 @@ class Master:
         else:
             from .results import CHUNK_ROWS
             buf = np.full((min(CHUNK_ROWS, n_rows), ncol), np.nan)
-            sink.open(["time"] + [col[0] for col in self.columns])
+            sink.open(["time"] + [col[0] for col in self.columns], expected_rows=n_rows)
         cap = len(buf)
         self.vals = np.zeros(self.n_slots)
         self.mix = np.zeros(self.n_slots)

@@ -31,13 +31,14 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import zipfile
 from pathlib import Path
 from typing import Any, Optional, Sequence, Union
 
 import numpy as np
 
-from .errors import UvmsFmuError
+from .errors import ResourceLimitError, UvmsFmuError
 
 __all__ = ["ResultWriter", "read_results", "partial_paths", "estimate_bytes", "FORMATS",
            "DEFAULT_PRECISION", "CHUNK_ROWS"]
@@ -87,6 +88,10 @@ class ResultWriter:
         preview_rows: bound of the decimated in-memory copy (every 2**j-th row).
     """
 
+    #: the last writer whose run ended as partial (the command line names its file)
+    last_aborted: "Optional[ResultWriter]" = None
+
+
     def __init__(self, path: Union[str, Path], fmt: str = "csv", *,
                  precision: Union[int, str] = DEFAULT_PRECISION, stop_time: Optional[float] = None,
                  summary: Optional[Sequence[str]] = None, preview_rows: int = PREVIEW_ROWS):
@@ -103,6 +108,7 @@ class ResultWriter:
         self.names: list[str] = []
         self.rows = 0
         self.t_last: Optional[float] = None
+        self.t_reached: Optional[float] = None
         self.state = "new"           # new -> open -> complete | partial
         self.final_path: Optional[Path] = None
         self._fh: Any = None
@@ -110,10 +116,24 @@ class ResultWriter:
         self._chunk = 0
 
     # ---- master side ------------------------------------------------------------------------
-    def open(self, names: Sequence[str]) -> None:
-        """Start the file with the column names (``'time'`` first)."""
+    def open(self, names: Sequence[str], expected_rows: Optional[int] = None) -> None:
+        """Start the file with the column names (``'time'`` first).
+
+        With ``expected_rows``, a run whose estimated file size (:func:`estimate_bytes`)
+        exceeds the free space of the target's file system is refused here, before it
+        starts, with :class:`~uvms_fmu.errors.ResourceLimitError`."""
         self.names = list(names)
         n = len(self.names)
+        if expected_rows is not None:
+            need = estimate_bytes(expected_rows, n, self.fmt, self.digits)
+            free = shutil.disk_usage(self.path.parent).free
+            if need > free:
+                raise ResourceLimitError(
+                    f"{self.path}: the results ({expected_rows} rows x {n} columns, "
+                    f"{self.fmt}{f' at {self.digits} digits' if self.fmt == 'csv' else ''}) "
+                    f"need up to {need / 2**30:.3g} GiB but {self.path.parent} has "
+                    f"{free / 2**30:.3g} GiB free; record fewer variables (--record), fewer "
+                    "points (--record-every), or use --format npz")
         self._sum_idx = np.array([self.names.index(c) for c in (self._summary or self.names)
                                   if c in self.names], dtype=np.intp)
         self._min = np.full(len(self._sum_idx), np.inf)
@@ -195,6 +215,7 @@ class ResultWriter:
         self._close_file()
         os.replace(self.tmp, self.partial)
         t = self.t_last if t_reached is None else t_reached
+        self.t_reached = t
         info = {"complete": False, "t_reached": t, "t_last_row": self.t_last,
                 "stop_time": self.stop_time, "rows": self.rows, "reason": reason,
                 "file": self.partial.name, "format": self.fmt}
@@ -203,6 +224,7 @@ class ResultWriter:
         os.replace(tmp, self.marker)
         self.state = "partial"
         self.final_path = self.partial
+        ResultWriter.last_aborted = self
         return self.partial
 
     def discard(self) -> None:

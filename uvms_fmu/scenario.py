@@ -32,8 +32,13 @@ monolithic reference is built from the same parameter set, so the two are compar
 """
 from __future__ import annotations
 
+import difflib
+import fnmatch
 import math
+import shutil
+import tempfile
 import tomllib
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,7 +46,7 @@ from typing import Any
 import numpy as np
 from fmpy import read_model_description
 
-from .errors import ParameterError, ScenarioError
+from .errors import ParameterError, ResourceLimitError, ScenarioError, SystemFileError
 from .fmu_support import ARM_PARAMS, MOUNT_PARAMS, VEHICLE_PARAMS
 from .params import ParameterSet, check_joint_range, load_parameters
 from .trajectory import PROFILES, JointTrajectory
@@ -60,6 +65,42 @@ COUPLINGS = {
     "iterated": (0, 3, True),
 }
 DEFAULT_COUPLING = "interface-inertia+extrapolation"
+SCENARIO_KEYS = ("name", "system", "thesis_section", "parameter_set", "stop_time", "step",
+                 "ordering", "coupling")
+TRAJECTORY_KEYS = ("q_start_deg", "q_end_deg", "t_start", "duration", "profile")
+#: a run of more macro steps is refused before it starts: at the measured 0.2-1 ms of wall
+#: time per step of the three UVMS FMUs that is 6 to 28 hours (a 10 h run at 10 ms is 3.6e6)
+MAX_STEPS = 10**8
+#: relative round-off within which a step divides the stop time: |n*h - T| <= 1e-9*T
+STEP_RTOL = 1e-9
+
+
+def _did_you_mean(key: str, known) -> str:
+    close = difflib.get_close_matches(key, list(known), n=1, cutoff=0.6)
+    return f"unknown key; did you mean {close[0]!r}?" if close else \
+        f"unknown key (known: {', '.join(known)})"
+
+
+def check_step(stop_time: float, step: float, file, stop_field: str, step_field: str) -> int:
+    """Number of macro steps ``n = round(T/h)``; :class:`ScenarioError` unless ``h`` is
+    positive and finite and divides ``T`` within round-off (``|n*h - T| <= 1e-9*T``),
+    :class:`ResourceLimitError` above :data:`MAX_STEPS` steps."""
+    if isinstance(step, bool) or not isinstance(step, (int, float)) or not math.isfinite(step) or step <= 0:
+        raise ScenarioError(file, step_field, f"{step!r} s: the macro step must be a positive, finite number of seconds")
+    if not (math.isfinite(stop_time) and stop_time > 0):
+        raise ScenarioError(file, stop_field, f"{stop_time!r} s must be positive and finite")
+    if step > stop_time:
+        raise ScenarioError(file, step_field, f"{step!r} s is longer than stop_time = {stop_time!r} s")
+    ratio = stop_time / step
+    if ratio > MAX_STEPS:
+        raise ResourceLimitError(f"{file}: {stop_field} = {stop_time!r} s at a {step!r} s step ({step_field}) is "
+                                 f"{ratio:.3g} macro steps, more than the limit of {MAX_STEPS:.0e} (about a day of wall time)")
+    n = int(round(ratio))
+    if abs(n * step - stop_time) > STEP_RTOL * stop_time:
+        raise ScenarioError(file, step_field, f"{step!r} s does not divide stop_time = {stop_time!r} s "
+                            f"({ratio:.6g} steps; |n*h - T| must be <= {STEP_RTOL:g}*T); choose e.g. "
+                            f"{stop_time / max(n, 1):.9g} s")
+    return n
 
 
 @dataclass
@@ -119,12 +160,16 @@ def load_scenario(path: str | Path) -> Scenario:
     s = raw.get("scenario")
     if not isinstance(s, dict):
         raise ScenarioError(path, "[scenario]", "missing")
+    for key in s:
+        if key not in SCENARIO_KEYS:
+            raise ScenarioError(path, f"[scenario] {key}", _did_you_mean(key, SCENARIO_KEYS))
     stop = _get(s, "stop_time", float, path, "scenario")
     step = _get(s, "step", float, path, "scenario")
     if not stop > 0:
         raise ScenarioError(path, "[scenario] stop_time", f"{stop} s must be > 0")
     if not 0 < step <= stop:
         raise ScenarioError(path, "[scenario] step", f"{step} s must be > 0 and <= stop_time")
+    check_step(stop, step, path, "[scenario] stop_time", "[scenario] step")
     ordering = _get(s, "ordering", str, path, "scenario", "gauss-seidel")
     if ordering not in ORDERINGS:
         raise ScenarioError(path, "[scenario] ordering", f"{ordering!r} is not one of {', '.join(ORDERINGS)}")
@@ -133,6 +178,8 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(path, "[scenario] coupling", f"{coupling!r} is not one of {', '.join(COUPLINGS)}")
     pset = _get(s, "parameter_set", str, path, "scenario", "default")
     params = raw.get("parameters", {})
+    if not isinstance(params, dict):
+        raise ScenarioError(path, "[parameters]", "must be a table")
     try:
         ps = load_parameters(pset, overrides=params)
     except ParameterError as exc:
@@ -140,6 +187,9 @@ def load_scenario(path: str | Path) -> Scenario:
     t = raw.get("trajectory")
     if not isinstance(t, dict):
         raise ScenarioError(path, "[trajectory]", "missing")
+    for key in t:
+        if key not in TRAJECTORY_KEYS:
+            raise ScenarioError(path, f"[trajectory] {key}", _did_you_mean(key, TRAJECTORY_KEYS))
     profile = _get(t, "profile", str, path, "trajectory", "hold")
     if profile not in PROFILES:
         raise ScenarioError(path, "[trajectory] profile", f"{profile!r} is not one of {', '.join(PROFILES)}")
@@ -164,6 +214,8 @@ def load_scenario(path: str | Path) -> Scenario:
     if t_start < 0:
         raise ScenarioError(path, "[trajectory] t_start", f"{t_start} s must be >= 0")
     fmu_params = raw.get("fmu_parameters", {})
+    if not isinstance(fmu_params, dict):
+        raise ScenarioError(path, "[fmu_parameters]", "must be a table")
     for k in fmu_params:
         if k.split(".", 1)[0] not in FMU_PARAM_MAPS or "." not in k:
             raise ScenarioError(path, f"[fmu_parameters] {k}", "must be 'vehicle.<var>', 'arm.<var>' or 'coupling.<var>'")
@@ -193,11 +245,77 @@ def list_scenarios(directory: Path = SCENARIO_DIR) -> list[Path]:
 
 
 # --------------------------------------------------------------------------------------------
-def _scalar_names(md_cache: dict, fmu: Path, var: str) -> list[str]:
+def model_description(fmu: Path, component: str, system_file):
+    """FMPy model description of a component's FMU; :class:`SystemFileError` naming the
+    system file, the component and the FMU when it is missing or not a valid FMU."""
+    fmu = Path(fmu)
+    where = f"component {component!r} (FMU {fmu})"
+    if not fmu.is_file():
+        raise SystemFileError(system_file, where, "FMU file not found" if not fmu.exists() else "not a file")
+    if not zipfile.is_zipfile(fmu):
+        raise SystemFileError(system_file, where, "not an FMU (not a zip archive: corrupt or truncated)")
+    try:
+        md = read_model_description(str(fmu), validate=False)
+    except Exception as e:
+        text = " ".join(str(e).split()) or type(e).__name__
+        raise SystemFileError(system_file, where, f"unreadable modelDescription.xml: {text[:300]}") from None
+    if md.coSimulation is None:
+        raise SystemFileError(system_file, where, "not a Co-Simulation FMU")
+    from fmpy import platform
+    with zipfile.ZipFile(fmu) as z:
+        ident = md.coSimulation.modelIdentifier
+        if not any(n.startswith(f"binaries/{platform}/{ident}.") for n in z.namelist()):
+            raise SystemFileError(system_file, where, f"has no binary for this platform (binaries/{platform}/{ident}.so missing)")
+    return md
+
+
+def _scalar_names(md_cache: dict, fmu: Path, var: str, component: str = "?", system_file="?") -> list[str]:
     if fmu not in md_cache:
-        md_cache[fmu] = [v.name for v in read_model_description(str(fmu)).modelVariables]
+        md_cache[fmu] = [v.name for v in model_description(fmu, component, system_file).modelVariables]
     names = [n for n in md_cache[fmu] if n == var or n.startswith(var + ".") or n.startswith(var + "[")]
     return names
+
+
+def check_connectors(spec, system_file) -> None:
+    """Each declared connector of the system file against its FMU: the variable exists, its
+    kind matches the FMU's causality and its unit the FMU's unit (SSP 1.0 section 5.3.5)."""
+    kinds = {"input": ("input", "inout"), "output": ("output", "inout"),
+             "parameter": ("parameter", "calculatedParameter", "input"), "calculatedParameter": ("calculatedParameter", "output")}
+    for (comp, name), (kind, typ, unit, where) in getattr(spec, "connectors", {}).items():
+        if comp not in spec.components:
+            continue
+        md = model_description(spec.fmu_path(comp), comp, system_file)
+        v = next((x for x in md.modelVariables if x.name == name), None)
+        if v is None:
+            close = difflib.get_close_matches(name, [x.name for x in md.modelVariables], n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise SystemFileError(system_file, where, f"the FMU {spec.fmu_path(comp).name} has no variable {name!r}{hint}")
+        if v.causality in kinds and kind not in kinds[v.causality]:
+            raise SystemFileError(system_file, where, f"kind {kind!r} but {comp}.{name} has causality {v.causality!r} in its FMU")
+        if typ is not None and typ != v.type and not (typ == "Integer" and v.type == "Enumeration"):
+            raise SystemFileError(system_file, where, f"type {typ} but {comp}.{name} is {v.type} in its FMU")
+        if typ == "Real" and (unit or None) != (v.unit or None):
+            raise SystemFileError(system_file, where, f"unit {unit!r} but {comp}.{name} has unit {v.unit!r} in its FMU")
+
+
+def expand_record(spec, patterns, system_file, option: str = "--record") -> list[str]:
+    """Glob patterns over ``'instance.variable'`` names of the FMUs' Real variables (e.g.
+    ``'vehicle.nu.*'``, ``'arm.q.*'``), in FMU variable order; a pattern matching nothing is
+    a :class:`ScenarioError` with the closest names."""
+    names: list[str] = []
+    for comp in spec.components:
+        md = model_description(spec.fmu_path(comp), comp, system_file)
+        names += [f"{comp}.{v.name}" for v in md.modelVariables if v.type == "Real"]
+    out: list[str] = []
+    for pat in patterns:
+        hit = [pat] if pat in names else [n for n in names if fnmatch.fnmatchcase(n, pat)]
+        if not hit:
+            close = difflib.get_close_matches(pat, names, n=2)
+            hint = f"; did you mean {' or '.join(map(repr, close))}?" if close else \
+                f" (components: {', '.join(spec.components)}; e.g. 'vehicle.nu.*')"
+            raise ScenarioError(system_file, option, f"pattern {pat!r} matches no Real variable of the system{hint}")
+        out += hit
+    return list(dict.fromkeys(out))
 
 
 def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str, Any]:
@@ -209,9 +327,11 @@ def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str
     out: dict[str, Any] = {}
 
     def put(inst, var, value):
-        names = _scalar_names(cache, paths[inst], var)
+        names = _scalar_names(cache, paths[inst], var, inst, getattr(spec, "source_file", scn.system))
         if not names:
-            raise ScenarioError(scn.path, f"{inst}.{var}", f"the {inst} FMU has no parameter {var!r}")
+            close = difflib.get_close_matches(var, cache[paths[inst]], n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ScenarioError(scn.path, f"{inst}.{var}", f"the {inst} FMU has no parameter {var!r}{hint}")
         if isinstance(value, (bool, int, str)) and not isinstance(value, float) and len(names) == 1:
             out[f"{inst}.{names[0]}"] = value
             return
@@ -236,7 +356,12 @@ def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str
     put("vehicle", "extrapolation", e)
     for k, v in scn.fmu_parameters.items():
         inst, var = k.split(".", 1)
-        put(inst, var, v)
+        try:
+            put(inst, var, v)
+        except ScenarioError as e:
+            raise ScenarioError(scn.path, f"[fmu_parameters] {k}", e.problem) from None
+        except (TypeError, ValueError):
+            raise ScenarioError(scn.path, f"[fmu_parameters] {k}", f"value {v!r} is not a number, a list of numbers or a boolean") from None
     return out
 
 
@@ -265,45 +390,80 @@ RECORD = (
 )
 
 
+#: columns the summary table and the response plot need; always recorded by the command line
+SUMMARY_RECORD = RECORD[:12]
+
+
 def run(scn: Scenario, system: Path | None = None, step: float | None = None, ordering: str | None = None,
         progress: bool | None = None, output_csv: Path | None = None, stop_time: float | None = None,
-        coupling: str | None = None, iterate=None, **master_kw):
-    """Co-simulate a scenario with the project's master; returns the master's structured array.
+        coupling: str | None = None, iterate=None, record=None, record_connections: bool = True,
+        sink=None, record_every: int = 1, interrupt=None, **master_kw):
+    """Co-simulate a scenario with the project's master; returns the master's structured array
+    (or ``sink``, a :class:`uvms_fmu.results.ResultWriter`, when given: results streamed).
 
     ``system`` replaces the scenario's system file (an SSD, .ssp archive or folder);
     ``coupling`` the scenario's coupling variant (:data:`COUPLINGS`); ``iterate`` the
-    :class:`~uvms_fmu.master.IterationOptions` of the iterated variant."""
+    :class:`~uvms_fmu.master.IterationOptions` of the iterated variant. ``step`` and
+    ``stop_time`` replace the scenario's (``None``: the scenario's; a given value is checked
+    as the file's are, :func:`check_step`). ``record``: qualified names to record (default
+    :data:`RECORD`); ``record_connections``, ``sink``, ``record_every``, ``interrupt``: see
+    :meth:`uvms_fmu.master.Master.run`. An ``.ssp`` archive is extracted into a temporary
+    folder removed afterwards."""
+    from .errors import SystemDefinitionError
     from .master import simulate
     from .ssp import read_ssd
     from .system import FMU_DIR, ensure_built
 
     system = Path(system) if system else scn.system
+    T = stop_time if stop_time is not None else scn.stop_time
+    h = step if step is not None else scn.step
+    check_step(T, h, scn.path, "stop_time" if stop_time is not None else "[scenario] stop_time",
+               "step" if step is not None else "[scenario] step")
     if system.resolve() == DEFAULT_SYSTEM.resolve():
         ensure_built(FMU_DIR)
-    spec = read_ssd(system)
-    for inst in FMU_PARAM_MAPS:
-        if inst not in spec.components:
-            raise ScenarioError(system, f"component {inst!r}", "missing: the system must have the vehicle, arm and coupling FMUs")
-    coupling = coupling or scn.coupling
-    if coupling not in COUPLINGS:
-        raise ScenarioError(scn.path, "coupling", f"{coupling!r} is not one of {', '.join(COUPLINGS)}")
-    params = fmu_parameters(scn, spec, coupling)
-    if COUPLINGS[coupling][2]:
-        ordering = "jacobi"  # the iterated step is a repeated Jacobi step (uvms_fmu.master)
-        iterate = iterate or default_iteration()
-    return simulate(
-        spec,
-        stop_time=stop_time or scn.stop_time,
-        step=step or scn.step,
-        ordering=ordering or scn.ordering,
-        iterate=iterate,
-        record=RECORD,
-        progress=progress,
-        parameter_overrides=params,
-        output_csv=output_csv,
-        order=["vehicle", "coupling", "arm"],
-        **master_kw,
-    )
+    extract = None
+    if system.is_file() and zipfile.is_zipfile(system):
+        extract = Path(tempfile.mkdtemp(prefix="uvms_ssp_"))
+    try:
+        spec = read_ssd(system, extract_dir=extract)
+        for inst in FMU_PARAM_MAPS:
+            if inst not in spec.components:
+                raise ScenarioError(system, f"component {inst!r}", "missing: the system must have the vehicle, arm and coupling FMUs")
+        check_connectors(spec, getattr(spec, "source_file", system))
+        coupling = coupling or scn.coupling
+        if coupling not in COUPLINGS:
+            raise ScenarioError(scn.path, "coupling", f"{coupling!r} is not one of {', '.join(COUPLINGS)}")
+        params = fmu_parameters(scn, spec, coupling)
+        if record is not None:
+            record = expand_record(spec, record, getattr(spec, "source_file", system))
+        if COUPLINGS[coupling][2]:
+            ordering = "jacobi"  # the iterated step is a repeated Jacobi step (uvms_fmu.master)
+            iterate = iterate or default_iteration()
+        try:
+            return simulate(
+                spec,
+                stop_time=T,
+                step=h,
+                ordering=ordering or scn.ordering,
+                iterate=iterate,
+                record=RECORD if record is None else record,
+                record_connections=record_connections,
+                progress=progress,
+                parameter_overrides=params,
+                output_csv=output_csv,
+                order=["vehicle", "coupling", "arm"],
+                sink=sink,
+                record_every=record_every,
+                interrupt=interrupt,
+                **master_kw,
+            )
+        except SystemDefinitionError as e:
+            if str(e).startswith("parameter override"):
+                raise ScenarioError(scn.path, "[fmu_parameters]", str(e)) from None
+            raise SystemFileError(getattr(spec, "source_file", system), "system", str(e)) from None
+    finally:
+        if extract is not None:
+            shutil.rmtree(extract, ignore_errors=True)
 
 
 def reference(scn: Scenario, t_eval: np.ndarray | None = None, stop_time: float | None = None):
@@ -318,7 +478,15 @@ def reference(scn: Scenario, t_eval: np.ndarray | None = None, stop_time: float 
 
 
 def summary_row(name: str, res) -> dict[str, float]:
-    """Final depth and min/max roll, pitch, yaw (rad) of a master result."""
+    """Final depth and min/max roll, pitch, yaw (rad) of a master result: a structured array,
+    or a :class:`uvms_fmu.results.ResultWriter` (its running min/max/last over every row)."""
+    if hasattr(res, "stats"):
+        st = res.stats
+        row = {"scenario": name, "final_depth_m": st["vehicle.position_ned.down"]["last"]}
+        for a in ("roll", "pitch", "yaw"):
+            x = st[f"vehicle.euler.{a}"]
+            row[f"min_{a}_rad"], row[f"max_{a}_rad"] = x["min"], x["max"]
+        return row
     row = {"scenario": name, "final_depth_m": float(res["vehicle.position_ned.down"][-1])}
     for a in ("roll", "pitch", "yaw"):
         x = res[f"vehicle.euler.{a}"]

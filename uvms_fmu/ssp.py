@@ -315,16 +315,30 @@ def read_ssd(path: Union[str, Path], extract_dir: Optional[Path] = None) -> Syst
             raise SystemFileError(str(path), SSD_NAME, "folder has no SystemStructure.ssd")
         data, file, base = ssd_path.read_bytes(), str(ssd_path), path
     elif zipfile.is_zipfile(path):
-        with zipfile.ZipFile(path) as z:
-            if SSD_NAME not in z.namelist():
-                raise SystemFileError(str(path), SSD_NAME, "archive has no SystemStructure.ssd")
-            data = z.read(SSD_NAME)
-            base = Path(extract_dir) if extract_dir else Path(
-                tempfile.mkdtemp(prefix="uvms_ssp_"))
-            z.extractall(base)
+        base = None
+        try:
+            with zipfile.ZipFile(path) as z:
+                if SSD_NAME not in z.namelist():
+                    raise SystemFileError(str(path), SSD_NAME,
+                                          "archive has no SystemStructure.ssd")
+                data = z.read(SSD_NAME)
+                base = Path(extract_dir) if extract_dir else Path(
+                    tempfile.mkdtemp(prefix="uvms_ssp_"))
+                z.extractall(base)
+        except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, OSError, ValueError) as e:
+            if base is not None and not extract_dir:
+                shutil.rmtree(base, ignore_errors=True)
+            raise SystemFileError(str(path), "archive", f"corrupt or truncated zip: "
+                                  f"{' '.join(str(e).split()) or type(e).__name__}") from None
         file = f"{path}!{SSD_NAME}"
+    elif path.suffix.lower() == ".ssp":
+        raise SystemFileError(str(path), "archive", "not a zip archive (corrupt or "
+                              "truncated .ssp)")
     else:
-        data, file, base = path.read_bytes(), str(path), path.parent
+        try:
+            data, file, base = path.read_bytes(), str(path), path.parent
+        except OSError as e:
+            raise SystemFileError(str(path), "file", f"unreadable: {e.strerror}") from None
     try:
         root = ET.fromstring(data)
     except ET.ParseError as e:
@@ -337,6 +351,8 @@ def read_ssd(path: Union[str, Path], extract_dir: Optional[Path] = None) -> Syst
         raise SystemFileError(file, "ssd:System", "element missing")
     components: dict[str, str] = {}
     parameters: dict[str, dict[str, ParamValue]] = {}
+    #: (component, connector) -> (kind, type or None, unit or None, where)
+    connectors: dict[tuple[str, str], tuple[str, Optional[str], Optional[str], str]] = {}
     elements = system.find("ssd:Elements", NS)
     for i, c in enumerate(elements.findall("ssd:Component", NS) if elements is not None
                           else [], start=1):
@@ -345,6 +361,20 @@ def read_ssd(path: Union[str, Path], extract_dir: Optional[Path] = None) -> Syst
         if name in components:
             raise SystemFileError(file, where, "component name used twice")
         components[name] = _require(file, c, "source", where)
+        for j, cn in enumerate(c.findall("ssd:Connectors/ssd:Connector", NS), 1):
+            cname = _require(file, cn, "name", f"{where} ssd:Connector[{j}]")
+            cwhere = f"{where} ssd:Connector {cname!r}"
+            kind = _require(file, cn, "kind", cwhere)
+            if kind not in ("input", "output", "inout", "parameter", "calculatedParameter"):
+                raise SystemFileError(file, cwhere, f"kind {kind!r} is not one of input, "
+                                      "output, inout, parameter, calculatedParameter")
+            typ = unit = None
+            for t_ in ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary"):
+                te = cn.find(f"ssc:{t_}", NS)
+                if te is not None:
+                    typ, unit = t_, te.get("unit")
+                    break
+            connectors[(name, cname)] = (kind, typ, unit, cwhere)
         for pb in c.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
             if pb.get("source"):
                 raise SystemFileError(file, f"{where} ssd:ParameterBinding",
@@ -371,6 +401,17 @@ def read_ssd(path: Union[str, Path], extract_dir: Optional[Path] = None) -> Syst
         for comp in (conn[0], conn[2]):
             if comp not in components:
                 raise SystemFileError(file, where, f"component {comp!r} is not declared")
+        for comp, var, want, end in ((conn[0], conn[1], ("output", "inout"), "start"),
+                                     (conn[2], conn[3], ("input", "inout"), "end")):
+            decl = connectors.get((comp, var))
+            if decl is None:
+                raise SystemFileError(file, f"{where} ({conn[0]}.{conn[1]} -> {conn[2]}."
+                                      f"{conn[3]})", f"{end} connector {comp}.{var} is not "
+                                      f"declared in the ssd:Connectors of {comp!r}")
+            if decl[0] not in want:
+                raise SystemFileError(file, decl[3], f"kind {decl[0]!r}, but "
+                                      f"{where} uses it as the {end} of a connection "
+                                      f"(needs {' or '.join(want)})")
         connections.append(conn)  # type: ignore[arg-type]
     start = stop = None
     de = root.find("ssd:DefaultExperiment", NS)
@@ -381,6 +422,9 @@ def read_ssd(path: Union[str, Path], extract_dir: Optional[Path] = None) -> Syst
         except ValueError:
             raise SystemFileError(file, "ssd:DefaultExperiment", "startTime/stopTime not a "
                                   "number") from None
-    return SystemSpec(components, connections, parameters,
+    spec = SystemSpec(components, connections, parameters,
                       root.get("name") or system.get("name") or "system", start, stop,
                       base_dir=base)
+    spec.connectors = connectors        # checked against the FMUs by uvms_fmu.scenario
+    spec.source_file = file
+    return spec
