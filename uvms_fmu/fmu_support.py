@@ -56,6 +56,28 @@ ARM_PARAMS = {
 MOUNT_PARAMS = {"mount_position": "mount.position", "mount_rpy": "mount.rpy", "g": "environment.g"}
 
 
+def _limits() -> dict[str, float]:
+    from .params import DATA_DIR, _read_toml
+
+    return {unit: float(t["value"]) for unit, t in _read_toml(DATA_DIR / "fmu_limits.toml").items()}
+
+
+LIMITS = _limits()
+
+
+def input_bounds(units) -> dict[str, tuple[float, ...]]:
+    """``min``/``max`` keyword arguments of a Real input :class:`Var` of these units (one or a
+    tuple per component): +-the magnitude of ``uvms_fmu/data/fmu_limits.toml``."""
+    units = (units,) if isinstance(units, str) else tuple(units)
+    try:
+        mags = tuple(LIMITS[u] for u in units)
+    except KeyError as e:
+        raise KeyError(f"unit {e.args[0]!r} has no bound in uvms_fmu/data/fmu_limits.toml") from None
+    if len(set(mags)) == 1:
+        return {"min": -mags[0], "max": mags[0]}
+    return {"min": tuple(-m for m in mags), "max": mags}
+
+
 def parameter_set(slave, mapping: Mapping[str, str], parameter_set_name: str = "default") -> ParameterSet:
     """Defaults of ``parameter_set_name`` overridden by the slave's FMI parameters.
 
@@ -73,8 +95,12 @@ def parameter_set(slave, mapping: Mapping[str, str], parameter_set_name: str = "
     try:
         return base.with_overrides(overrides, origin=f"FMU parameters of {slave.instance_name}")
     except ParameterError as exc:
-        fmu_name = next((n for n, k in mapping.items() if k == exc.key), exc.key)
-        raise ValueError(f"parameter '{fmu_name}' = {np.round(np.asarray(slave.v[fmu_name]), 6).tolist()}: {exc.reason}") from None
+        fmu_name = next((n for n, k in mapping.items() if k == exc.key), None)
+        if fmu_name is None:  # a check across keys named another one
+            raise ValueError(f"parameter set of {slave.instance_name}: {exc.reason}") from None
+        unit = next((s.unit for s in slave._scalars if s.var.name == fmu_name), "1")
+        unit = "" if unit == "1" else f" {unit}"
+        raise ValueError(f"parameter '{fmu_name}' = {np.round(np.asarray(slave.v[fmu_name]), 6).tolist()}{unit}: {exc.reason}") from None
 
 
 def defaults(keys: Mapping[str, str]) -> dict[str, object]:

@@ -91,6 +91,8 @@ class ArmModel:
         m_air, m_water, m_grip = ps["orion7r.mass_air"], ps["orion7r.mass_water"], ps["orion7r.gripper_mass"]
         if m_grip >= m_air:
             raise ParameterError("orion7r.gripper_mass", "parameter set", f"{m_grip} kg must be smaller than orion7r.mass_air = {m_air} kg")
+        if not m_water < m_air:
+            raise ParameterError("orion7r.mass_water", "parameter set", f"{m_water} kg must be smaller than orion7r.mass_air = {m_air} kg (the difference is the displaced water, Table 1.1)")
         V_tot = (m_air - m_water) / rho
         V_grip = m_grip * V_tot / m_air
         # cylinder of every link in its own frame i

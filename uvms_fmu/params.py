@@ -8,7 +8,9 @@ masses and volumes; a broken entry raises :class:`ParameterError` naming the key
 """
 from __future__ import annotations
 
+import copy
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -72,7 +74,7 @@ SCHEMA: dict[str, dict[str, tuple[tuple[int, ...], Callable[[np.ndarray], None]]
         "added_mass": ((6, 6), _psd),
         "linear_damping": ((6,), _nonnegative),
         "quadratic_damping": ((6,), _nonnegative),
-        "volume": ((), _nonnegative),
+        "volume": ((), _positive),
         "r_b": ((3,), _any),
         "thruster_positions_cad": ((7, 3), _any),
         "thruster_angles": ((7,), _any),
@@ -159,10 +161,26 @@ def _check(key: str, raw: Any, origin: str) -> Any:
     return float(arr) if shape == () else arr
 
 
+_TOML_CACHE: dict[str, tuple[Any, dict[str, Any]]] = {}
+
+
 def _read_toml(path: Path) -> dict[str, Any]:
+    """Parsed TOML file, read once per path and process (an FMU reads its data files when it is
+    first loaded; a host may delete the unpacked folder later while another instance of the
+    same build still needs them)."""
+    key = str(Path(path).resolve())
+    cached = _TOML_CACHE.get(key)
+    try:
+        stamp = os.stat(key).st_mtime_ns
+    except OSError:
+        stamp = None
+    if cached is not None and (stamp is None or stamp == cached[0]):
+        return copy.deepcopy(cached[1])
     try:
         with open(path, "rb") as fh:
-            return tomllib.load(fh)
+            data = tomllib.load(fh)
+        _TOML_CACHE[key] = (stamp, data)
+        return copy.deepcopy(data)
     except FileNotFoundError:
         raise ParameterError("<file>", str(path), "file not found") from None
     except tomllib.TOMLDecodeError as exc:

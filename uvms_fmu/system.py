@@ -51,6 +51,14 @@ WIRING = [
     ("coupling", "tau_manipulator_free", "vehicle", "tau_manipulator_free"),
     ("coupling", "interface_inertia", "vehicle", "interface_inertia"),
 ]
+#: the package files an FMU runs (allow-list, relative to uvms_fmu/): the physics, the FMU side
+#: of the FMI layer and the parameter data. Nothing else is bundled (tests/test_robustness.py
+#: checks the built FMUs against it).
+FMU_BUNDLE = (
+    "__init__.py", "errors.py", "params.py", "rotations.py", "vehicle.py", "thrusters.py",
+    "manipulator.py", "mount.py", "trajectory.py", "fmu_support.py",
+    "fmi/__init__.py", "fmi/interface.py", "fmi/slave.py", "data/*.toml",
+)
 SSD_NAME = "SystemStructure.ssd"
 SSP_ARCHIVE = "uvms.ssp"
 SSP_FOLDER = "ssp"
@@ -100,7 +108,7 @@ def build_all(fmu_dir: Path = FMU_DIR, source_dir: Path = FMU_DIR, verbose: bool
     out = {}
     for inst, (src, _) in FMUS.items():
         script = source_dir / src
-        out[inst] = build_fmu(script, fmu_dir, [REPO / "uvms_fmu"])
+        out[inst] = build_fmu(script, fmu_dir, REPO / "uvms_fmu", FMU_BUNDLE)
         if verbose:
             print(f"built {out[inst]}")
     spec = system_spec(fmu_dir)
@@ -116,7 +124,7 @@ def build_all(fmu_dir: Path = FMU_DIR, source_dir: Path = FMU_DIR, verbose: bool
 def ensure_built(fmu_dir: Path = FMU_DIR) -> None:
     """Build the FMUs if any is missing or older than its sources or the physics package."""
     paths = fmu_paths(fmu_dir)
-    newest_src = max(p.stat().st_mtime for p in list((REPO / "uvms_fmu").rglob("*.py")) + list((REPO / "uvms_fmu" / "data").glob("*.toml")) + list(FMU_DIR.glob("*/*.py")))
+    newest_src = max(p.stat().st_mtime for p in list((REPO / "uvms_fmu").rglob("*.py")) + list((REPO / "uvms_fmu" / "data").glob("*.toml")) + list(FMU_DIR.glob("*/*.py")) + list((REPO / "uvms_fmu" / "fmi").glob("*.c")))
     if all(p.exists() and p.stat().st_mtime >= newest_src for p in paths.values()) and (Path(fmu_dir) / SSD_NAME).exists():
         return
     build_all(fmu_dir)

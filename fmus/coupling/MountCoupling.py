@@ -5,7 +5,7 @@ import numpy as np
 from uvms_fmu import mount as mnt
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.fmu_support import DOF, GEN, NED, TW, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, WR, XYZ, MOUNT_PARAMS, defaults, parameter_set
+from uvms_fmu.fmu_support import DOF, GEN, NED, TW, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, WR, XYZ, MOUNT_PARAMS, defaults, input_bounds, parameter_set
 
 PARAMS = MOUNT_PARAMS
 D = defaults(PARAMS)
@@ -17,23 +17,23 @@ class MountCoupling(TableSlave):
                    "arm base wrench -> wrench at CO (Groenstad 2019 eq. 4.18-4.24, 4.41-4.43). Stateless, direct feedthrough")
     DEFAULT_EXPERIMENT = (0.0, 60.0, 0.01)
     VARIABLES = (
-        Var("quaternion", "input", "continuous", "1", "vehicle attitude quaternion [eta eps1 eps2 eps3], body to NED", [1.0, 0.0, 0.0, 0.0], ("eta", "eps1", "eps2", "eps3")),
-        Var("nu", "input", "continuous", U_VEL, "vehicle body velocity, m/s and rad/s, body frame b at CO", [0.0] * 6, DOF),
-        Var("nu_dot", "input", "continuous", U_ACC, "vehicle body acceleration d(nu)/dt, m/s2 and rad/s2, body frame b at CO", [0.0] * 6, DOF),
-        Var("current_ned", "input", "continuous", "m/s", "ocean current velocity, m/s, NED", [0.0] * 3, NED),
-        Var("wrench_base", "input", "continuous", U_WRENCH, "reaction wrench of the arm on its base (force, moment about frame 0's origin), N and N.m, frame 0", [0.0] * 6, WR),
-        Var("wrench_base_free", "input", "continuous", U_WRENCH, "arm base wrench at constant base twist components (interface-inertia coupling), N and N.m, frame 0", [0.0] * 6, WR),
-        Var("wrench_base_free_rate", "input", "continuous", U_WRENCH_RATE, "rate of the free arm wrench, N/s and N.m/s, frame 0", [0.0] * 6, WR),
-        Var("locked_inertia", "input", "continuous", U_M66, "arm locked inertia about frame 0's origin, frame 0, row-major [1..36]", [0.0] * 36),
-        Var("base_twist", "output", "continuous", U_VEL, "arm base twist (velocity of frame 0's origin, angular velocity), m/s and rad/s, frame 0", [0.0] * 6, TW, depends_on=("nu",)),
-        Var("base_acceleration", "output", "continuous", U_ACC, "absolute acceleration of frame 0's origin and angular acceleration, m/s2 and rad/s2, frame 0", [0.0] * 6, TW, depends_on=("nu", "nu_dot")),
-        Var("gravity_base", "output", "continuous", "m/s2", "gravity acceleration vector, m/s2, frame 0", [0.0, 0.0, -D["g"]], XYZ, depends_on=("quaternion",)),
-        Var("water_velocity_base", "output", "continuous", "m/s", "water velocity, m/s, frame 0", [0.0] * 3, XYZ, depends_on=("quaternion", "current_ned")),
-        Var("tau_manipulator", "output", "continuous", U_WRENCH, "wrench of the arm on the vehicle at CO [X Y Z K M N], N and N.m, body frame b", [0.0] * 6, GEN, depends_on=("wrench_base",)),
-        Var("tau_manipulator_free", "output", "continuous", U_WRENCH, "free arm wrench on the vehicle at CO [X Y Z K M N] (interface-inertia coupling), N and N.m, body frame b", [0.0] * 6, GEN, depends_on=("wrench_base_free",)),
-        Var("tau_manipulator_free_rate", "output", "continuous", U_WRENCH_RATE, "rate of the free arm wrench at CO, N/s and N.m/s, body frame b", [0.0] * 6, GEN, depends_on=("wrench_base_free_rate",)),
-        Var("interface_inertia", "output", "continuous", U_M66, "arm locked inertia seen at CO, X^T M0 X, body frame b, row-major [1..36]", [0.0] * 36, depends_on=("locked_inertia",)),
-        Var("mount_power", "output", "continuous", "W", "power flowing from the arm into the vehicle through the mount (wrench . twist), W", 0.0, depends_on=("wrench_base", "nu")),
+        Var("quaternion", "input", "continuous", "1", "vehicle attitude quaternion [eta eps1 eps2 eps3], body to NED", [1.0, 0.0, 0.0, 0.0], ("eta", "eps1", "eps2", "eps3"), **input_bounds("1")),
+        Var("nu", "input", "continuous", U_VEL, "vehicle body velocity, m/s and rad/s, body frame b at CO", [0.0] * 6, DOF, **input_bounds(U_VEL)),
+        Var("nu_dot", "input", "continuous", U_ACC, "vehicle body acceleration d(nu)/dt, m/s2 and rad/s2, body frame b at CO", [0.0] * 6, DOF, **input_bounds(U_ACC)),
+        Var("current_ned", "input", "continuous", "m/s", "ocean current velocity, m/s, NED", [0.0] * 3, NED, **input_bounds("m/s")),
+        Var("wrench_base", "input", "continuous", U_WRENCH, "reaction wrench of the arm on its base (force, moment about frame 0's origin), N and N.m, frame 0", [0.0] * 6, WR, **input_bounds(U_WRENCH)),
+        Var("wrench_base_free", "input", "continuous", U_WRENCH, "arm base wrench at constant base twist components (interface-inertia coupling), N and N.m, frame 0", [0.0] * 6, WR, **input_bounds(U_WRENCH)),
+        Var("wrench_base_free_rate", "input", "continuous", U_WRENCH_RATE, "rate of the free arm wrench, N/s and N.m/s, frame 0", [0.0] * 6, WR, **input_bounds(U_WRENCH_RATE)),
+        Var("locked_inertia", "input", "continuous", U_M66, "arm locked inertia about frame 0's origin, frame 0, row-major [1..36]", [0.0] * 36, **input_bounds(U_M66)),
+        Var("base_twist", "output", "continuous", U_VEL, "arm base twist (velocity of frame 0's origin, angular velocity), m/s and rad/s, frame 0", [0.0] * 6, TW, depends_on=("nu",), init_depends=("mount_position", "mount_rpy")),
+        Var("base_acceleration", "output", "continuous", U_ACC, "absolute acceleration of frame 0's origin and angular acceleration, m/s2 and rad/s2, frame 0", [0.0] * 6, TW, depends_on=("nu", "nu_dot"), init_depends=("mount_position", "mount_rpy")),
+        Var("gravity_base", "output", "continuous", "m/s2", "gravity acceleration vector, m/s2, frame 0", [0.0, 0.0, -D["g"]], XYZ, depends_on=("quaternion",), init_depends=("mount_rpy", "g")),
+        Var("water_velocity_base", "output", "continuous", "m/s", "water velocity, m/s, frame 0", [0.0] * 3, XYZ, depends_on=("quaternion", "current_ned"), init_depends=("mount_rpy",)),
+        Var("tau_manipulator", "output", "continuous", U_WRENCH, "wrench of the arm on the vehicle at CO [X Y Z K M N], N and N.m, body frame b", [0.0] * 6, GEN, depends_on=("wrench_base",), init_depends=("mount_position", "mount_rpy")),
+        Var("tau_manipulator_free", "output", "continuous", U_WRENCH, "free arm wrench on the vehicle at CO [X Y Z K M N] (interface-inertia coupling), N and N.m, body frame b", [0.0] * 6, GEN, depends_on=("wrench_base_free",), init_depends=("mount_position", "mount_rpy")),
+        Var("tau_manipulator_free_rate", "output", "continuous", U_WRENCH_RATE, "rate of the free arm wrench at CO, N/s and N.m/s, body frame b", [0.0] * 6, GEN, depends_on=("wrench_base_free_rate",), init_depends=("mount_position", "mount_rpy")),
+        Var("interface_inertia", "output", "continuous", U_M66, "arm locked inertia seen at CO, X^T M0 X, body frame b, row-major [1..36]", [0.0] * 36, depends_on=("locked_inertia",), init_depends=("mount_position", "mount_rpy")),
+        Var("mount_power", "output", "continuous", "W", "power flowing from the arm into the vehicle through the mount (wrench . twist), W", 0.0, depends_on=("wrench_base", "nu"), init_depends=("mount_position", "mount_rpy")),
         Var("mount_position", "parameter", "fixed", "m", "origin of arm base frame 0 in the body frame b, m", D["mount_position"], XYZ),
         Var("mount_rpy", "parameter", "fixed", "rad", "ZYX Euler angles of frame 0 relative to b (R_b0), rad", D["mount_rpy"], ("roll", "pitch", "yaw")),
         Var("g", "parameter", "fixed", "m/s2", "gravitational acceleration, m/s2", D["g"], min=0.0),

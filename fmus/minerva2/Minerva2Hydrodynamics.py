@@ -5,7 +5,7 @@ import numpy as np
 from uvms_fmu import vehicle as veh
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.fmu_support import DOF, GEN, NED, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, XYZ, VEHICLE_PARAMS, defaults, parameter_set
+from uvms_fmu.fmu_support import DOF, GEN, NED, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, XYZ, VEHICLE_PARAMS, defaults, input_bounds, parameter_set
 from uvms_fmu.rotations import euler_to_quat, quat_to_euler
 
 PARAMS = VEHICLE_PARAMS
@@ -20,19 +20,19 @@ class Minerva2Hydrodynamics(TableSlave):
     DEFAULT_EXPERIMENT = (0.0, 60.0, 0.01)
     VARIABLES = (
         # ---- inputs
-        Var("tau_manipulator", "input", "continuous", U_WRENCH, "wrench of the manipulator on the vehicle at CO [X Y Z K M N], N and N.m, body frame b", [0.0] * 6, GEN),
-        Var("thruster_force", "input", "continuous", "N", "force of thrusters 1-7 along their axes (Tables 1.3-1.4), N", [0.0] * 7),
-        Var("tau_control", "input", "continuous", U_WRENCH, "generalised control force at CO [X Y Z K M N], N and N.m, body frame b (added to the thrust)", [0.0] * 6, GEN),
-        Var("tau_manipulator_free", "input", "continuous", U_WRENCH, "free wrench of the manipulator at CO (coupling = 1), N and N.m, body frame b", [0.0] * 6, GEN),
-        Var("tau_manipulator_free_rate", "input", "continuous", U_WRENCH_RATE, "rate of tau_manipulator_free provided by the arm (extrapolation = 2), N/s and N.m/s, body frame b", [0.0] * 6, GEN),
-        Var("interface_inertia", "input", "continuous", U_M66, "manipulator locked inertia at CO added to M_RB + M_A (coupling = 1), body frame b, row-major [1..36]", [0.0] * 36),
-        Var("current_ned", "input", "continuous", "m/s", "ocean current velocity, m/s, NED (irrotational, eq. 3.4-3.5)", [0.0] * 3, NED),
+        Var("tau_manipulator", "input", "continuous", U_WRENCH, "wrench of the manipulator on the vehicle at CO [X Y Z K M N], N and N.m, body frame b", [0.0] * 6, GEN, **input_bounds(U_WRENCH)),
+        Var("thruster_force", "input", "continuous", "N", "force of thrusters 1-7 along their axes (Tables 1.3-1.4), N", [0.0] * 7, **input_bounds("N")),
+        Var("tau_control", "input", "continuous", U_WRENCH, "generalised control force at CO [X Y Z K M N], N and N.m, body frame b (added to the thrust)", [0.0] * 6, GEN, **input_bounds(U_WRENCH)),
+        Var("tau_manipulator_free", "input", "continuous", U_WRENCH, "free wrench of the manipulator at CO (coupling = 1), N and N.m, body frame b", [0.0] * 6, GEN, **input_bounds(U_WRENCH)),
+        Var("tau_manipulator_free_rate", "input", "continuous", U_WRENCH_RATE, "rate of tau_manipulator_free provided by the arm (extrapolation = 2), N/s and N.m/s, body frame b", [0.0] * 6, GEN, **input_bounds(U_WRENCH_RATE)),
+        Var("interface_inertia", "input", "continuous", U_M66, "manipulator locked inertia at CO added to M_RB + M_A (coupling = 1), body frame b, row-major [1..36]", [0.0] * 36, **input_bounds(U_M66)),
+        Var("current_ned", "input", "continuous", "m/s", "ocean current velocity, m/s, NED (irrotational, eq. 3.4-3.5)", [0.0] * 3, NED, **input_bounds("m/s")),
         # ---- outputs (state at the end of the step; no direct feedthrough)
-        Var("position_ned", "output", "continuous", "m", "position of CO, m, NED", [0.0] * 3, NED),
-        Var("quaternion", "output", "continuous", "1", "attitude quaternion [eta eps1 eps2 eps3] (eq. 2.10-2.17), body to NED", [1.0, 0.0, 0.0, 0.0], ("eta", "eps1", "eps2", "eps3")),
-        Var("euler", "output", "continuous", "rad", "ZYX Euler angles roll, pitch, yaw (eq. 2.6), rad, body relative to NED", [0.0] * 3, ("roll", "pitch", "yaw")),
-        Var("nu", "output", "continuous", U_VEL, "body velocity [u v w p q r], m/s and rad/s, body frame b at CO", [0.0] * 6, DOF),
-        Var("nu_dot", "output", "continuous", U_ACC, "body acceleration d(nu)/dt, m/s2 and rad/s2, body frame b at CO", [0.0] * 6, DOF),
+        Var("position_ned", "output", "continuous", "m", "position of CO, m, NED", [0.0] * 3, NED, init_depends=("position_ned_0",)),
+        Var("quaternion", "output", "continuous", "1", "attitude quaternion [eta eps1 eps2 eps3] (eq. 2.10-2.17), body to NED", [1.0, 0.0, 0.0, 0.0], ("eta", "eps1", "eps2", "eps3"), init_depends=("euler_0",)),
+        Var("euler", "output", "continuous", "rad", "ZYX Euler angles roll, pitch, yaw (eq. 2.6), rad, body relative to NED", [0.0] * 3, ("roll", "pitch", "yaw"), init_depends=("euler_0",)),
+        Var("nu", "output", "continuous", U_VEL, "body velocity [u v w p q r], m/s and rad/s, body frame b at CO", [0.0] * 6, DOF, init_depends=("nu_0",)),
+        Var("nu_dot", "output", "continuous", U_ACC, "body acceleration d(nu)/dt, m/s2 and rad/s2, body frame b at CO", [0.0] * 6, DOF, init_depends=("*",)),
         # ---- parameters
         Var("mass", "parameter", "fixed", "kg", "vehicle mass (eq. 7.1), kg", D["mass"], min=0.0),
         Var("r_g", "parameter", "fixed", "m", "centre of gravity, m, body frame b", D["r_g"], XYZ),
@@ -112,7 +112,7 @@ class Minerva2Hydrodynamics(TableSlave):
         self._write_outputs(tau if rate is None else tau + h * rate, M_inv)
 
     def hidden_state(self):
-        return (self.x, self.w_prev, self.M_prev)
+        return {"x": self.x, "w_prev": self.w_prev, "M_prev": self.M_prev}
 
     def restore_hidden_state(self, s):
-        self.x, self.w_prev, self.M_prev = s
+        self.x, self.w_prev, self.M_prev = s["x"], s["w_prev"], s["M_prev"]

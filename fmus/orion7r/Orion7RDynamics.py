@@ -6,7 +6,7 @@ from uvms_fmu import manipulator as arm
 from uvms_fmu.errors import ParameterError
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.fmu_support import JOINTS, TW, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, WR, XYZ, ARM_PARAMS, defaults, parameter_set
+from uvms_fmu.fmu_support import JOINTS, TW, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, WR, XYZ, ARM_PARAMS, defaults, input_bounds, parameter_set
 from uvms_fmu.params import check_joint_range
 from uvms_fmu.trajectory import PROFILES, JointTrajectory
 
@@ -22,26 +22,26 @@ class Orion7RDynamics(TableSlave):
     DEFAULT_EXPERIMENT = (0.0, 60.0, 0.01)
     VARIABLES = (
         # ---- inputs
-        Var("base_twist", "input", "continuous", U_VEL, "base twist: velocity of frame 0's origin and angular velocity, m/s and rad/s, arm base frame 0", [0.0] * 6, TW),
-        Var("base_acceleration", "input", "continuous", U_ACC, "absolute acceleration of frame 0's origin and angular acceleration, m/s2 and rad/s2, frame 0", [0.0] * 6, TW),
-        Var("gravity_base", "input", "continuous", "m/s2", "gravity acceleration vector in frame 0 (|g| = 9.81 upright: [0 0 -9.81])", [0.0, 0.0, -9.81], XYZ),
-        Var("water_velocity_base", "input", "continuous", "m/s", "water (current) velocity, m/s, frame 0", [0.0] * 3, XYZ),
-        Var("wrench_ee", "input", "continuous", U_WRENCH, "external wrench on the end effector (payload, contact): force and moment about the ee origin, N and N.m, frame 0", [0.0] * 6, WR),
-        Var("q_in", "input", "continuous", "rad", "joint angles (mode 1 'inputs'), rad", [0.0] * 6, JOINTS),
-        Var("qd_in", "input", "continuous", "rad/s", "joint rates (mode 1), rad/s", [0.0] * 6, JOINTS),
-        Var("qdd_in", "input", "continuous", "rad/s2", "joint accelerations (mode 1), rad/s2", [0.0] * 6, JOINTS),
-        Var("tau_in", "input", "continuous", "N.m", "joint torques (mode 2 'torque'), N.m", [0.0] * 6, JOINTS),
+        Var("base_twist", "input", "continuous", U_VEL, "base twist: velocity of frame 0's origin and angular velocity, m/s and rad/s, arm base frame 0", [0.0] * 6, TW, **input_bounds(U_VEL)),
+        Var("base_acceleration", "input", "continuous", U_ACC, "absolute acceleration of frame 0's origin and angular acceleration, m/s2 and rad/s2, frame 0", [0.0] * 6, TW, **input_bounds(U_ACC)),
+        Var("gravity_base", "input", "continuous", "m/s2", "gravity acceleration vector in frame 0 (|g| = 9.81 upright: [0 0 -9.81])", [0.0, 0.0, -9.81], XYZ, **input_bounds("m/s2")),
+        Var("water_velocity_base", "input", "continuous", "m/s", "water (current) velocity, m/s, frame 0", [0.0] * 3, XYZ, **input_bounds("m/s")),
+        Var("wrench_ee", "input", "continuous", U_WRENCH, "external wrench on the end effector (payload, contact): force and moment about the ee origin, N and N.m, frame 0", [0.0] * 6, WR, **input_bounds(U_WRENCH)),
+        Var("q_in", "input", "continuous", "rad", "joint angles (mode 1 'inputs'), rad", [0.0] * 6, JOINTS, **input_bounds("rad")),
+        Var("qd_in", "input", "continuous", "rad/s", "joint rates (mode 1), rad/s", [0.0] * 6, JOINTS, **input_bounds("rad/s")),
+        Var("qdd_in", "input", "continuous", "rad/s2", "joint accelerations (mode 1), rad/s2", [0.0] * 6, JOINTS, **input_bounds("rad/s2")),
+        Var("tau_in", "input", "continuous", "N.m", "joint torques (mode 2 'torque'), N.m", [0.0] * 6, JOINTS, **input_bounds("N.m")),
         # ---- outputs (at the end of each step, from the inputs held over it)
-        Var("q", "output", "continuous", "rad", "joint angles q_i (DH theta_i minus offset, Table 4.1), rad", [0.0] * 6, JOINTS),
-        Var("qd", "output", "continuous", "rad/s", "joint rates, rad/s", [0.0] * 6, JOINTS),
-        Var("qdd", "output", "continuous", "rad/s2", "joint accelerations, rad/s2", [0.0] * 6, JOINTS),
-        Var("tau", "output", "continuous", "N.m", "joint torques (inverse dynamics; = tau_in in mode 2), N.m", [0.0] * 6, JOINTS),
-        Var("wrench_base", "output", "continuous", U_WRENCH, "reaction wrench of the arm on its base: force and moment about frame 0's origin, N and N.m, frame 0", [0.0] * 6, WR),
-        Var("wrench_base_free", "output", "continuous", U_WRENCH, "base reaction wrench the arm would apply if the base twist components stayed constant (A0 = [w0 x v0, 0]); wrench_base = wrench_base_free - locked_inertia * (base_acceleration - [w0 x v0, 0]); N and N.m, frame 0", [0.0] * 6, WR),
-        Var("wrench_base_free_rate", "output", "continuous", U_WRENCH_RATE, "slope of wrench_base_free over the coming step: from its last three values, the slope whose linear wrench has the impulse of their quadratic, (11 F_k - 16 F_k-1 + 5 F_k-2)/6h (two values one step after a kink); right after a kink of the trajectory (or at the start), a forward difference along the trajectory; N/s and N.m/s, frame 0", [0.0] * 6, WR),
-        Var("locked_inertia", "output", "continuous", U_M66, "6x6 spatial inertia of the arm with locked joints about frame 0's origin, frame 0, row-major as locked_inertia[1..36] (thesis eq. 6.23, base block)", [0.0] * 36),
-        Var("ee_position", "output", "continuous", "m", "end-effector (frame 6 origin) position, m, frame 0 (eq. 4.6)", [0.0] * 3, XYZ),
-        Var("ee_euler_zyz", "output", "continuous", "rad", "end-effector Z-Y-Z Euler angles alpha, beta, gamma (eq. 4.8-4.10), rad, relative to frame 0", [0.0] * 3, ("alpha", "beta", "gamma")),
+        Var("q", "output", "continuous", "rad", "joint angles q_i (DH theta_i minus offset, Table 4.1), rad", [0.0] * 6, JOINTS, init_depends=("mode", "q_start", "q_end", "t_start", "duration", "profile", "q_in")),
+        Var("qd", "output", "continuous", "rad/s", "joint rates, rad/s", [0.0] * 6, JOINTS, init_depends=("mode", "q_start", "q_end", "t_start", "duration", "profile", "qd_0", "qd_in")),
+        Var("qdd", "output", "continuous", "rad/s2", "joint accelerations, rad/s2", [0.0] * 6, JOINTS, init_depends=("*",)),
+        Var("tau", "output", "continuous", "N.m", "joint torques (inverse dynamics; = tau_in in mode 2), N.m", [0.0] * 6, JOINTS, init_depends=("*",)),
+        Var("wrench_base", "output", "continuous", U_WRENCH, "reaction wrench of the arm on its base: force and moment about frame 0's origin, N and N.m, frame 0", [0.0] * 6, WR, init_depends=("*",)),
+        Var("wrench_base_free", "output", "continuous", U_WRENCH, "base reaction wrench the arm would apply if the base twist components stayed constant (A0 = [w0 x v0, 0]); wrench_base = wrench_base_free - locked_inertia * (base_acceleration - [w0 x v0, 0]); N and N.m, frame 0", [0.0] * 6, WR, init_depends=("*",)),
+        Var("wrench_base_free_rate", "output", "continuous", U_WRENCH_RATE, "slope of wrench_base_free over the coming step: from its last three values, the slope whose linear wrench has the impulse of their quadratic, (11 F_k - 16 F_k-1 + 5 F_k-2)/6h (two values one step after a kink); right after a kink of the trajectory (or at the start), a forward difference along the trajectory; N/s and N.m/s, frame 0", [0.0] * 6, WR, init_depends=("*",)),
+        Var("locked_inertia", "output", "continuous", U_M66, "6x6 spatial inertia of the arm with locked joints about frame 0's origin, frame 0, row-major as locked_inertia[1..36] (thesis eq. 6.23, base block)", [0.0] * 36, init_depends=("*",)),
+        Var("ee_position", "output", "continuous", "m", "end-effector (frame 6 origin) position, m, frame 0 (eq. 4.6)", [0.0] * 3, XYZ, init_depends=("mode", "q_start", "q_end", "t_start", "duration", "profile", "q_in")),
+        Var("ee_euler_zyz", "output", "continuous", "rad", "end-effector Z-Y-Z Euler angles alpha, beta, gamma (eq. 4.8-4.10), rad, relative to frame 0", [0.0] * 3, ("alpha", "beta", "gamma"), init_depends=("mode", "q_start", "q_end", "t_start", "duration", "profile", "q_in")),
         # ---- parameters
         Var("mode", "parameter", "fixed", "1", "0: trajectory from parameters (thesis), 1: q, qd, qdd from inputs, 2: torque-driven", 0, type="Integer", min=0, max=2),
         Var("q_start", "parameter", "fixed", "rad", "trajectory start configuration (and initial q in mode 2), rad", np.radians([0, 0, 0, 0, -90, 0]).tolist(), JOINTS),
@@ -145,7 +145,9 @@ class Orion7RDynamics(TableSlave):
         self._outputs(t + h)
 
     def hidden_state(self):
-        return (self.y, self.prev, self.prev2)
+        pack = lambda p: None if p is None else np.concatenate([[p[0]], p[1]])  # (t, F) -> [t, F]
+        return {"y": self.y, "prev": pack(self.prev), "prev2": pack(self.prev2)}
 
     def restore_hidden_state(self, s):
-        self.y, self.prev, self.prev2 = s
+        unpack = lambda a: None if a is None else (float(a[0]), a[1:].copy())
+        self.y, self.prev, self.prev2 = s["y"], unpack(s["prev"]), unpack(s["prev2"])

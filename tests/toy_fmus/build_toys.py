@@ -17,6 +17,8 @@ from uvms_fmu.ssp import SystemSpec
 
 HERE = Path(__file__).resolve().parent
 PACKAGE = HERE.parents[1] / "uvms_fmu"
+#: the toys run only the FMU side of the FMI layer
+TOY_BUNDLE = ("__init__.py", "errors.py", "fmi/__init__.py", "fmi/interface.py", "fmi/slave.py")
 
 #: default physical parameters of the test system (SI)
 M1, M2, K, C = 1.0, 2.0, 40.0, 0.8
@@ -28,7 +30,7 @@ def build_toys(dest: Path) -> dict[str, Path]:
     dest = Path(dest)
     out = {}
     for key, script in (("mass", "toy_mass.py"), ("spring", "toy_spring.py")):
-        out[key] = build_fmu(HERE / script, dest, [PACKAGE])
+        out[key] = build_fmu(HERE / script, dest, PACKAGE, TOY_BUNDLE)
     return out
 
 

@@ -137,6 +137,13 @@ class Var:
             direct feedthrough from (empty tuple = no feedthrough). Written into
             ``ModelStructure/Outputs`` as the ``dependencies`` of every scalar of the output.
         type: ``'Real'`` (default), ``'Integer'``, ``'Boolean'`` or ``'String'``.
+        init_depends: for outputs only: ``None`` (the default) when the output's value after
+            ``fmi2ExitInitializationMode`` is its start value whatever the parameters (it is
+            then ``initial="exact"``), otherwise the names of the parameter and input
+            :class:`Var` s it is computed from at initialisation (FMI 2.0 section 2.2.8: it is
+            ``initial="calculated"``, has no start value and is listed in
+            ``ModelStructure/InitialUnknowns`` with these dependencies; ``("*",)`` = all
+            knowns, written without a ``dependencies`` attribute).
     """
 
     name: str
@@ -150,6 +157,7 @@ class Var:
     max: Any = None
     depends_on: tuple[str, ...] = ()
     type: VarType = "Real"
+    init_depends: Optional[tuple[str, ...]] = None
     size: int = field(init=False, default=1)
     is_vector: bool = field(init=False, default=False)
 
@@ -175,6 +183,10 @@ class Var:
         if self.depends_on and self.causality != "output":
             raise InterfaceError(f"{where}: depends_on is only allowed on outputs")
         object.__setattr__(self, "depends_on", tuple(self.depends_on))
+        if self.init_depends is not None:
+            if self.causality != "output":
+                raise InterfaceError(f"{where}: init_depends is only allowed on outputs")
+            object.__setattr__(self, "init_depends", tuple(self.init_depends))
 
         is_vector = isinstance(self.start, (list, tuple)) or (
             hasattr(self.start, "__len__") and not isinstance(self.start, str))
@@ -287,6 +299,10 @@ def check_table(variables: Sequence[Var], owner: str = "FMU") -> None:
             if d not in names or names[d].causality != "input":
                 raise InterfaceError(f"{owner}: output {v.name!r} depends_on {d!r}, which is "
                                      "not an input variable of the table")
+        for d in v.init_depends or ():
+            if d != "*" and (d not in names or names[d].causality not in ("input", "parameter")):
+                raise InterfaceError(f"{owner}: output {v.name!r} init_depends {d!r}, which is "
+                                     "not an input or parameter of the table")
 
 
 def markdown_table(variables: Iterable[Var], *, expand: bool = False) -> str:

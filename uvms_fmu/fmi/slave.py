@@ -38,10 +38,10 @@ Hooks
 ``__init__`` at build time). Parameter bounds (``min``/``max``) are checked before it. A
 ``ValueError`` raised by it is turned into an FMI error status carrying its message.
 
-``step(t, h)`` advances the model. Before it, every Real input that was set to NaN/inf since
-the last check makes ``do_step`` log an error naming the variable, value, unit and time and
-return ``False`` (pythonfmu reports that as ``fmi2Discard``; the instance stays usable for
-``fmi2Terminate``). An exception raised by ``step`` is logged the same way.
+``step(t, h)`` advances the model. Inputs were checked when they were set (finite, within
+their bounds); an exception raised by ``step`` and a non-finite output after it give
+``fmi2Error`` naming the cause (the instance stays usable for ``fmi2Terminate``,
+``fmi2Reset``, ``fmi2SetFMUstate`` and ``fmi2FreeInstance``).
 
 ``compute_outputs()`` (optional, for direct feedthrough): recomputes the outputs from the
 current inputs and state; the base calls it lazily when an output is read after an input was
@@ -49,20 +49,52 @@ set (and after every step), so a stateless FMU's outputs follow its inputs withi
 communication point. Before ``setup()`` (an ``fmi2GetReal`` in initialisation mode) outputs
 keep their start values.
 
-``hidden_state() -> object`` / ``restore_hidden_state(s)`` (optional): internal state that is
-not an FMI variable (integrator memory, ...). ``fmi2GetFMUstate`` stores a deep copy of it
-together with a copy of every variable; ``fmi2SetFMUstate`` restores both.
+``hidden_state() -> dict[str, ndarray | None]`` / ``restore_hidden_state(d)`` (optional):
+internal state that is not an FMI variable (integrator memory, ...), as named float arrays
+(``None`` for "not yet set"; it is serialised as an empty array and restored as ``None``).
+``fmi2GetFMUstate`` stores copies of them together with a copy of every variable;
+``fmi2SetFMUstate`` restores both.
 
-Error statuses in pythonfmu 0.7.0: a ``False`` return of ``do_step`` gives ``fmi2Discard``;
-any Python exception gives ``fmi2Fatal`` with ``repr(exception)`` in the log. Only the
-standard library, numpy and pythonfmu are imported here (the module is bundled in FMUs).
+Errors and FMI statuses
+-----------------------
+pythonfmu 0.7.0 turns any Python exception into ``fmi2Fatal`` and then keeps using the Python
+instance it has just released (the host crashes at the next call). So no method called by
+pythonfmu raises: each is wrapped by :func:`_fmi_call`, which reports a failure through the
+FMU's guard library (``uvms_fmu/fmi/guard.c``, the FMU's ``binaries/<platform>/<id>.so``) as
+``fmi2Error`` with a message naming the variable, value, unit and time, and returns a harmless
+value. Without the guard (at build time, or a build without a C compiler) the old behaviour
+remains: the exception propagates.
+
+What is checked, and where:
+
+* ``fmi2SetReal/Integer/Boolean``: unknown value references, setting an output, changing a
+  ``fixed`` parameter after initialisation, non-finite values, values outside the declared
+  ``min``/``max`` (inputs are bounded by the magnitudes of ``uvms_fmu/data/fmu_limits.toml``):
+  ``fmi2Error``, nothing of the call is applied.
+* ``fmi2ExitInitializationMode``: ``setup()`` (the adapter's physical validation of the
+  parameters): a ``ValueError`` becomes ``fmi2Error`` naming the parameter.
+* ``fmi2DoStep``: after the step, every Real output must be finite (``fmi2Error`` naming the first
+  non-finite one, with the step and the largest input relative to its bound).
+* ``fmi2GetReal``: unknown value references; outputs recomputed on demand (direct feedthrough)
+  must be finite.
+* The call order (FMI 2.0 section 4.2.4), the step size and the communication point are
+  checked by the guard.
+
+The serialised FMU state (``fmi2SerializeFMUstate``) is a versioned binary record of numbers
+(:data:`STATE_MAGIC`; no pickle): the Real array, the other variables, the time and the adapter's
+hidden state (a mapping of names to float arrays). Only the standard library, numpy and pythonfmu
+are imported here (the module is bundled in FMUs).
 """
 from __future__ import annotations
 
-import copy
+import ctypes
+import functools
 import math
-import pickle
-from typing import Any, ClassVar, Optional
+import struct
+import sys
+import traceback
+from pathlib import Path
+from typing import Any, Callable, ClassVar, Optional
 
 import numpy as np
 from pythonfmu import Fmi2Slave
@@ -72,7 +104,7 @@ from pythonfmu.variables import Boolean, Integer, Real, String
 
 from .interface import ScalarInfo, Var, check_table
 
-__all__ = ["TableSlave", "Values"]
+__all__ = ["TableSlave", "Values", "FmiError", "STATE_MAGIC", "initial_of"]
 
 _CAUSALITY = {
     "input": Fmi2Causality.input,
@@ -88,20 +120,90 @@ _VARIABILITY = {
 }
 _PY_TYPE = {"Integer": int, "Boolean": bool, "String": str}
 _FMI_CLASS = {"Integer": Integer, "Boolean": Boolean, "String": String}
+_ERROR = int(Fmi2Status.error)
+_FATAL = int(Fmi2Status.fatal)
+_BIG = sys.float_info.max
+
+#: first bytes of the Python part of a serialised FMU state (the guard adds its own header)
+STATE_MAGIC = b"UVMSPY\x00\x01"
+
+
+class FmiError(Exception):
+    """A rejected FMI call (bad value, wrong variable, failed step): becomes ``fmi2Error``."""
 
 
 def initial_of(var: Var) -> Optional[str]:
     """FMI ``initial`` attribute used for a variable of the table (``None`` = omitted).
 
-    Inputs have none; outputs with direct feedthrough (``depends_on``) are ``calculated`` (they
-    are then listed in ModelStructure/InitialUnknowns); every other output, parameter and local
-    is ``exact`` with its start value.
+    Inputs have none; outputs with direct feedthrough (``depends_on``) or computed from
+    parameters at initialisation (``init_depends``) are ``calculated`` (they are then listed in
+    ModelStructure/InitialUnknowns); every other output, parameter and local is ``exact`` with
+    its start value.
     """
     if var.causality == "input":
         return None
-    if var.causality == "output" and var.depends_on:
+    if var.causality == "output" and (var.depends_on or var.init_depends is not None):
         return "calculated"
     return "exact"
+
+
+def _platform_dir() -> str:
+    bits = "64" if sys.maxsize > 2**32 else "32"
+    if sys.platform.startswith("win"):
+        return "win" + bits
+    if sys.platform == "darwin":
+        return "darwin" + bits
+    return "linux" + bits
+
+
+def _guard_channel(resources: Optional[str], model_identifier: str) -> Optional[Callable]:
+    """``uvms_fmi_report(status, message)`` of this FMU's guard library, or ``None``."""
+    if not resources:
+        return None
+    try:
+        ext = {"win": ".dll", "darwin": ".dylib"}.get(_platform_dir()[:-2], ".so")
+        lib = Path(resources).parent / "binaries" / _platform_dir() / f"{model_identifier}{ext}"
+        if not lib.is_file():
+            return None
+        dll = ctypes.CDLL(str(lib))
+        if not hasattr(dll, "uvms_fmi_guard_version") or dll.uvms_fmi_guard_version() < 1:
+            return None
+        report = dll.uvms_fmi_report
+        report.argtypes = (ctypes.c_int, ctypes.c_char_p)
+        report.restype = None
+        return report
+    except (OSError, AttributeError):
+        return None
+
+
+def _fmi_call(default: Any = None) -> Callable:
+    """Wrap an FMI method so that it never raises into pythonfmu (see the module docstring).
+
+    :class:`FmiError` and ``ValueError`` are reported as ``fmi2Error`` with their message; any
+    other exception as ``fmi2Error`` with its type and traceback summary. ``default`` (or
+    ``default(self, *args)`` when callable) is returned instead.
+    """
+
+    def wrap(f: Callable) -> Callable:
+        @functools.wraps(f)
+        def inner(self: "TableSlave", *args: Any) -> Any:
+            try:
+                return f(self, *args)
+            except Exception as e:  # noqa: BLE001 - the FMI boundary: nothing may escape
+                if self._report is None:
+                    raise
+                if isinstance(e, (FmiError, ValueError)):
+                    msg = str(e)
+                else:
+                    tb = traceback.extract_tb(e.__traceback__)[-1]
+                    msg = (f"{f.__name__}: internal error {type(e).__name__}: {e} "
+                           f"({Path(tb.filename).name}:{tb.lineno})")
+                self._fail(msg)
+                return default(self, *args) if callable(default) else default
+
+        return inner
+
+    return wrap
 
 
 class Values:
@@ -160,6 +262,40 @@ def _other_property(name: str, conv: type) -> property:
     return property(get, set_)
 
 
+class _Layout:
+    """Per-class tables derived once from ``VARIABLES`` (value reference == index)."""
+
+    def __init__(self, cls: type):
+        reals = [v for v in cls.VARIABLES if v.type == "Real"]
+        others = [v for v in cls.VARIABLES if v.type != "Real"]
+        self.reals, self.others = reals, others
+        self.scalars: list[ScalarInfo] = [s for v in reals for s in v.scalars()] + \
+            [v.scalars()[0] for v in others]
+        self.n_real = sum(v.size for v in reals)
+        n = len(self.scalars)
+        real_sc = self.scalars[: self.n_real]
+        self.start = np.array([s.start for s in real_sc], dtype=float)
+        self.lo = np.array([-_BIG if s.min is None else s.min for s in real_sc], dtype=float)
+        self.hi = np.array([_BIG if s.max is None else s.max for s in real_sc], dtype=float)
+        caus = [s.var.causality for s in self.scalars]
+        varia = [s.var.variability for s in self.scalars]
+        #: settable before the end of initialisation: inputs and parameters
+        self.settable_init = np.array([c in ("input", "parameter") for c in caus], dtype=bool)
+        #: settable afterwards: inputs and tunable parameters
+        self.settable_run = np.array([c == "input" or (c == "parameter" and w == "tunable")
+                                      for c, w in zip(caus, varia)], dtype=bool)
+        self.input_idx = np.array([i for i in range(self.n_real) if caus[i] == "input"],
+                                  dtype=np.intp)
+        self.output_idx = np.array([i for i in range(self.n_real) if caus[i] == "output"],
+                                   dtype=np.intp)
+        self.param_idx = np.array([i for i in range(self.n_real) if caus[i] == "parameter"],
+                                  dtype=np.intp)
+        self.is_real = np.zeros(n, dtype=bool)
+        self.is_real[: self.n_real] = True
+        self.type_of = [s.var.type for s in self.scalars]
+        self.n = n
+
+
 class TableSlave(Fmi2Slave):
     """Base class of the table-driven pythonfmu slaves (see the module docstring).
 
@@ -173,6 +309,9 @@ class TableSlave(Fmi2Slave):
     DEFAULT_EXPERIMENT: ClassVar[Optional[tuple[float, float, float]]] = None
 
     def __init__(self, **kwargs: Any):
+        # the channel first: everything after it reports rather than raises
+        self._report: Optional[Callable] = _guard_channel(kwargs.get("resources"),
+                                                          type(self).__name__)
         super().__init__(**kwargs)
         cls = type(self)
         check_table(cls.VARIABLES, cls.__name__)
@@ -180,34 +319,30 @@ class TableSlave(Fmi2Slave):
             start, stop, step = cls.DEFAULT_EXPERIMENT
             self.default_experiment = DefaultExperiment(start_time=start, stop_time=stop,
                                                         step_size=step)
-        reals = [v for v in cls.VARIABLES if v.type == "Real"]
-        others = [v for v in cls.VARIABLES if v.type != "Real"]
-        n_real = sum(v.size for v in reals)
+        lay = cls._layout()
+        self._lay = lay
         #: flat float64 array of every Real variable; index == value reference
-        self.real = self._real = np.zeros(n_real)
-        self._n_real = n_real
-        self._scalars: list[ScalarInfo] = []     # index == value reference
-        other: dict[str, Any] = {}
-        input_idx: list[int] = []
-        k = 0
-        for v in reals:
-            for s in v.scalars():
-                self._real[k] = s.start
-                self._scalars.append(s)
-                if v.causality == "input":
-                    input_idx.append(k)
-                k += 1
-        for v in others:
-            other[v.name] = v.start
-            self._scalars.append(v.scalars()[0])
-        self._input_idx = np.array(input_idx, dtype=np.intp)
+        self.real = self._real = lay.start.copy()
+        self._n_real = lay.n_real
+        self._scalars = lay.scalars
+        other: dict[str, Any] = {v.name: v.start for v in lay.others}
+        self._input_idx = lay.input_idx
         self.v = cls._values_class()(self._real, other)
         self.time = 0.0
         self._has_compute = type(self).compute_outputs is not TableSlave.compute_outputs
         self._dirty = False          # outputs must be recomputed before the next get
-        self._nonfinite = False      # a non-finite Real was set since the last check
-        self._set_up = False         # setup() has run (exit_initialization_mode)
-        self._register_all(reals, others)
+        self._set_up = False         # setup() has run on the current parameters
+        self._initialized = False    # exit_initialization_mode has completed
+        self._vr_cache: dict[tuple, np.ndarray] = {}
+        self._register_all(lay.reals, lay.others)
+
+    @classmethod
+    def _layout(cls) -> _Layout:
+        lay = cls.__dict__.get("_LAYOUT")
+        if lay is None:
+            lay = _Layout(cls)
+            cls._LAYOUT = lay
+        return lay
 
     @classmethod
     def _values_class(cls) -> type:
@@ -266,7 +401,8 @@ class TableSlave(Fmi2Slave):
 
     # --- hooks (override) ------------------------------------------------------------------
     def setup(self) -> None:
-        """Called once in exit_initialization_mode, with final parameter values."""
+        """Called with final parameter values (exit_initialization_mode, or the first output
+        read in initialisation mode); raise ``ValueError`` naming a parameter to reject it."""
 
     def step(self, t: float, h: float) -> None:
         """Advance from ``t`` to ``t + h`` (s): read inputs, write outputs."""
@@ -275,112 +411,372 @@ class TableSlave(Fmi2Slave):
     def compute_outputs(self) -> None:
         """Recompute direct-feedthrough outputs from inputs and state (optional)."""
 
-    def hidden_state(self) -> Any:
-        """Internal state that is not a variable (saved by fmi2GetFMUstate)."""
-        return None
+    def hidden_state(self) -> dict[str, Optional[np.ndarray]]:
+        """Internal state that is not a variable, as named float arrays (see module doc)."""
+        return {}
 
-    def restore_hidden_state(self, state: Any) -> None:
-        """Restore what :meth:`hidden_state` returned (a private deep copy)."""
+    def restore_hidden_state(self, state: dict[str, Optional[np.ndarray]]) -> None:
+        """Restore what :meth:`hidden_state` returned (private copies)."""
+
+    # --- reporting -------------------------------------------------------------------------
+    def _fail(self, message: str, status: int = _ERROR) -> None:
+        """Report ``message`` with ``status`` (fmi2Error) through the guard, or raise."""
+        text = f"{self.instance_name}: {message}"
+        if self._report is None:
+            raise FmiError(text)
+        self._report(int(status), text.encode("utf-8", "replace"))
+
+    def _describe(self, vr: int, value: Any) -> str:
+        s = self._scalars[vr]
+        unit = f" {s.unit}" if s.unit != "1" else ""
+        return f"{s.var.causality} '{s.name}' = {value!r}{unit}"
 
     # --- FMI life cycle --------------------------------------------------------------------
+    @_fmi_call()
     def setup_experiment(self, start_time: float, stop_time: Optional[float] = None,
                          tolerance: Optional[float] = None) -> None:
         self.time = float(start_time)
 
-    def exit_initialization_mode(self) -> None:
-        self._check_parameter_bounds()
+    @_fmi_call()
+    def enter_initialization_mode(self) -> None:
+        return None
+
+    def _run_setup(self) -> None:
+        self._check_parameters()
         try:
             self.setup()
         except ValueError as e:
-            # pythonfmu turns an exception into an FMI error status carrying repr(e)
-            raise ValueError(f"{self.instance_name}: setup failed: {e}") from None
+            raise FmiError(f"parameters rejected: {e}") from None
         self._set_up = True
         self._dirty = self._has_compute
 
-    def _check_parameter_bounds(self) -> None:
-        for vr, s in enumerate(self._scalars):
-            if s.var.causality != "parameter" or (s.min is None and s.max is None):
-                continue
-            value = self._real[vr] if vr < self._n_real else self.v._other[s.name]
-            if not (s.min is None or value >= s.min) or not (s.max is None or value <= s.max) \
-                    or (isinstance(value, float) and math.isnan(value)):
-                raise ValueError(f"{self.instance_name}: parameter '{s.name}' = {value} {s.unit} "
-                                 f"outside [{s.min}, {s.max}] {s.unit}")
+    @_fmi_call()
+    def exit_initialization_mode(self) -> None:
+        if not self._set_up:
+            self._run_setup()
+        self._check_outputs("fmi2ExitInitializationMode")
+        self._initialized = True
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        if self._nonfinite:
-            bad = self._first_nonfinite_input()
-            if bad is not None:
-                s = self._scalars[bad]
-                self.log(f"{self.instance_name}: input '{s.name}' = {self._real[bad]} {s.unit} "
-                         f"is not finite at t = {current_time:.9g} s", Fmi2Status.error)
-                return False
-            self._nonfinite = False
-        try:
-            self.step(current_time, step_size)
-        except Exception as e:  # report through the FMI log, keep the instance alive
-            self.log(f"{self.instance_name}: step from t = {current_time:.9g} s "
-                     f"(h = {step_size:.9g} s) failed: {type(e).__name__}: {e}",
-                     Fmi2Status.error)
-            return False
-        self.time = current_time + step_size
-        self._dirty = self._has_compute
-        return True
-
-    def _first_nonfinite_input(self) -> Optional[int]:
-        r = self._real
-        for i in self._input_idx.tolist():
-            if not math.isfinite(r[i]):
-                return i
+    @_fmi_call()
+    def terminate(self) -> None:
         return None
 
+    def _check_parameters(self) -> None:
+        lay = self._lay
+        r = self._real
+        for vr in lay.param_idx.tolist():
+            x = r[vr]
+            if not (lay.lo[vr] <= x <= lay.hi[vr]):
+                s = self._scalars[vr]
+                raise FmiError(self._bound_message(vr, x))
+        for vr in range(lay.n_real, lay.n):
+            s = self._scalars[vr]
+            if s.var.causality != "parameter" or (s.min is None and s.max is None):
+                continue
+            x = self.v._other[s.name]
+            if (s.min is not None and x < s.min) or (s.max is not None and x > s.max):
+                raise FmiError(self._bound_message(vr, x))
+
+    def _bound_message(self, vr: int, x: Any) -> str:
+        s = self._scalars[vr]
+        unit = f" {s.unit}" if s.unit != "1" else ""
+        if isinstance(x, float) and not math.isfinite(x):
+            return f"{self._describe(vr, x)} is not finite"
+        lo = "-inf" if s.min is None else f"{s.min:g}"
+        hi = "inf" if s.max is None else f"{s.max:g}"
+        return f"{self._describe(vr, x)} outside its range [{lo}, {hi}]{unit}"
+
+    def _check_outputs(self, where: str, vrs: Optional[np.ndarray] = None) -> None:
+        idx = self._lay.output_idx if vrs is None else vrs
+        vals = self._real[idx]
+        if np.isfinite(vals).all():
+            return
+        k = int(np.flatnonzero(~np.isfinite(vals))[0])
+        vr = int(idx[k])
+        raise FmiError(f"{where}: {self._describe(vr, float(vals[k]))} is not finite at "
+                       f"t = {self.time:.9g} s{self._suspect()}")
+
+    def _suspect(self) -> str:
+        """The input largest relative to its bound (for a non-finite result)."""
+        lay = self._lay
+        if lay.input_idx.size == 0:
+            return ""
+        x = np.abs(self._real[lay.input_idx])
+        b = np.maximum(np.abs(lay.lo[lay.input_idx]), np.abs(lay.hi[lay.input_idx]))
+        rel = x / b
+        k = int(np.argmax(rel))
+        vr = int(lay.input_idx[k])
+        return (f"; all inputs were finite and within bounds; the largest relative to its bound "
+                f"was {self._describe(vr, float(self._real[vr]))} ({rel[k]:.2g} of its bound)")
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            if not self._initialized:
+                raise FmiError("fmi2DoStep before initialisation completed")
+            try:
+                self.step(current_time, step_size)
+            except (FmiError, ValueError, ArithmeticError) as e:
+                raise FmiError(f"step from t = {current_time:.9g} s (h = {step_size:.9g} s) "
+                               f"failed: {e}") from None
+            self.time = current_time + step_size
+            self._dirty = self._has_compute
+            if self._dirty:
+                self._dirty = False
+                self.compute_outputs()
+            self._check_outputs(f"step from t = {current_time:.9g} s (h = {step_size:.9g} s)")
+            return True
+        except Exception as e:  # noqa: BLE001 - the FMI boundary
+            if self._report is None:
+                raise
+            if isinstance(e, FmiError):
+                self._fail(str(e))
+            else:
+                tb = traceback.extract_tb(e.__traceback__)[-1]
+                self._fail(f"step from t = {current_time:.9g} s failed: internal error "
+                           f"{type(e).__name__}: {e} ({Path(tb.filename).name}:{tb.lineno})")
+            return False
+
+    # --- value references ------------------------------------------------------------------
+    def _vrs(self, vrs: list[int], real: bool, what: str) -> np.ndarray:
+        key = (tuple(vrs), real)
+        idx = self._vr_cache.get(key)
+        if idx is not None:
+            return idx
+        idx = np.asarray(vrs, dtype=np.int64)
+        lay = self._lay
+        bad = [v for v in vrs if not (0 <= v < lay.n) or bool(lay.is_real[v]) != real]
+        if bad:
+            v = bad[0]
+            kind = "Real" if real else "non-Real"
+            if 0 <= v < lay.n:
+                raise FmiError(f"{what}: value reference {v} ('{self._scalars[v].name}') is "
+                               f"not a {kind} variable")
+            raise FmiError(f"{what}: unknown value reference {v} (this FMU has 0..{lay.n - 1})")
+        idx = idx.astype(np.intp)
+        if len(self._vr_cache) < 256:
+            self._vr_cache[key] = idx
+        return idx
+
+    def _check_settable(self, idx: np.ndarray, what: str) -> None:
+        lay = self._lay
+        ok = lay.settable_run if self._initialized else lay.settable_init
+        if ok[idx].all():
+            return
+        vr = int(idx[np.flatnonzero(~ok[idx])[0]])
+        s = self._scalars[vr]
+        if s.var.causality == "output":
+            raise FmiError(f"{what}: '{s.name}' is an output and cannot be set")
+        if s.var.causality == "parameter":
+            raise FmiError(f"{what}: parameter '{s.name}' is {s.var.variability} and cannot "
+                           "change after initialisation")
+        raise FmiError(f"{what}: '{s.name}' ({s.var.causality}) cannot be set")
+
     # --- fast Real access (value reference == index in self._real) -------------------------
-    def get_real(self, vrs: list[int]) -> list[float]:
-        # before setup() (fmi2GetReal in initialisation mode, as libcosim does) the model is
-        # not built yet: outputs keep their start values until exit_initialization_mode
-        if self._dirty and self._set_up:
+    def _outputs_now(self) -> None:
+        if not self._set_up:
+            # initialisation mode: calculated outputs are computed from the parameters set
+            # so far (FMI 2.0 section 3.2.3); setup runs again at exit if a parameter changes
+            self._run_setup()
+        if self._dirty:
             self._dirty = False
             self.compute_outputs()
-        try:
-            return self._real[vrs].tolist()
-        except IndexError:
-            raise TypeError(f"valueReference in {vrs} is not of type Real") from None
 
+    def get_real(self, vrs: list[int]) -> list[float]:
+        try:
+            idx = self._vrs(vrs, True, "fmi2GetReal")
+            if (self._dirty or not self._set_up) and self._has_outputs(idx):
+                self._outputs_now()
+                if self._has_compute:
+                    out = idx[self._lay_output_mask[idx]]
+                    self._check_outputs("fmi2GetReal", out)
+            return self._real[idx].tolist()
+        except Exception as e:  # noqa: BLE001 - the FMI boundary
+            if self._report is None:
+                raise
+            self._fail(str(e) if isinstance(e, FmiError) else
+                       f"fmi2GetReal: internal error {type(e).__name__}: {e}")
+            return [0.0] * len(vrs)
+
+    def _has_outputs(self, idx: np.ndarray) -> bool:
+        return bool(self._lay_output_mask[idx].any())
+
+    @property
+    def _lay_output_mask(self) -> np.ndarray:
+        lay = self._lay
+        m = getattr(lay, "output_mask", None)
+        if m is None:
+            m = np.zeros(lay.n, dtype=bool)
+            m[lay.output_idx] = True
+            lay.output_mask = m
+        return m
+
+    @_fmi_call()
     def set_real(self, vrs: list[int], values: list[float]) -> None:
-        try:
-            self._real[vrs] = values
-        except IndexError:
-            raise TypeError(f"valueReference in {vrs} is not of type Real") from None
-        if not math.isfinite(sum(values)):
-            self._nonfinite = True
+        idx = self._vrs(vrs, True, "fmi2SetReal")
+        self._check_settable(idx, "fmi2SetReal")
+        a = np.asarray(values, dtype=float)
+        lay = self._lay
+        inside = (a >= lay.lo[idx]) & (a <= lay.hi[idx])   # False for NaN
+        if not inside.all():
+            k = int(np.flatnonzero(~inside)[0])
+            raise FmiError(f"fmi2SetReal at t = {self.time:.9g} s: "
+                           f"{self._bound_message(int(idx[k]), float(a[k]))}; value not applied")
+        self._real[idx] = a
+        if not self._initialized and lay.settable_init[idx].any() and \
+                not lay.settable_run[idx].all():
+            self._set_up = False          # a parameter changed in initialisation mode
         self._dirty = self._has_compute
 
+    def _get_other(self, vrs: list[int], what: str, conv: type) -> list:
+        idx = self._vrs(vrs, False, what)
+        return [conv(self.v._other[self._scalars[i].name]) for i in idx.tolist()]
+
+    def _set_other(self, vrs: list[int], values: list, what: str) -> None:
+        idx = self._vrs(vrs, False, what)
+        self._check_settable(idx, what)
+        for i, x in zip(idx.tolist(), values):
+            s = self._scalars[i]
+            if (s.min is not None and x < s.min) or (s.max is not None and x > s.max):
+                raise FmiError(f"{what}: {self._bound_message(i, x)}; value not applied")
+        for i, x in zip(idx.tolist(), values):
+            s = self._scalars[i]
+            self.v._other[s.name] = _PY_TYPE[s.var.type](x)
+        if not self._initialized:
+            self._set_up = False
+        self._dirty = self._has_compute
+
+    @_fmi_call(lambda self, vrs: [0] * len(vrs))
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        return self._get_other(vrs, "fmi2GetInteger", int)
+
+    @_fmi_call(lambda self, vrs: [False] * len(vrs))
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        return self._get_other(vrs, "fmi2GetBoolean", bool)
+
+    @_fmi_call(lambda self, vrs: [""] * len(vrs))
+    def get_string(self, vrs: list[int]) -> list[str]:
+        return self._get_other(vrs, "fmi2GetString", str)
+
+    @_fmi_call()
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
-        super().set_integer(vrs, values)
-        self._dirty = self._has_compute
+        self._set_other(vrs, values, "fmi2SetInteger")
 
+    @_fmi_call()
     def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
-        super().set_boolean(vrs, values)
-        self._dirty = self._has_compute
+        self._set_other(vrs, values, "fmi2SetBoolean")
+
+    @_fmi_call()
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        self._set_other(vrs, values, "fmi2SetString")
 
     # --- FMU state ---------------------------------------------------------------------------
-    def _get_fmu_state(self) -> tuple:
-        return (self._real.copy(), dict(self.v._other), self.time, self._nonfinite,
-                copy.deepcopy(self.hidden_state()))
+    def _hidden_copy(self) -> dict[str, Optional[np.ndarray]]:
+        if not self._set_up:
+            return {}
+        return {k: (None if v is None else np.array(v, dtype=float, copy=True))
+                for k, v in self.hidden_state().items()}
 
-    def _set_fmu_state(self, state: tuple) -> None:
-        real, other, t, nonfinite, hidden = state
+    @_fmi_call()
+    def _get_fmu_state(self) -> tuple:
+        return ("uvms", self._real.copy(), dict(self.v._other), self.time,
+                (self._set_up, self._initialized), self._hidden_copy())
+
+    @_fmi_call()
+    def _set_fmu_state(self, state: Any) -> None:
+        if isinstance(state, _BadState):
+            raise FmiError(f"fmi2SetFMUstate: {state.reason}")
+        if not (isinstance(state, tuple) and len(state) == 6 and state[0] == "uvms"):
+            raise FmiError("fmi2SetFMUstate: not a state of this FMU")
+        _, real, other, t, flags, hidden = state
+        if real.shape != self._real.shape or set(other) != set(self.v._other):
+            raise FmiError("fmi2SetFMUstate: the state belongs to an FMU with other variables")
+        was_set_up = self._set_up
         self._real[:] = real
         self.v._other.update(other)
-        self.time = t
-        self._nonfinite = nonfinite
-        self.restore_hidden_state(copy.deepcopy(hidden))
+        self.time = float(t)
+        set_up, self._initialized = flags
+        if set_up and not was_set_up:
+            self._run_setup()      # build the model objects, then overwrite their state
+            self._real[:] = real
+        self._set_up = set_up
+        if set_up:
+            self.restore_hidden_state({k: (None if v is None else v.copy())
+                                       for k, v in hidden.items()})
         self._dirty = self._has_compute
 
     @staticmethod
     def _fmu_state_to_bytes(state: tuple) -> bytes:
-        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+        """Serialise a state: numbers only (see :data:`STATE_MAGIC`); never raises."""
+        try:
+            _, real, other, t, (set_up, initialized), hidden = state
+            other_names = sorted(other)
+            hid_names = sorted(hidden)
+            names = "\n".join(other_names + hid_names).encode()
+            parts = [STATE_MAGIC, struct.pack("<IIIId??", 1, real.size, len(other_names),
+                                              len(hid_names), float(t), bool(set_up),
+                                              bool(initialized)),
+                     struct.pack("<I", len(names)), names,
+                     np.asarray(real, "<f8").tobytes()]
+            for k in other_names:
+                parts.append(struct.pack("<d", float(other[k])))
+            for k in hid_names:
+                v = hidden[k]
+                a = np.zeros(0) if v is None else np.asarray(v, "<f8").ravel()
+                shape = () if v is None else np.shape(v)
+                parts.append(struct.pack("<iI", -1 if v is None else a.size, len(shape)))
+                parts.append(struct.pack(f"<{len(shape)}I", *shape))
+                parts.append(a.tobytes())
+            return b"".join(parts)
+        except Exception:  # noqa: BLE001 - an unserialisable state gives an empty record
+            return STATE_MAGIC
 
     @staticmethod
-    def _fmu_state_from_bytes(state: bytes) -> tuple:
-        return pickle.loads(state)
+    def _fmu_state_from_bytes(data: bytes) -> Any:
+        """Parse :meth:`_fmu_state_to_bytes`' format; anything else gives a state that
+        fmi2SetFMUstate rejects with fmi2Error (this never raises, never runs code)."""
+        try:
+            data = bytes(data)
+            if not data.startswith(STATE_MAGIC):
+                return _BadState("the bytes were not written by this FMU (no state header)")
+            p = len(STATE_MAGIC)
+            fmt = "<IIIId??"
+            version, n_real, n_other, n_hid, t, set_up, initialized = \
+                struct.unpack_from(fmt, data, p)
+            if version != 1:
+                return _BadState(f"state format version {version}, this FMU reads version 1")
+            p += struct.calcsize(fmt)
+            (n_names,) = struct.unpack_from("<I", data, p)
+            p += 4
+            names = data[p:p + n_names].decode().split("\n") if n_names else []
+            p += n_names
+            if len(names) != n_other + n_hid:
+                return _BadState("corrupted state (name table)")
+            real = np.frombuffer(data, "<f8", n_real, p).astype(float)
+            p += 8 * n_real
+            other = {}
+            for k in names[:n_other]:
+                (other[k],) = struct.unpack_from("<d", data, p)
+                p += 8
+            hidden: dict[str, Optional[np.ndarray]] = {}
+            for k in names[n_other:]:
+                size, ndim = struct.unpack_from("<iI", data, p)
+                p += 8
+                shape = struct.unpack_from(f"<{ndim}I", data, p)
+                p += 4 * ndim
+                if size < 0:
+                    hidden[k] = None
+                    continue
+                hidden[k] = np.frombuffer(data, "<f8", size, p).astype(float).reshape(shape)
+                p += 8 * size
+            if p != len(data):
+                return _BadState(f"corrupted state ({len(data) - p} trailing bytes)")
+            return ("uvms", real, other, t, (set_up, initialized), hidden)
+        except Exception as e:  # noqa: BLE001
+            return _BadState(f"corrupted state ({type(e).__name__}: {e})")
+
+
+class _BadState:
+    """What :meth:`TableSlave._fmu_state_from_bytes` returns for bytes it cannot read."""
+
+    def __init__(self, reason: str):
+        self.reason = reason
