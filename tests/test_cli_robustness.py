@@ -1,0 +1,419 @@
+"""The command line against malformed input, results streaming and interrupts (issue 8, items
+7 and 8).
+
+Every command-line case runs ``python -m uvms_fmu.cli`` in a subprocess and asserts exit code 2,
+exactly one stderr line, no traceback, and that the line names the offending file, key or
+value. Scenarios are written into tmp_path with short stop times and point at a session copy
+of the built FMUs (``uvms_fmus``), so no case rebuilds the repository's fmus/.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import tracemalloc
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uvms_fmu import results as results_mod
+from uvms_fmu import scenario
+from uvms_fmu.errors import CoSimulationError, UvmsFmuError
+from uvms_fmu.master import Master, simulate
+from uvms_fmu.results import ResultWriter, read_results
+from uvms_fmu.ssp import read_ssd
+from uvms_fmu.system import SSD_NAME
+
+REPO = Path(__file__).resolve().parents[1]
+GOOD_TRAJ = "[trajectory]\nq_start_deg = [0, 0, 0, 0, -90, 0]\n"
+
+
+def write_scenario(tmp_path: Path, system: Path, body: str = "", *, name: str = "case",
+                   stop_time: float = 0.2, step: float = 0.01, traj: str = GOOD_TRAJ) -> Path:
+    p = tmp_path / f"{name}.toml"
+    p.write_text(f'[scenario]\nname = "{name}"\nsystem = "{system}"\nstop_time = {stop_time!r}\n'
+                 f"step = {step!r}\n{body}\n{traj}")
+    return p
+
+
+def cli(*args, cwd=None, env=None, timeout=120) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "uvms_fmu.cli", *map(str, args)], cwd=cwd,
+                          env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def assert_user_error(r: subprocess.CompletedProcess, *needles: str) -> str:
+    """Exit 2, exactly one stderr line, no traceback, naming every needle."""
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    assert "Traceback" not in r.stderr, r.stderr
+    assert len(lines) == 1, r.stderr
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def ssd(uvms_fmus) -> Path:
+    return uvms_fmus / SSD_NAME
+
+
+@pytest.fixture
+def system_copy(uvms_fmus, tmp_path) -> Path:
+    """A private copy of the three FMUs and the SSD, to be damaged by a test."""
+    d = tmp_path / "sys"
+    d.mkdir()
+    for p in uvms_fmus.glob("*.fmu"):
+        shutil.copy2(p, d / p.name)
+    shutil.copy2(uvms_fmus / SSD_NAME, d / SSD_NAME)
+    return d
+
+
+# ------------------------------------------------------------------------------------------
+class TestMalformedScenario:
+    """Scenario files: each case fails before any FMU is loaded, naming file and key."""
+
+    CASES = [
+        # (id, body added to [scenario], trajectory, needles)
+        ("misspelt-key", 'orderin = "jacobi"', GOOD_TRAJ, ["[scenario] orderin", "did you mean 'ordering'"]),
+        ("unknown-key", "colour = 3", GOOD_TRAJ, ["[scenario] colour", "unknown key"]),
+        ("misspelt-trajectory-key", "", GOOD_TRAJ + "duraton = 3.0\n", ["[trajectory] duraton", "did you mean 'duration'"]),
+        ("bad-ordering", 'ordering = "random"', GOOD_TRAJ, ["[scenario] ordering", "'random'"]),
+        ("bad-coupling", 'coupling = "glue"', GOOD_TRAJ, ["[scenario] coupling", "'glue'"]),
+        ("string-stop", "", GOOD_TRAJ, ["[scenario] stop_time"]),
+        ("q-start-short", "", "[trajectory]\nq_start_deg = [0, 0, 0]\n", ["[trajectory] q_start_deg", "6 joint angles"]),
+        ("q-start-out-of-range", "", "[trajectory]\nq_start_deg = [0, 90, 0, 0, -90, 0]\n", ["[trajectory] q_start_deg"]),
+        ("fmu-param-misspelt", '[fmu_parameters]\n"vehicle.n_substep" = 2\n[scenario_]\n', GOOD_TRAJ, ["[scenario_]", "unknown section"]),
+    ]
+
+    @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+    def test_one_line_naming_file_and_key(self, tmp_path, ssd, case):
+        cid, body, traj, needles = case
+        p = write_scenario(tmp_path, ssd, body, traj=traj)
+        if cid == "string-stop":
+            p.write_text(p.read_text().replace("stop_time = 0.2", 'stop_time = "ten"'))
+        assert_user_error(cli("run", p, "--out", tmp_path / "out", "--no-plot"), str(p), *needles)
+
+    def test_missing_and_binary_and_invalid_toml_files(self, tmp_path):
+        bin_ = tmp_path / "binary.toml"
+        bin_.write_bytes(b"\xff\xfe\x00\x81" * 20)
+        bad = tmp_path / "bad.toml"
+        bad.write_text("[scenario\nstop_time = 1\n")
+        for p, what in ((tmp_path / "missing.toml", "not found"), (bin_, "not a text file"), (bad, "not valid TOML")):
+            assert_user_error(cli("run", p, "--no-plot", "--out", tmp_path / "o"), str(p), what)
+
+    def test_unknown_fmu_parameter_is_named_with_a_did_you_mean(self, tmp_path, ssd):
+        p = write_scenario(tmp_path, ssd, '[fmu_parameters]\n"vehicle.n_substep" = 2\n')
+        assert_user_error(cli("run", p, "--no-plot", "--out", tmp_path / "o"), str(p),
+                          "[fmu_parameters] vehicle.n_substep", "did you mean 'n_substeps'")
+
+    def test_fmu_parameter_of_wrong_type_is_named(self, tmp_path, ssd):
+        p = write_scenario(tmp_path, ssd, '[fmu_parameters]\n"vehicle.n_substeps" = "two"\n')
+        assert_user_error(cli("run", p, "--no-plot", "--out", tmp_path / "o"), str(p),
+                          "vehicle.n_substeps", "'two'")
+
+
+# ------------------------------------------------------------------------------------------
+class TestStepAndStopTime:
+    """Steps must be positive, finite and divide the stop time (|n*h - T| <= 1e-9*T); runs
+    of more than scenario.MAX_STEPS steps are refused before they start."""
+
+    @pytest.mark.parametrize("step,needle", [("-0.01", "positive"), ("nan", "positive"), ("inf", "positive"),
+                                             ("0", "positive"), ("abc", "'abc'"), ("0.03", "does not divide")])
+    def test_bad_step_option(self, tmp_path, ssd, step, needle):
+        p = write_scenario(tmp_path, ssd, stop_time=1.0)
+        line = assert_user_error(cli("run", p, "--step", step, "--no-plot", "--out", tmp_path / "o"), "--step", needle)
+        if step == "0.03":   # the step that does not divide the stop time is named with the file
+            assert str(p) in line and "0.03" in line
+
+    def test_step_in_file_that_does_not_divide(self, tmp_path, ssd):
+        p = write_scenario(tmp_path, ssd, stop_time=1.0, step=0.03)
+        assert_user_error(cli("run", p, "--no-plot", "--out", tmp_path / "o"), str(p), "[scenario] step", "does not divide")
+
+    def test_huge_stop_time_is_refused_before_allocating(self, tmp_path, ssd):
+        """stop_time = 1e12 s at 10 ms (1e14 steps) used to end in MemoryError '121 PiB'."""
+        p = write_scenario(tmp_path, ssd, stop_time=1e12)
+        assert_user_error(cli("run", p, "--no-plot", "--out", tmp_path / "o"), str(p), "stop_time", "1e+14 macro steps", "limit")
+        assert not (tmp_path / "o").exists()   # refused before anything was written
+
+    def test_tiny_step_option_over_the_step_limit(self, tmp_path, ssd):
+        p = write_scenario(tmp_path, ssd, stop_time=1.0)
+        assert_user_error(cli("run", p, "--step", "1e-12", "--no-plot", "--out", tmp_path / "o"), "--step", "limit")
+
+    @pytest.mark.parametrize("args,needle", [(["--record-every", "0"], "--record-every"), (["--precision", "18"], "--precision"),
+                                             (["--record", "vehicle.nu.uu"], "did you mean 'vehicle.nu.u'"),
+                                             (["--record", "sub.*"], "'sub.*'"), (["--record", "a,,b"], "empty pattern"),
+                                             (["--format", "xlsx"], "--format")])
+    def test_bad_recording_options(self, tmp_path, ssd, args, needle):
+        p = write_scenario(tmp_path, ssd)
+        assert_user_error(cli("run", p, *args, "--no-plot", "--out", tmp_path / "o"), needle)
+
+    def test_step_zero_is_no_longer_the_scenario_default(self, tmp_path, ssd):
+        """``--step 0`` used to run quietly at the scenario's step (``step or scn.step``)."""
+        p = write_scenario(tmp_path, ssd)
+        r = cli("run", p, "--step", "0", "--no-plot", "--out", tmp_path / "o")
+        assert r.returncode == 2 and not (tmp_path / "o" / "case" / "results.csv").exists()
+
+
+# ------------------------------------------------------------------------------------------
+class TestMalformedSystem:
+    """SSD files and the FMUs they name: SystemFileError naming the file and the component or
+    connector."""
+
+    def run_on(self, tmp_path, system):
+        p = write_scenario(tmp_path, system)
+        return cli("run", p, "--no-plot", "--out", tmp_path / "o")
+
+    def test_missing_fmu(self, tmp_path, system_copy):
+        (system_copy / "Orion7RDynamics.fmu").unlink()
+        assert_user_error(self.run_on(tmp_path, system_copy / SSD_NAME), SSD_NAME, "component 'arm'", "not found")
+
+    def test_corrupt_fmu(self, tmp_path, system_copy):
+        (system_copy / "MountCoupling.fmu").write_bytes(b"this is not a zip" * 100)
+        assert_user_error(self.run_on(tmp_path, system_copy / SSD_NAME), SSD_NAME, "component 'coupling'", "not a zip")
+
+    def test_truncated_fmu(self, tmp_path, system_copy):
+        f = system_copy / "Minerva2Hydrodynamics.fmu"
+        f.write_bytes(f.read_bytes()[: f.stat().st_size // 2])
+        assert_user_error(self.run_on(tmp_path, system_copy / SSD_NAME), "component 'vehicle'", "Minerva2Hydrodynamics.fmu")
+
+    def test_fmu_without_binaries(self, tmp_path, system_copy):
+        f = system_copy / "Orion7RDynamics.fmu"
+        with zipfile.ZipFile(f) as z:
+            data = {i.filename: z.read(i) for i in z.infolist() if not i.filename.startswith("binaries/")}
+        with zipfile.ZipFile(f, "w") as z:
+            for n, b in data.items():
+                z.writestr(n, b)
+        assert_user_error(self.run_on(tmp_path, system_copy / SSD_NAME), "component 'arm'", "no binary")
+
+    def test_truncated_ssp_archive(self, tmp_path, uvms_fmus):
+        ssp = tmp_path / "uvms.ssp"
+        data = (uvms_fmus / "uvms.ssp").read_bytes()
+        ssp.write_bytes(data[: len(data) // 2])
+        assert_user_error(self.run_on(tmp_path, ssp), str(ssp), "truncated")
+
+    def test_malformed_xml(self, tmp_path, system_copy):
+        s = system_copy / SSD_NAME
+        s.write_text(s.read_text()[:5000])
+        assert_user_error(self.run_on(tmp_path, s), str(s), "not well-formed")
+
+    def test_connector_declaration_missing(self, tmp_path, system_copy):
+        s = system_copy / SSD_NAME
+        text = s.read_text()
+        decl = '<ssd:Connector name="quaternion.eta" kind="output">\n            <ssc:Real unit="1" />\n          </ssd:Connector>'
+        assert decl in text
+        s.write_text(text.replace(decl, "", 1))
+        assert_user_error(self.run_on(tmp_path, s), str(s), "vehicle.quaternion.eta", "not declared")
+
+    def test_connector_of_wrong_kind(self, tmp_path, system_copy):
+        s = system_copy / SSD_NAME
+        text = s.read_text()
+        s.write_text(text.replace('<ssd:Connector name="quaternion.eta" kind="output">', '<ssd:Connector name="quaternion.eta" kind="input">', 1))
+        assert_user_error(self.run_on(tmp_path, s), str(s), "'quaternion.eta'", "kind 'input'")
+
+    def test_connector_of_wrong_unit(self, tmp_path, system_copy):
+        s = system_copy / SSD_NAME
+        text = s.read_text()
+        a = text.index('<ssd:Connector name="nu.u" kind="output">')
+        b = text.index('unit="m/s"', a)
+        s.write_text(text[:b] + 'unit="km/h"' + text[b + len('unit="m/s"'):])
+        assert_user_error(self.run_on(tmp_path, s), str(s), "'nu.u'", "unit 'km/h'", "'m/s'")
+
+    def test_system_without_the_arm(self, tmp_path, system_copy):
+        spec = read_ssd(system_copy / SSD_NAME)
+        from uvms_fmu.ssp import SystemSpec, write_ssd
+        comps = {k: v for k, v in spec.components.items() if k != "arm"}
+        conns = [c for c in spec.connections if "arm" not in (c[0], c[2])]
+        out = write_ssd(SystemSpec(comps, conns, {}, "noarm"), system_copy / "noarm.ssd",
+                        {k: system_copy / v for k, v in comps.items()})
+        assert_user_error(self.run_on(tmp_path, out), "noarm.ssd", "component 'arm'", "missing")
+
+
+# ------------------------------------------------------------------------------------------
+class TestOutputPaths:
+    def test_out_naming_an_existing_file(self, tmp_path, ssd):
+        p = write_scenario(tmp_path, ssd)
+        f = tmp_path / "results.txt"
+        f.write_text("keep me")
+        assert_user_error(cli("run", p, "--no-plot", "--out", f), "--out", str(f), "not a folder")
+        assert f.read_text() == "keep me"
+
+    def test_out_below_a_file(self, tmp_path, ssd):
+        p = write_scenario(tmp_path, ssd)
+        f = tmp_path / "file"
+        f.write_text("x")
+        assert_user_error(cli("run", p, "--no-plot", "--out", f / "sub"), "--out", str(f / "sub"))
+
+    def test_results_file_name_taken_by_a_folder(self, tmp_path, ssd):
+        p = write_scenario(tmp_path, ssd)
+        (tmp_path / "o" / "case" / "results.csv").mkdir(parents=True)
+        assert_user_error(cli("run", p, "--no-plot", "--out", tmp_path / "o"), "results.csv", "not a file")
+
+    def test_summary_of_a_file(self, tmp_path):
+        f = tmp_path / "x.csv"
+        f.write_text("a\n")
+        assert_user_error(cli("summary", "--out", f), str(f), "not a folder")
+
+
+# ------------------------------------------------------------------------------------------
+class TestRecording:
+    def test_streamed_csv_matches_the_in_memory_run(self, tmp_path, ssd):
+        """--precision full round-trips every value (bit-identical to the in-memory result);
+        the default 10 digits is within 1e-9 relative; --record adds columns and the summary
+        columns stay; npz is exact."""
+        p = write_scenario(tmp_path, ssd, stop_time=0.5)
+        r = cli("run", p, "--no-plot", "--quiet", "--precision", "full", "--record", "vehicle.nu.*", "--out", tmp_path / "full")
+        assert r.returncode == 0, r.stderr
+        r2 = cli("run", p, "--no-plot", "--quiet", "--format", "npz", "--record", "vehicle.nu.*", "--out", tmp_path / "npz")
+        assert r2.returncode == 0, r2.stderr
+        r3 = cli("run", p, "--no-plot", "--quiet", "--record", "vehicle.nu.*", "--out", tmp_path / "d10")
+        assert r3.returncode == 0, r3.stderr
+        full = read_results(tmp_path / "full" / "case" / "results.csv")
+        npz = read_results(tmp_path / "npz" / "case" / "results.npz")
+        d10 = read_results(tmp_path / "d10" / "case" / "results.csv")
+        scn = scenario.load_scenario(p)
+        mem = scenario.run(scn, progress=False, record=list(scenario.SUMMARY_RECORD) + ["vehicle.nu.*"], record_connections=False)
+        assert full.dtype.names == mem.dtype.names == npz.dtype.names
+        assert full.dtype.names[:13] == ("time", *scenario.SUMMARY_RECORD) and "vehicle.nu.r" in full.dtype.names
+        for n in mem.dtype.names:
+            np.testing.assert_array_equal(full[n], mem[n], err_msg=n)
+            np.testing.assert_array_equal(npz[n], mem[n], err_msg=n)
+            np.testing.assert_allclose(d10[n], mem[n], rtol=1e-9, atol=1e-300, err_msg=n)
+        assert len(mem) == 51
+
+    def test_record_every(self, tmp_path, ssd):
+        """Every 7th of 20 steps: t = 0, 0.07, 0.14 and the last point 0.2 always."""
+        p = write_scenario(tmp_path, ssd)
+        r = cli("run", p, "--no-plot", "--quiet", "--record-every", "7", "--out", tmp_path / "o")
+        assert r.returncode == 0, r.stderr
+        res = read_results(tmp_path / "o" / "case" / "results.csv")
+        np.testing.assert_allclose(res["time"], [0.0, 0.07, 0.14, 0.2], atol=1e-12)
+
+    def test_summary_command_reads_streamed_results(self, tmp_path, ssd):
+        p = write_scenario(tmp_path, ssd)
+        assert cli("run", p, "--no-plot", "--quiet", "--format", "npz", "--out", tmp_path / "o").returncode == 0
+        r = cli("summary", "--out", tmp_path / "o")
+        assert r.returncode == 0 and "case" in r.stdout, r.stderr
+        assert (tmp_path / "o" / "summary.csv").is_file()
+
+    def test_memory_of_a_streamed_run_does_not_grow_with_its_length(self, tmp_path, monkeypatch):
+        """tracemalloc peak of Master.run on the toy two-mass system at 1000 and 4000 steps
+        (chunks of 256 rows, preview 512 rows, so both runs fill several chunks): streamed, the
+        peak is the same within 10 % + 64 kB; kept in memory, it grows by at least 90 % of the
+        3000 extra rows (which shows the measurement sees a growing result)."""
+        from toy_fmus.build_toys import cached_toys, two_mass_system
+
+        monkeypatch.setattr(results_mod, "CHUNK_ROWS", 256)
+        spec = two_mass_system(cached_toys(tmp_path))
+        m = Master(spec)
+
+        def peak(n, stream):
+            w = ResultWriter(tmp_path / f"r{n}.csv", stop_time=n * 1e-3, preview_rows=512) if stream else None
+            tracemalloc.start()
+            try:
+                out = m.run(n * 1e-3, 1e-3, progress=False, sink=w)
+                return tracemalloc.get_traced_memory()[1], out
+            finally:
+                tracemalloc.stop()
+
+        s1, w1 = peak(1000, True)
+        s4, w4 = peak(4000, True)
+        assert w1.rows == 1001 and w4.rows == 4001
+        i1, r1 = peak(1000, False)
+        i4, r4 = peak(4000, False)
+        row = r4.dtype.itemsize
+        assert s4 <= 1.1 * s1 + 65536, (s1, s4)
+        assert i4 - i1 >= 0.9 * 3000 * row, (i1, i4, row)
+        # and the streamed file holds exactly what the in-memory run returns
+        back = read_results(tmp_path / "r4000.csv")
+        np.testing.assert_allclose(back["mass1.x"], r4["mass1.x"], rtol=1e-9)
+
+    def test_failed_run_leaves_a_marked_partial_and_keeps_the_complete_result(self, tmp_path, uvms_fmus):
+        """The NaN signal of test_bad_input makes the vehicle fail in the step from 0.29 s: the
+        30 rows to 0.29 s are in results.partial.csv, results.partial.json says so, and an
+        earlier complete results.csv is byte-for-byte untouched."""
+        from toy_fmus.build_toys import cached_toys
+
+        toys = cached_toys(tmp_path)
+        spec = read_ssd(uvms_fmus / SSD_NAME)
+        spec.components["signal"] = str(toys["spring"])
+        spec.connections.append(("signal", "F", "vehicle", "tau_control.X"))
+        target = tmp_path / "results.csv"
+        target.write_text("time\n0\n")
+        before = target.read_bytes()
+        w = ResultWriter(target, stop_time=1.0)
+        with pytest.raises(CoSimulationError):
+            simulate(spec, 1.0, 0.01, progress=False, order=["signal", "vehicle", "coupling", "arm"], sink=w,
+                     parameter_overrides={"signal.F_nan_time": 0.2995}, record=["vehicle.euler.pitch"])
+        assert target.read_bytes() == before
+        part = read_results(tmp_path / "results.partial.csv")
+        info = json.loads((tmp_path / "results.partial.json").read_text())
+        assert len(part) == 30 == info["rows"] and info["complete"] is False
+        assert info["t_reached"] == pytest.approx(0.29) and part["time"][-1] == pytest.approx(0.29)
+        assert "vehicle" in info["reason"] and "tau_control.X" in info["reason"]
+        assert not list(tmp_path.glob("*.tmp"))
+
+    def test_read_results_as_data_frame(self, tmp_path):
+        w = ResultWriter(tmp_path / "r.npz", "npz")
+        w.open(["time", "a.x"])
+        w.write(np.array([[0.0, 1.0], [0.1, 2.0]]))
+        w.commit()
+        try:
+            import pandas  # noqa: F401
+        except ImportError:
+            with pytest.raises(UvmsFmuError, match="needs pandas"):
+                read_results(tmp_path / "r.npz", frame=True)
+        else:
+            df = read_results(tmp_path / "r.npz", frame=True)
+            assert list(df.columns) == ["time", "a.x"] and df["a.x"].tolist() == [1.0, 2.0]
+
+    def test_run_that_would_not_fit_on_disk_is_refused(self, tmp_path, monkeypatch):
+        """The estimate (rows x columns x (digits + 8) bytes for CSV) against the free space."""
+        monkeypatch.setattr(shutil, "disk_usage", lambda p: shutil._ntuple_diskusage(10**6, 10**6 - 1000, 1000))
+        w = ResultWriter(tmp_path / "r.csv")
+        with pytest.raises(UvmsFmuError, match=r"r\.csv.*free"):
+            w.open(["time", "a"], expected_rows=1000)
+        assert not list(tmp_path.iterdir())
+
+
+# ------------------------------------------------------------------------------------------
+class TestInterrupt:
+    """SIGINT/SIGTERM during `uvms run`: exit 130/143, one line, a partial file marked with
+    the time reached, the earlier complete result untouched, no temporary folders left."""
+
+    @pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+    def test_signal(self, tmp_path, ssd, sig, code):
+        tmpdir = tmp_path / "tmpdir"
+        tmpdir.mkdir()
+        env = dict(os.environ, TMPDIR=str(tmpdir))
+        short = write_scenario(tmp_path, ssd, name="long", stop_time=0.1)
+        assert cli("run", short, "--no-plot", "--quiet", "--out", tmp_path / "o", env=env).returncode == 0
+        complete = tmp_path / "o" / "long" / "results.csv"
+        before = complete.read_bytes()
+        long = write_scenario(tmp_path, ssd, name="long", stop_time=600.0)
+        proc = subprocess.Popen([sys.executable, "-m", "uvms_fmu.cli", "run", str(long), "--no-plot", "--quiet", "--out", str(tmp_path / "o")],
+                                env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        first = proc.stdout.readline()        # printed just before the run starts
+        assert "600 s" in first
+        time.sleep(1.5)
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=60)
+        assert proc.returncode == code, (proc.returncode, err)
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and "Traceback" not in err, err
+        name = signal.Signals(sig).name
+        assert name in lines[0] and "results.partial.csv" in lines[0] and "fmi2DoStep" not in lines[0]
+        assert complete.read_bytes() == before
+        info = json.loads((tmp_path / "o" / "long" / "results.partial.json").read_text())
+        part = read_results(tmp_path / "o" / "long" / "results.partial.csv")
+        assert 0 < info["t_reached"] < 600.0 and info["stop_time"] == 600.0 and name in info["reason"]
+        assert len(part) == info["rows"] and part["time"][-1] == pytest.approx(info["t_reached"])
+        assert np.isfinite(part["vehicle.euler.pitch"]).all()
+        leftovers = [p.name for p in tmpdir.iterdir() if p.name.startswith(("fmpy", "uvms_", "tmp"))]
+        assert leftovers == []
+        assert not list((tmp_path / "o" / "long").glob("*.tmp"))
