@@ -17,9 +17,10 @@ STOWED = "8.1_stowed.toml"
 
 def test_nan_input_stops_naming_fmu_variable_time_and_keeps_results(uvms_fmus, tmp_path):
     """A signal FMU feeding the vehicle's tau_control.X outputs NaN from its step ending at
-    0.3 s; stepped before the vehicle (Gauss-Seidel), it hands the NaN to the vehicle's step
-    from t = 0.29 s. The vehicle FMU rejects it, the master raises naming vehicle /
-    tau_control.X / 0.29 s, and the 30 rows up to 0.29 s are in the CSV."""
+    0.3 s. The FMU itself detects it at its source (TableSlave checks every output after each
+    step) and fails its step from t = 0.29 s with fmi2Error; the master raises naming signal /
+    F / 0.29 s (not the vehicle, which never sees the NaN), and the 30 rows up to 0.29 s are in
+    the CSV."""
     toys = cached_toys(tmp_path)
     spec = read_ssd(uvms_fmus / SSD_NAME)
     spec.components["signal"] = str(toys["spring"])
@@ -29,9 +30,9 @@ def test_nan_input_stops_naming_fmu_variable_time_and_keeps_results(uvms_fmus, t
         simulate(spec, 1.0, 0.01, progress=False, output_csv=csv, order=["signal", "vehicle", "coupling", "arm"],
                  parameter_overrides={"signal.F_nan_time": 0.2995})
     err = e.value
-    assert (err.instance, err.variable) == ("vehicle", "tau_control.X")
+    assert (err.instance, err.variable) == ("signal", "F")
     assert err.time == pytest.approx(0.29, abs=1e-9)
-    assert "vehicle" in str(err) and "tau_control.X" in str(err)
+    assert "signal" in str(err) and "'F' = nan" in str(err)
     data = np.genfromtxt(csv, delimiter=",", names=True)
     assert len(data) == 30 and data["time"][-1] == pytest.approx(0.29)
 

@@ -164,12 +164,17 @@ def test_model_description_units_dependencies_and_experiment(toys):
 
 
 def test_bundle_excludes_host_only_modules(toys):
+    """The toy bundle holds exactly its allow-list (TOY_BUNDLE), under a build-unique name."""
     names = zipfile.ZipFile(toys["mass"]).namelist()
-    assert "resources/uvms_fmu/fmi/slave.py" in names
-    assert "resources/uvms_fmu/errors.py" in names
-    for host_only in ("master.py", "ssp.py", "cli.py", "fmi/build.py"):
-        assert f"resources/uvms_fmu/{host_only}" not in names
+    pkgs = {n.split("/")[1] for n in names if n.startswith("resources/_uvms_ToyMass_")}
+    assert len(pkgs) == 1, pkgs
+    pkg = pkgs.pop()
+    assert f"resources/{pkg}/fmi/slave.py" in names
+    assert f"resources/{pkg}/errors.py" in names
+    for host_only in ("master.py", "ssp.py", "cli.py", "fmi/build.py", "vehicle.py"):
+        assert f"resources/{pkg}/{host_only}" not in names
     assert not [n for n in names if "__pycache__" in n]
+    assert not [n for n in names if n.startswith("resources/pythonfmu/")]
 
 
 def test_fmu_runs_without_uvms_fmu_installed(toys, tmp_path):
@@ -183,9 +188,9 @@ assert importlib.util.find_spec('uvms_fmu') is None, 'uvms_fmu visible to the ho
 from fmpy import simulate_fmu
 r = simulate_fmu({str(toys['mass'])!r}, start_values={{'F': 2.0, 'm': 1.0}}, stop_time=1.0,
                  output_interval=0.1)
-import uvms_fmu
+pkg = [m for m in sys.modules if m.startswith('_uvms_ToyMass_') and '.' not in m]
 print(json.dumps({{'x': float(r['x'][-1]), 'v': float(r['v'][-1]),
-                  'path': list(uvms_fmu.__path__)}}))
+                  'path': list(sys.modules[pkg[0]].__path__), 'uvms_fmu': 'uvms_fmu' in sys.modules}}))
 """
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,
@@ -198,6 +203,7 @@ print(json.dumps({{'x': float(r['x'][-1]), 'v': float(r['v'][-1]),
     assert res["v"] == pytest.approx(2.0, abs=1e-12)
     assert all(not p.startswith(str(REPO)) for p in res["path"])
     assert any("resources" in p for p in res["path"])
+    assert not res["uvms_fmu"]   # the FMU's code is its own bundle, not a module named uvms_fmu
 
 
 # ------------------------------------------------------------------------------------------
@@ -294,13 +300,15 @@ def test_nonfinite_input_is_an_error_status_naming_variable_and_time(toys, tmp_p
     try:
         m.set(F=1.0)
         m.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.25)
-        m.set(F=math.nan)
         with pytest.raises(FMICallException) as e:
-            m.fmu.doStep(currentCommunicationPoint=0.25, communicationStepSize=0.25)
-        assert e.value.status == 2   # pythonfmu maps a False do_step to fmi2Discard
+            m.set(F=math.nan)
+        assert e.value.status == 3   # fmi2Error from fmi2SetReal (the guard, uvms_fmu/fmi/guard.c)
         status, msg = m.messages[-1]
         assert status == 3           # logged at error level
-        assert "input 'F' = nan N is not finite at t = 0.25 s" in msg
+        assert "fmi2SetReal at t = 0.25 s: input 'F' = nan N is not finite; value not applied" in msg
+        # the value was not applied: the instance steps on with F = 1 N
+        m.fmu.doStep(currentCommunicationPoint=0.25, communicationStepSize=0.25)
+        assert m.get("a")[0] == pytest.approx(1.0, rel=1e-15)   # a = F/m, m = 1 kg
     finally:
         m.close()   # the instance is still usable for fmi2Terminate
 
@@ -310,19 +318,21 @@ def test_nonfinite_input_is_an_error_status_naming_variable_and_time(toys, tmp_p
 ])
 def test_setup_error_names_the_parameter(toys, tmp_path, params, text):
     m = _Instance(toys["mass"], "mass", tmp_path)
-    with pytest.raises(FMICallException):
+    with pytest.raises(FMICallException) as e:
         m.init(**params)
+    assert e.value.status == 3   # fmi2Error, not fmi2Fatal
     assert any(text in msg for _, msg in m.messages), m.messages
-    _ABANDONED.append(m)   # fmi2Fatal: FMI 2.0 allows no further call, not even FreeInstance
+    m.close()   # terminate and free after the error: no crash
 
 
 def test_parameter_bounds_are_checked_before_setup(toys, tmp_path):
     s = _Instance(toys["spring"], "spring", tmp_path)
-    with pytest.raises(FMICallException):
+    with pytest.raises(FMICallException) as e:
         s.init(k=-3.0)
-    assert any("parameter 'k' = -3.0 N/m outside [0.0, None] N/m" in msg
+    assert e.value.status == 3   # rejected by fmi2SetReal with fmi2Error
+    assert any("parameter 'k' = -3.0 N/m outside its range [0, inf] N/m" in msg
                for _, msg in s.messages), s.messages
-    _ABANDONED.append(s)
+    s.close(terminate=False)
 
 
 # ------------------------------------------------------------------------------------------

@@ -45,7 +45,7 @@ class ToyMass(TableSlave):
         self.v.a = self.v.F / self.v.m
 
     def hidden_state(self):
-        return self._xv
+        return {"xv": self._xv}
 
     def restore_hidden_state(self, s) -> None:
-        self._xv = s
+        self._xv = s["xv"]
