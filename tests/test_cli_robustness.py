@@ -400,7 +400,12 @@ class TestInterrupt:
                                 env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         first = proc.stdout.readline()        # printed just before the run starts
         assert "600 s" in first
-        time.sleep(1.5)
+        # signal once the first chunk (4096 rows, ~41 s of simulated time) is on disk, i.e.
+        # well inside the step loop (a couple of seconds)
+        tmp = tmp_path / "o" / "long" / f"results.csv.{proc.pid}.tmp"
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (tmp.exists() and tmp.stat().st_size > 10000):
+            time.sleep(0.05)
         proc.send_signal(sig)
         out, err = proc.communicate(timeout=60)
         assert proc.returncode == code, (proc.returncode, err)
@@ -411,7 +416,7 @@ class TestInterrupt:
         assert complete.read_bytes() == before
         info = json.loads((tmp_path / "o" / "long" / "results.partial.json").read_text())
         part = read_results(tmp_path / "o" / "long" / "results.partial.csv")
-        assert 0 < info["t_reached"] < 600.0 and info["stop_time"] == 600.0 and name in info["reason"]
+        assert 40.0 < info["t_reached"] < 600.0 and info["stop_time"] == 600.0 and name in info["reason"]
         assert len(part) == info["rows"] and part["time"][-1] == pytest.approx(info["t_reached"])
         assert np.isfinite(part["vehicle.euler.pitch"]).all()
         leftovers = [p.name for p in tmpdir.iterdir() if p.name.startswith(("fmpy", "uvms_", "tmp"))]

@@ -285,7 +285,9 @@ def _cmd_engines(args) -> int:
     from .engines import run_scenario, write_csv, write_scenario_ssp
 
     scn = scenario.load_scenario(args.scenario)
-    out = Path(args.out) / scn.slug
+    if args.stop_time is not None:
+        scenario.check_step(args.stop_time, scn.step, scn.path, "--stop-time", "[scenario] step")
+    out = _out_folder(args.out, scn.slug)
     archive, folder = write_scenario_ssp(scn, out)
     ssp = folder if args.folder else archive
     csv_path = out / f"{args.engine}.csv"
@@ -399,6 +401,15 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     SIGNALS.install()
+    if not os.environ.get("UVMS_DEBUG"):
+        # the master logs every FMU message (errors at ERROR level); without a handler Python
+        # would print them to stderr besides the one-line error that already quotes the last
+        import logging
+        import warnings
+
+        logging.getLogger("uvms_fmu").addHandler(logging.NullHandler())
+        logging.getLogger("uvms_fmu").propagate = False
+        warnings.formatwarning = lambda m, c, f, ln, line=None: f"uvms: warning: {c.__name__}: {_one_line(m)}\n"
     prog = f"uvms {args.command}"
     try:
         return args.fn(args)

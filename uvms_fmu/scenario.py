@@ -68,8 +68,9 @@ DEFAULT_COUPLING = "interface-inertia+extrapolation"
 SCENARIO_KEYS = ("name", "system", "thesis_section", "parameter_set", "stop_time", "step",
                  "ordering", "coupling")
 TRAJECTORY_KEYS = ("q_start_deg", "q_end_deg", "t_start", "duration", "profile")
-#: a run of more macro steps is refused before it starts: at the measured 0.2-1 ms of wall
-#: time per step of the three UVMS FMUs that is 6 to 28 hours (a 10 h run at 10 ms is 3.6e6)
+#: a run of more macro steps is refused before it starts: at the measured ~0.65 ms of wall
+#: time per step of the three UVMS FMUs (2-core machine, 2026-12-14) that is about 18 hours;
+#: a 10 h run at 10 ms is 3.6e6 steps
 MAX_STEPS = 10**8
 #: relative round-off within which a step divides the stop time: |n*h - T| <= 1e-9*T
 STEP_RTOL = 1e-9
@@ -94,7 +95,7 @@ def check_step(stop_time: float, step: float, file, stop_field: str, step_field:
     ratio = stop_time / step
     if ratio > MAX_STEPS:
         raise ResourceLimitError(f"{file}: {stop_field} = {stop_time!r} s at a {step!r} s step ({step_field}) is "
-                                 f"{ratio:.3g} macro steps, more than the limit of {MAX_STEPS:.0e} (about a day of wall time)")
+                                 f"{ratio:.3g} macro steps, more than the limit of {MAX_STEPS:.0e} (about 18 h of wall time at 0.65 ms per step)")
     n = int(round(ratio))
     if abs(n * step - stop_time) > STEP_RTOL * stop_time:
         raise ScenarioError(file, step_field, f"{step!r} s does not divide stop_time = {stop_time!r} s "
