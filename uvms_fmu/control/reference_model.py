@@ -97,25 +97,59 @@ def reference_step(cfg: ReferenceModelConfig, state: ReferenceState, r: np.ndarr
 
 def linear_step_response(omega: float, zeta: float, t: np.ndarray) -> np.ndarray:
     """Unit-step response of ``omega^3 / ((s + omega)(s^2 + 2 zeta omega s + omega^2))`` (the
-    model without saturation), from its poles by partial fractions; for tests and documentation.
-    Requires distinct poles (zeta != 1 handled by a 1e-6 perturbation of the double pole)."""
+    model without saturation), by the exact exponential of its state-space realisation."""
     den = np.polymul([1.0, omega], [1.0, 2.0 * zeta * omega, omega**2])
     return _step_from_poly(np.array([omega**3]), den, np.asarray(t, float))
 
 
+def _expm(A: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring of an order-18 Taylor series (numpy only;
+    accurate to rounding for the small, well-scaled matrices used here)."""
+    nrm = float(np.abs(A).sum(axis=1).max())
+    k = max(0, int(math.ceil(math.log2(nrm))) + 1) if nrm > 0.5 else 0
+    X = A / 2.0**k
+    E = np.eye(A.shape[0])
+    term = np.eye(A.shape[0])
+    for i in range(1, 19):
+        term = term @ X / i
+        E = E + term
+    for _ in range(k):
+        E = E @ E
+    return E
+
+
 def _step_from_poly(num: np.ndarray, den: np.ndarray, t: np.ndarray) -> np.ndarray:
-    poles = np.roots(den)
-    # separate repeated poles slightly (partial fractions need distinct poles)
-    for i in range(len(poles)):
-        for k in range(i):
-            if abs(poles[i] - poles[k]) < 1e-6 * max(1.0, abs(poles[i])):
-                poles[i] = poles[i] * (1.0 + 1e-6)
-    dpoly = np.poly(poles) * den[0]
-    ddpoly = np.polyder(dpoly)
-    y = np.full(t.shape, np.polyval(num, 0.0) / np.polyval(dpoly, 0.0), dtype=complex)
-    for p in poles:
-        y += np.polyval(num, p) / (np.polyval(ddpoly, p) * p) * np.exp(p * t)
-    return y.real
+    """Unit-step response of the strictly proper ``num(s) / den(s)`` at times ``t`` >= 0: the
+    controllable canonical realisation of the polynomials, ``y(t) = C x(t)`` with
+    ``[x(t); 1] = expm([[A, B], [0, 0]] t) [0; 1]`` (exact for repeated poles too)."""
+    den = np.asarray(den, float)
+    num = np.atleast_1d(np.asarray(num, float)) / float(den[0])
+    den = den / float(den[0])
+    n = len(den) - 1
+    b = np.zeros(n)
+    b[n - len(num):] = num
+    A = np.zeros((n, n))
+    A[:-1, 1:] = np.eye(n - 1)
+    A[-1, :] = -den[1:][::-1]
+    Aug = np.zeros((n + 1, n + 1))
+    Aug[:n, :n] = A
+    Aug[n - 1, n] = 1.0
+    C = b[::-1]
+    t = np.asarray(t, float)
+    y = np.empty(t.shape)
+    flat = t.ravel()
+    out = y.ravel()
+    # uniform grids: one exponential and repeated products; otherwise one exponential per time
+    if flat.size > 2 and np.allclose(np.diff(flat), flat[1] - flat[0], rtol=1e-9, atol=0) and flat[0] >= 0:
+        Phi = _expm(Aug * (flat[1] - flat[0]))
+        z = _expm(Aug * flat[0])[:, n]
+        for i in range(flat.size):
+            out[i] = C @ z[:n]
+            z = Phi @ z
+    else:
+        for i, ti in enumerate(flat):
+            out[i] = C @ _expm(Aug * ti)[:n, n]
+    return out.reshape(t.shape)
 
 
 __all__ = ["ReferenceModelConfig", "ReferenceState", "reference_init", "reference_step", "wrap_angle", "linear_step_response"]

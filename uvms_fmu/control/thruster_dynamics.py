@@ -47,8 +47,8 @@ def thruster_step(
         a1 = np.where(a0 > knee, knee, a0)  # |error| when the ramp ends
         rest = np.maximum(h - t1, 0.0)
         decay = np.where(Tf > 0, np.exp(-rest / np.where(Tf > 0, Tf, 1.0)), 0.0)
-    a_ramp = a0 - r * np.minimum(h, t1)
-    a = np.where(h <= t1, a_ramp, a1 * decay)
+        a_ramp = a0 - r * np.minimum(h, t1)
+        a = np.where(h <= t1, a_ramp, a1 * decay)
     return f_cmd - s * a
 
 

@@ -28,8 +28,8 @@ so the characteristic polynomial and the setpoint-to-position transfer function 
 
     a(s) = m s^3 + (d + K_d) s^2 + (k + K_p) s + K_i,     x / r = (K_p s + K_i) / a(s)
 
-With the rule, ``a(s) / m = s^3 + 2 zeta omega_n s^2 + omega_n^2 s + ki_ratio omega_n^3``
-(when no clipping occurs): the PD poles at ``omega_n, zeta`` moved slightly by the integrator,
+With the rule (no clipping), ``a(s) / m = s^3 + 2 zeta omega_n s^2 + omega_n^2 s + ki_ratio
+omega_n K_p / m``, i.e. ``+ ki_ratio omega_n^3`` where the restoring is compensated (k = 0): the PD poles at ``omega_n, zeta`` moved slightly by the integrator,
 plus a slow real pole near ``-ki_ratio omega_n`` that the zero at ``-K_i / K_p = -ki_ratio
 omega_n`` nearly cancels. :func:`step_metrics` gives settling time and overshoot of ``x / r``.
 
@@ -116,8 +116,8 @@ def closed_loop(m: float, d: float, k: float, Kp: float, Kd: float, Ki: float) -
 
 
 def step_response(num: np.ndarray, den: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Unit-step response of ``num / den`` at times ``t`` (s), by partial fractions over the
-    roots of ``den`` (distinct poles; stable ``den``)."""
+    """Unit-step response of ``num / den`` at times ``t`` (s) (strictly proper), by the exact
+    exponential of the controllable canonical realisation of the two polynomials."""
     return _step_from_poly(np.asarray(num, float), np.asarray(den, float), np.asarray(t, float))
 
 
