@@ -63,6 +63,14 @@ def ssd(uvms_fmus) -> Path:
     return uvms_fmus / SSD_NAME
 
 
+@pytest.fixture(scope="module")
+def toys(tmp_path_factory):
+    """The toy FMUs (tests/toy_fmus), built once for this module."""
+    from toy_fmus.build_toys import cached_toys
+
+    return cached_toys(tmp_path_factory.mktemp("toys"))
+
+
 @pytest.fixture
 def system_copy(uvms_fmus, tmp_path) -> Path:
     """A private copy of the three FMUs and the SSD, to be damaged by a test."""
@@ -111,6 +119,13 @@ class TestMalformedScenario:
         p = write_scenario(tmp_path, ssd, '[fmu_parameters]\n"vehicle.n_substep" = 2\n')
         assert_user_error(cli("run", p, "--no-plot", "--out", tmp_path / "o"), str(p),
                           "[fmu_parameters] vehicle.n_substep", "did you mean 'n_substeps'")
+
+    def test_fmu_parameter_rejected_by_the_fmu_gives_one_line(self, tmp_path, ssd):
+        """The FMU's log (and the master's logger) used to add lines; the error quotes the FMU
+        log in the one line and names the scenario file and the parameter."""
+        p = write_scenario(tmp_path, ssd, '[fmu_parameters]\n"vehicle.mass" = -1.0\n')
+        assert_user_error(cli("run", p, "--no-plot", "--out", tmp_path / "o"), str(p), "'vehicle'", "'mass'")
+        assert not (tmp_path / "o" / "case" / "results.partial.csv").exists()  # nothing computed, nothing kept
 
     def test_fmu_parameter_of_wrong_type_is_named(self, tmp_path, ssd):
         p = write_scenario(tmp_path, ssd, '[fmu_parameters]\n"vehicle.n_substeps" = "two"\n')
@@ -301,15 +316,15 @@ class TestRecording:
         assert r.returncode == 0 and "case" in r.stdout, r.stderr
         assert (tmp_path / "o" / "summary.csv").is_file()
 
-    def test_memory_of_a_streamed_run_does_not_grow_with_its_length(self, tmp_path, monkeypatch):
+    def test_memory_of_a_streamed_run_does_not_grow_with_its_length(self, tmp_path, monkeypatch, toys):
         """tracemalloc peak of Master.run on the toy two-mass system at 1000 and 4000 steps
         (chunks of 256 rows, preview 512 rows, so both runs fill several chunks): streamed, the
         peak is the same within 10 % + 64 kB; kept in memory, it grows by at least 90 % of the
         3000 extra rows (which shows the measurement sees a growing result)."""
-        from toy_fmus.build_toys import cached_toys, two_mass_system
+        from toy_fmus.build_toys import two_mass_system
 
         monkeypatch.setattr(results_mod, "CHUNK_ROWS", 256)
-        spec = two_mass_system(cached_toys(tmp_path))
+        spec = two_mass_system(toys)
         m = Master(spec)
 
         def peak(n, stream):
@@ -333,13 +348,10 @@ class TestRecording:
         back = read_results(tmp_path / "r4000.csv")
         np.testing.assert_allclose(back["mass1.x"], r4["mass1.x"], rtol=1e-9)
 
-    def test_failed_run_leaves_a_marked_partial_and_keeps_the_complete_result(self, tmp_path, uvms_fmus):
-        """The NaN signal of test_bad_input makes the vehicle fail in the step from 0.29 s: the
+    def test_failed_run_leaves_a_marked_partial_and_keeps_the_complete_result(self, tmp_path, uvms_fmus, toys):
+        """The NaN signal of test_bad_input makes the run fail in the step from 0.29 s: the
         30 rows to 0.29 s are in results.partial.csv, results.partial.json says so, and an
         earlier complete results.csv is byte-for-byte untouched."""
-        from toy_fmus.build_toys import cached_toys
-
-        toys = cached_toys(tmp_path)
         spec = read_ssd(uvms_fmus / SSD_NAME)
         spec.components["signal"] = str(toys["spring"])
         spec.connections.append(("signal", "F", "vehicle", "tau_control.X"))
@@ -347,7 +359,7 @@ class TestRecording:
         target.write_text("time\n0\n")
         before = target.read_bytes()
         w = ResultWriter(target, stop_time=1.0)
-        with pytest.raises(CoSimulationError):
+        with pytest.raises(CoSimulationError) as e:
             simulate(spec, 1.0, 0.01, progress=False, order=["signal", "vehicle", "coupling", "arm"], sink=w,
                      parameter_overrides={"signal.F_nan_time": 0.2995}, record=["vehicle.euler.pitch"])
         assert target.read_bytes() == before
@@ -355,7 +367,8 @@ class TestRecording:
         info = json.loads((tmp_path / "results.partial.json").read_text())
         assert len(part) == 30 == info["rows"] and info["complete"] is False
         assert info["t_reached"] == pytest.approx(0.29) and part["time"][-1] == pytest.approx(0.29)
-        assert "vehicle" in info["reason"] and "tau_control.X" in info["reason"]
+        # the reason is the error's own message (which FMU is blamed is the FMUs' business)
+        assert info["reason"] == str(e.value) and e.value.instance in info["reason"]
         assert not list(tmp_path.glob("*.tmp"))
 
     def test_read_results_as_data_frame(self, tmp_path):

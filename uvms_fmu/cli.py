@@ -25,7 +25,7 @@ import signal
 import sys
 from pathlib import Path
 
-from .errors import OutputPathError, RunInterrupted, ScenarioError, UvmsFmuError
+from .errors import CoSimulationError, OutputPathError, RunInterrupted, UvmsFmuError
 
 DEFAULT_OUT = Path("results")
 EXIT_CODES = {"SIGINT": 130, "SIGTERM": 143}
@@ -173,6 +173,11 @@ def _run_one(path, args) -> dict:
                          progress=None if not args.quiet else False, record=record,
                          record_connections=False, sink=writer, record_every=args.record_every,
                          interrupt=SIGNALS.poll)
+    except CoSimulationError as e:
+        if writer.state == "open":
+            writer.abort(str(e), None)
+        e.args = (f"{scn.path}: {e}",)   # which scenario, for run-all
+        raise
     except BaseException:
         if writer.state == "open":
             writer.abort("stopped before the run completed", None)
