@@ -240,6 +240,8 @@ def test_pid_law_signs_feedforward_and_wrap(vm):
     w = np.array([10.0, -20.0, 300.0, 40.0, -500.0, 6.0])
     tau, e = ctl.pid_wrench(cfg, eta, np.zeros(6), ref, np.zeros(6), tau_ff=w)
     assert np.allclose(tau, ctl.restoring(cfg, eta) - w, atol=1e-9)
+    from uvms_fmu.rotations import euler_to_rot
+    assert np.allclose(ctl.restoring(cfg, eta), veh.restoring_force(vm.W, vm.B, vm.r_g, vm.r_b, euler_to_rot(*eta[3:])), atol=1e-9)
     eta2 = np.r_[0, 0, 0, 0, 0, math.radians(179)]
     ref2 = ctl.reference_init(np.r_[0, 0, 0, 0, 0, math.radians(-179)])
     tau2, e2 = ctl.pid_wrench(cfg, eta2, np.zeros(6), ref2, np.zeros(6))
@@ -312,17 +314,17 @@ def test_step_matches_characteristic_polynomial(vm, dp, dof, step, comp):
     """Heave step 0.1 m (restoring compensated) and roll step 0.02 rad with the restoring
     *not* compensated (K_p = m w^2 - G_44): overshoot of the sampled PID on the linear decoupled
     model equals the one from the characteristic polynomial (tuning.step_metrics) to 0.3 percentage
-    points and the 2 % settling time to 1 % (T_s = 1 ms: the zero-order hold's delay T_s/2 moves
-    the poles by ~w T_s/2 = 0.05 %; settling is read off the 1 ms samples)."""
+    points and the 2 % settling time to 1 % (T_s = 2 ms: the zero-order hold's delay T_s/2 moves
+    the poles by ~w T_s/2 = 0.15 %; settling is read off the 2 ms samples)."""
     c = np.ones(6)
     c[dof] = comp
-    entries = ctl.load_dp_parameters(overrides={"sample_period": 1e-3, "restoring_compensation": c})
+    entries = ctl.load_dp_parameters(overrides={"sample_period": 2e-3, "restoring_compensation": c})
     cfg = ctl.build_config(vm, entries, use_reference_model=False)
     m, d, k = ctl.linearised_plant(vm, c)
     g = cfg.gains
     num, den = ctl.closed_loop(m[dof], d[dof], k[dof], g.Kp[dof], g.Kd[dof], g.Ki[dof])
     ref = ctl.step_metrics(num, den)
-    t, y = _simulate_dof(vm, cfg, dof, step, k[dof], 3.0 * ref["settling_time"])
+    t, y = _simulate_dof(vm, cfg, dof, step, k[dof], 1.5 * ref["settling_time"])
     ts, os = _metrics_from_samples(t, y, step)
     assert abs(os - ref["overshoot"]) < 3e-3
     assert ts == pytest.approx(ref["settling_time"], rel=0.01)

@@ -54,7 +54,7 @@ from typing import Mapping
 import numpy as np
 
 from ..rotations import euler_rate_matrix, euler_to_rot
-from ..vehicle import VehicleModel, restoring_force
+from ..vehicle import VehicleModel
 from .allocation import AllocationResult, allocate, single_dof_capacity, weighted_pseudo_inverse
 from .config import load_dp_parameters
 from .reference_model import ReferenceModelConfig, ReferenceState, reference_init, reference_step, wrap_angle
@@ -176,8 +176,13 @@ def _jacobian_blocks(cfg: DPConfig, eta: np.ndarray) -> tuple[np.ndarray, np.nda
 
 
 def restoring(cfg: DPConfig, eta: np.ndarray) -> np.ndarray:
-    """``g(eta)`` (6,) N, N m in b (eq. 3.9) of the controller's vehicle model."""
-    return restoring_force(cfg.W, cfg.B, cfg.r_g, cfg.r_b, euler_to_rot(*(float(a) for a in eta[3:6])))
+    """``g(eta)`` (6,) N, N m in b (eq. 3.9) of the controller's vehicle model: the expression
+    of :func:`uvms_fmu.vehicle.restoring_force`, ``-[(W - B) k; (W r_g - B r_b) x k]`` with
+    ``k = R_nb^T e_z``, written with a scalar cross product (np.cross costs ~60 us)."""
+    k = euler_to_rot(*(float(a) for a in eta[3:6]))[2]
+    a = cfg.W * cfg.r_g - cfg.B * cfg.r_b
+    mom = np.array([a[1] * k[2] - a[2] * k[1], a[2] * k[0] - a[0] * k[2], a[0] * k[1] - a[1] * k[0]])
+    return -np.concatenate([(cfg.W - cfg.B) * k, mom])
 
 
 def pid_wrench(
