@@ -24,7 +24,9 @@ def heavy(k):
 
 def test_heavy_arm_delayed_diverges_interface_inertia_stays_accurate(uvms_fmus):
     """Arm mass and volume x10 at a 10 ms step (the added-mass instability of staggered schemes):
-    the delayed exchange blows up within 20 s (measured: NaN at about 1 s), interface inertia with
+    the delayed exchange blows up within 20 s (measured: NaN at about 1 s before the FMUs bounded
+    their inputs; now the coupling's wrench leaves the vehicle's input range, 1e6 N.m of
+    uvms_fmu/data/fmu_limits.toml, at 0.88 s and the vehicle rejects it), interface inertia with
     extrapolation stays within 1e-3 rad of the reference (measured 1.0e-4 rad over 20 s with the
     two-point wrench rate, 1.4e-6 rad over 10 s with the three-point one)."""
     scn = heavy(10)
@@ -35,7 +37,7 @@ def test_heavy_arm_delayed_diverges_interface_inertia_stays_accurate(uvms_fmus):
         res = scenario.run(scn, system=uvms_fmus / SSD_NAME, stop_time=T, coupling="delayed", progress=False)
         diverged = np.abs(res["vehicle.euler.pitch"] - ref.euler[:, 1]).max() > 0.1
     except CoSimulationError as exc:
-        diverged = "not finite" in str(exc) or "nan" in str(exc).lower()
+        diverged = "not finite" in str(exc) or "outside its range" in str(exc)
     assert diverged
     res = scenario.run(scn, system=uvms_fmus / SSD_NAME, stop_time=T, coupling="interface-inertia+extrapolation", progress=False)
     err = max(np.abs(res[f"vehicle.euler.{a}"] - ref.euler[:, i]).max() for i, a in enumerate(("roll", "pitch", "yaw")))

@@ -169,14 +169,15 @@ def test_nan_input_stops_with_fmu_variable_time_and_partial_results(spec, tmp_pa
         run(spec, 1e-3, "gauss-seidel", T=1.0, output_csv=csv,
             parameter_overrides={"spring.F_nan_time": 0.4995})
     err = e.value
-    # the spring's output is NaN from its communication point t = 0.5 s; mass1 (first in the
-    # Gauss-Seidel order) rejects it in the step from t = 0.5 s
-    assert (err.instance, err.variable, err.function) == ("mass1", "F", "fmi2DoStep")
-    assert err.time == pytest.approx(0.5, abs=1e-12)
-    assert "'mass1'" in str(err) and "'F'" in str(err) and "t = 0.5 s" in str(err)
+    # the spring's output would be NaN from its communication point t = 0.5 s: the spring FMU
+    # catches it at its source (TableSlave checks every output after a step) and fails its own
+    # step from t = 0.499 s, so the NaN never reaches mass1
+    assert (err.instance, err.variable, err.function) == ("spring", "F", "fmi2DoStep")
+    assert err.time == pytest.approx(0.499, abs=1e-12)
+    assert "'spring'" in str(err) and "'F' = nan" in str(err)
     res = err.results
-    assert len(res) == 501 and res["time"][-1] == pytest.approx(0.5)
-    assert np.isnan(res["spring.F"][-1]) and np.isfinite(res["spring.F"][:-1]).all()
+    assert len(res) == 500 and res["time"][-1] == pytest.approx(0.499)
+    assert np.isfinite(res["spring.F"]).all()
     data = np.genfromtxt(csv, delimiter=",", names=True)
     assert len(data) == 501
     np.testing.assert_array_equal(data["mass1x"], res["mass1.x"])

@@ -34,7 +34,7 @@ def test_every_entry_has_value_unit_source():
     "file,key,value,reason",
     [
         ("minerva2", "mass", "-5.0", "must be > 0"),
-        ("minerva2", "volume", "-1.0", "must be >= 0"),
+        ("minerva2", "volume", "-1.0", "must be > 0"),
         ("orion7r", "mass_air", "0.0", "must be > 0"),
         ("minerva2", "mass", "nan", "must be finite"),
         ("minerva2", "r_b", "[0.0, 0.0]", "shape"),

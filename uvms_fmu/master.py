@@ -617,11 +617,10 @@ class Master:
             return [op] if op else []
 
         full_plan = plan(self.batches, vals)
-        self.init_ops = [op for c in self.comp_list for op in gets_all(c)]
-        if self.ordering != "jacobi-delayed":
-            # libcosim and ecos copy the outputs read after initialisation as they are; the other
-            # orderings first resolve the feedthrough outputs at t_0
-            self.init_ops += full_plan
+        # every ordering resolves the feedthrough outputs at t_0: the FMUs compute their
+        # calculated outputs in initialisation mode (FMI 2.0 section 3.2.3), and libcosim and
+        # ecos propagate them there before the first step
+        self.init_ops = [op for c in self.comp_list for op in gets_all(c)] + full_plan
 
         # Gauss-Seidel: batches affected by each component's step
         affected: dict[str, list] = {}

@@ -49,7 +49,7 @@ class Orion7RDynamics(TableSlave):
         Var("t_start", "parameter", "fixed", "s", "trajectory start time, s", 0.0, min=0.0),
         Var("duration", "parameter", "fixed", "s", "trajectory duration, s", 10.0, min=0.0),
         Var("profile", "parameter", "fixed", "1", "trajectory profile: 0 hold, 1 constant rate (thesis 8.2.2, 8.3.2), 2 quintic rest-to-rest", 0, type="Integer", min=0, max=2),
-        Var("qd_0", "parameter", "fixed", "rad/s", "initial joint rates in mode 2, rad/s", [0.0] * 6, JOINTS),
+        Var("qd_0", "parameter", "fixed", "rad/s", "initial joint rates in mode 2, rad/s", [0.0] * 6, JOINTS, **input_bounds("rad/s")),
         Var("drag_enabled", "parameter", "fixed", "1", "Morison drag on the links (eq. 3.21) on/off", D["drag_enabled"], type="Boolean"),
         Var("mass_air", "parameter", "fixed", "kg", "arm mass in air incl. gripper (Table 1.1), kg", D["mass_air"], min=0.0),
         Var("mass_water", "parameter", "fixed", "kg", "arm weight in water (Table 1.1), kg", D["mass_water"]),

@@ -12,9 +12,9 @@ package, from a folder the host may already have deleted. So the build bundles t
 a name unique to the build, ``_uvms_<ModelIdentifier>_<hash>`` (hash of every bundled byte), the
 way pip vendors its dependencies: the adapter script and the allow-listed package files are
 copied into it with their ``uvms_fmu`` and ``pythonfmu`` imports rewritten to the bundled names,
-and pythonfmu's run-time modules are vendored inside it. The module pythonfmu loads (``<script
-stem>.py``) is a generated three-line entry that imports the adapter class from the bundle.
-Two loads of one build share the bundle (its data files are read once and cached, so deleting
+and pythonfmu's run-time modules are vendored inside it. The module pythonfmu loads is a generated
+three-line entry that imports the adapter class from the bundle.
+The entry module is named after the bundle (``<bundle>_entry``). Two loads of one build share the bundle (its data files are read once and cached, so deleting
 the first folder does no harm); two builds never share code.
 
 pythonfmu 0.7.0's loader also releases one reference to the entry module's ``__dict__`` that it
@@ -154,7 +154,9 @@ def _stage(slave_script: Path, package: Path, include: Sequence[str], model_iden
     (vend / "__init__.py").write_text(_VENDOR_INIT)
     entry_dir = root / "entry"
     entry_dir.mkdir()
-    entry = entry_dir / slave_script.name
+    # the module pythonfmu imports by name (resources/slavemodule.txt): unique to the build too,
+    # so that no cached module of another build or of this process is taken for it
+    entry = entry_dir / f"{pkg}_entry.py"
     entry.write_text(_ENTRY.format(cls=model_identifier, pkg=pkg, adapter=adapter))
     return entry, pkg
 
@@ -240,9 +242,11 @@ def build_fmu(
         for n in PYTHONFMU_RUNTIME:
             sub = n[:-3]
             sys.modules[f"{pkg}._vendor.pythonfmu.{sub}"] = importlib.import_module(f"pythonfmu.{sub}")
+        staging = root / "out"
+        staging.mkdir()
         try:
             fmu = Path(FmuBuilder.build_FMU(
-                entry, dest=dest_dir, project_files=[root / "bundle" / pkg],
+                entry, dest=staging, project_files=[root / "bundle" / pkg],
                 canGetAndSetFMUstate=can_get_and_set_state,
                 canSerializeFMUstate=can_get_and_set_state,
             ))
@@ -263,8 +267,12 @@ def build_fmu(
         if guard and plat:
             guard_lib = compile_guard(root / "guard.so")
         _repack(fmu, model_identifier, guard_lib, plat)
-    postprocess_model_description(fmu, cls.VARIABLES, cls.DEFAULT_EXPERIMENT)
-    return fmu
+        postprocess_model_description(fmu, cls.VARIABLES, cls.DEFAULT_EXPERIMENT)
+        final = dest_dir / fmu.name
+        tmp_final = dest_dir / f".{fmu.name}.{os.getpid()}.tmp"
+        shutil.copyfile(fmu, tmp_final)
+        os.replace(tmp_final, final)   # atomic: a concurrent reader sees the old or the new FMU
+    return final
 
 
 def _adapter_class(slave_script: Path) -> type:

@@ -501,9 +501,11 @@ class TableSlave(Fmi2Slave):
         lay = self._lay
         if lay.input_idx.size == 0:
             return ""
-        x = np.abs(self._real[lay.input_idx])
         b = np.maximum(np.abs(lay.lo[lay.input_idx]), np.abs(lay.hi[lay.input_idx]))
-        rel = x / b
+        if not (b < 1e300).any():
+            return ""                     # no declared bounds: nothing to compare with
+        x = np.abs(self._real[lay.input_idx])
+        rel = np.where(b < 1e300, x / b, 0.0)
         k = int(np.argmax(rel))
         vr = int(lay.input_idx[k])
         return (f"; all inputs were finite and within bounds; the largest relative to its bound "
