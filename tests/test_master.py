@@ -179,7 +179,7 @@ def test_nan_input_stops_with_fmu_variable_time_and_partial_results(spec, tmp_pa
     assert len(res) == 500 and res["time"][-1] == pytest.approx(0.499)
     assert np.isfinite(res["spring.F"]).all()
     data = np.genfromtxt(csv, delimiter=",", names=True)
-    assert len(data) == 501
+    assert len(data) == 500
     np.testing.assert_array_equal(data["mass1x"], res["mass1.x"])
 
 
