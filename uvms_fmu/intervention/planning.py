@@ -223,7 +223,9 @@ def task_space_move(
     inverse kinematics (Siciliano et al. 2009, eq. 3.70) with the DLS inverse (eq. 3.59):
     ``qd = J^T (J J^T + lambda^2 I)^-1 ([v_d; w_d] + gain e)``, ``lambda^2`` from the smallest
     singular value (Chiaverini 1997), integrated with explicit Euler at ``dt`` s and kept inside
-    the joint ranges; ``v_max`` (6,) rad/s, when given, scales ``qd`` down to the rate limits.
+    the joint ranges (a joint at its limit and driven outwards is removed from ``J``);
+    ``v_max`` (6,) rad/s, when given, scales ``qd`` down to the rate limits. The reported
+    ``qd`` is the rate applied over each step.
     """
     if not duration > 0:
         raise ParameterError("duration", "task_space_move", f"{duration} s must be > 0")
@@ -233,6 +235,7 @@ def task_space_move(
     dp = np.asarray(target_pos, float) - p0
     r = rotation_vector(R0.T @ np.asarray(target_R, float))
     n = int(round((duration + settle) / dt)) + 1
+    full = model.upper - model.lower >= 2 * math.pi - 1e-9  # wrapped joints (wrist roll)
     out = {k: [] for k in ("t", "q", "qd", "p", "R", "ep", "eo", "mu", "sm", "lam")}
     for i in range(n):
         t = i * dt
@@ -248,13 +251,23 @@ def task_space_move(
         sv = np.linalg.svd(J, compute_uv=False)
         lam2 = variable_damping(float(sv.min()), sigma_threshold, damping_max)
         qd = dls_solve(J, v_ref + gain * e, lam2)
+        # a joint at its limit and driven outwards is taken out of the Jacobian (clamping)
+        stuck = ((q <= model.lower + 1e-12) & (qd < 0) | (q >= model.upper - 1e-12) & (qd > 0)) & ~full
+        if stuck.any():
+            Jr = J.copy()
+            Jr[:, stuck] = 0.0
+            qd = dls_solve(Jr, v_ref + gain * e, max(lam2, 1e-12))
+            qd[stuck] = 0.0
         if v_max is not None:
             ratio = float(np.max(np.abs(qd) / v_max))
             if ratio > 1.0:
                 qd = qd / ratio
+        q_next = q + dt * qd
+        q_next[~full] = np.clip(q_next[~full], model.lower[~full], model.upper[~full])
+        qd = (q_next - q) / dt  # the rate actually applied
         for k, v in zip(out, (t, q.copy(), qd, p_ref, R_ref, np.linalg.norm(e[:3]), np.linalg.norm(e[3:]), float(np.prod(sv)), float(sv.min()), lam2)):
             out[k].append(v)
-        q = wrap_joints(model, q + dt * qd)
+        q = wrap_joints(model, q_next)
     a = {k: np.array(v) for k, v in out.items()}
     return TaskMove(a["t"], a["q"], a["qd"], a["p"], a["R"], a["ep"], a["eo"], a["mu"], a["sm"], a["lam"])
 
