@@ -143,11 +143,12 @@ def test_ik_random_reachable_and_unreachable(arm, ip, rng):
 
 
 def test_rotation_vector_roundtrip(rng):
-    """log(exp(r)) = r for angles up to pi - 1e-7 (the near-pi branch included), 1e-12."""
+    """log(exp(r)) = r for angles up to pi - 1e-7 (the near-pi branch included): 1e-12, 1e-9 near pi."""
     for th in (1e-10, 0.3, 2.0, 3.0, np.pi - 1e-7):
         r = rng.normal(size=3)
         r *= th / np.linalg.norm(r)
-        assert np.abs(rotation_vector(rotation_matrix(r)) - r).max() < 1e-9 * max(1, th) if th > 3 else 1e-12
+        tol = 1e-9 if th > 3 else 1e-12  # near pi the axis comes from the symmetric part, sqrt-conditioned
+        assert np.abs(rotation_vector(rotation_matrix(r)) - r).max() < tol
 
 
 def fd_jacobian(model, q, h=1e-6):
