@@ -300,6 +300,10 @@ class TestRecording:
             np.testing.assert_array_equal(npz[n], mem[n], err_msg=n)
             np.testing.assert_allclose(d10[n], mem[n], rtol=1e-9, atol=1e-300, err_msg=n)
         assert len(mem) == 51
+        # the same files as pandas DataFrames (issue 8 item 8), same columns and values
+        df = read_results(tmp_path / "npz" / "case" / "results.npz", frame=True)
+        assert list(df.columns) == list(mem.dtype.names) and len(df) == 51
+        np.testing.assert_array_equal(df["vehicle.euler.pitch"].to_numpy(), mem["vehicle.euler.pitch"])
 
     def test_record_every(self, tmp_path, ssd):
         """Every 7th of 20 steps: t = 0, 0.07, 0.14 and the last point 0.2 always."""

@@ -166,7 +166,8 @@ def test_model_description_units_dependencies_and_experiment(toys):
 def test_bundle_excludes_host_only_modules(toys):
     """The toy bundle holds exactly its allow-list (TOY_BUNDLE), under a build-unique name."""
     names = zipfile.ZipFile(toys["mass"]).namelist()
-    pkgs = {n.split("/")[1] for n in names if n.startswith("resources/_uvms_ToyMass_")}
+    pkgs = {n.split("/")[1] for n in names if n.startswith("resources/_uvms_ToyMass_")
+            and n.count("/") > 1}
     assert len(pkgs) == 1, pkgs
     pkg = pkgs.pop()
     assert f"resources/{pkg}/fmi/slave.py" in names

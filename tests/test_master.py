@@ -72,7 +72,9 @@ def test_jacobi_delayed_matches_hand_written_reference_loop(spec):
     res = run(spec, h, "jacobi-delayed", T=n * h)
     spring = lambda x1, v1, x2, v2: K * (x2 - x1) + C * (v2 - v1)
     x1, v1, x2, v2 = X1_0, V1_0, X2_0, V2_0
-    F = spring(0.0, 0.0, 0.0, 0.0)             # no resolution at t_0: outputs of the start inputs
+    # at t_0 the feedthrough outputs are resolved (the FMUs compute their calculated outputs in
+    # initialisation mode and libcosim/ecos propagate them before the first step)
+    F = spring(x1, v1, x2, v2)
     u_m1, u_m2, u_s = F, -F, (x1, v1, x2, v2)  # inputs set at t_0
     rows = [(F, x1, v1, x2, v2)]
     for _ in range(n):

@@ -36,6 +36,8 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
                        fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE)
 from fmpy.logging import addLoggerProxy
 
+MSGS = []   # every message of every instance (FMPy's logger proxy is one per process)
+
 class Inst:
     def __init__(self, path, name="inst", logging_on=False):
         self.md = read_model_description(path)
@@ -46,7 +48,7 @@ class Inst:
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
         def logger(env, inst, status, cat, msg):
-            self.msgs.append((status, msg.decode()))
+            self.msgs.append((status, msg.decode())); MSGS.append((status, msg.decode()))
         self.cb = fmi2CallbackFunctions()
         self.cb.logger = fmi2CallbackLoggerTYPE(logger)
         self.cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -60,7 +62,7 @@ class Inst:
         except FMICallException as e:
             return e.status, None
     def last(self):
-        return self.msgs[-1][1] if self.msgs else ""
+        return MSGS[-1][1] if MSGS else ""
     def init(self, **reals):
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
@@ -120,7 +122,8 @@ class TestIsolation:
             for p in paths:
                 for _ in range(5):
                     simulate_fmu(paths[p], stop_time=0.02, step_size=0.01); n += 1
-            mods = sorted({m.split('.')[0] for m in sys.modules if m.startswith('_uvms_')})
+            mods = sorted({m.split('.')[0] for m in sys.modules if m.startswith('_uvms_')
+                           and not m.endswith('_entry')})
             out.update(loads=n, bundles=mods, uvms_fmu='uvms_fmu' in sys.modules)
             print(json.dumps(out))
         """, json.dumps(fmus))
@@ -170,7 +173,8 @@ class TestIsolation:
             for k in range(5):
                 a.fmu.doStep(k * 0.01, 0.01); b.fmu.doStep(k * 0.01, 0.01)
             out['a'], out['b'] = a.get('position_ned.down'), b.get('position_ned.down')
-            out['bundles'] = sorted({m.split('.')[0] for m in sys.modules if m.startswith('_uvms_')})
+            out['bundles'] = sorted({m.split('.')[0] for m in sys.modules if m.startswith('_uvms_')
+                                     and not m.endswith('_entry')})
             a.fmu.terminate(); b.fmu.terminate(); a.fmu.freeInstance(); b.fmu.freeInstance()
             print(json.dumps(out))
         """, str(fmu_paths(uvms_fmus)["vehicle"]), str(other))
@@ -185,7 +189,8 @@ class TestIsolation:
 
         for inst, path in fmus.items():
             names = [n for n in zipfile.ZipFile(path).namelist() if n.startswith("resources/")]
-            pkg = {n.split("/")[1] for n in names if n.startswith("resources/_uvms_")}
+            pkg = {n.split("/")[1] for n in names if n.startswith("resources/_uvms_")
+                   and n.count("/") > 1}
             assert len(pkg) == 1, (inst, pkg)
             pkg = pkg.pop()
             inner = [n[len(f"resources/{pkg}/"):] for n in names if n.startswith(f"resources/{pkg}/")]
