@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from uvms_fmu import scenario as sc
-from uvms_fmu.master import Master
-from uvms_fmu.ssp import read_ssd
-from uvms_fmu.system import SSD_NAME, build_all
+from uvms_fmu.app import scenario as sc
+from uvms_fmu.cosim.master import Master
+from uvms_fmu.cosim.ssp import read_ssd
+from uvms_fmu.app.system import SSD_NAME, build_all
 
 REPEAT = 3
 

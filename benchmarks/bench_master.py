@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from toy_fmus.build_toys import build_toys, two_mass_system
-from uvms_fmu.master import IterationOptions, Master
+from uvms_fmu.cosim.master import IterationOptions, Master
 
 
 REPEAT = 5  # each timing is the best of REPEAT runs (the machine is shared and noisy)

@@ -12,10 +12,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from uvms_fmu import manipulator as arm
-from uvms_fmu import vehicle as veh
-from uvms_fmu.reference import MonolithicUVMS, UVMSModel
-from uvms_fmu.trajectory import JointTrajectory
+from uvms_fmu.physics import manipulator as arm
+from uvms_fmu.physics import vehicle as veh
+from uvms_fmu.app.reference import MonolithicUVMS, UVMSModel
+from uvms_fmu.physics.trajectory import JointTrajectory
 
 
 def best_us(fn, number=2000, repeat=5):

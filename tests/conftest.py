@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from uvms_fmu.params import load_parameters
-from uvms_fmu.reference import UVMSModel
+from uvms_fmu.physics.params import load_parameters
+from uvms_fmu.app.reference import UVMSModel
 
 
 @pytest.fixture(scope="session")
@@ -24,7 +24,7 @@ def rng():
 @pytest.fixture(scope="session")
 def uvms_fmus(tmp_path_factory):
     """The three UVMS FMUs and the SSP files, built from fmus/ into a session folder."""
-    from uvms_fmu.system import build_all
+    from uvms_fmu.app.system import build_all
 
     d = tmp_path_factory.mktemp("uvms_fmus")
     build_all(d)

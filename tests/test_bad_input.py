@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from toy_fmus.build_toys import cached_toys
-from uvms_fmu import scenario
+from uvms_fmu.app import scenario
 from uvms_fmu.errors import CoSimulationError, InitializationError, ScenarioError
-from uvms_fmu.master import simulate
-from uvms_fmu.ssp import read_ssd
-from uvms_fmu.system import SSD_NAME
+from uvms_fmu.cosim.master import simulate
+from uvms_fmu.cosim.ssp import read_ssd
+from uvms_fmu.app.system import SSD_NAME
 
 STOWED = "8.1_stowed.toml"
 
@@ -79,7 +79,7 @@ def test_cli_reports_a_user_error_in_one_line(tmp_path):
     p = tmp_path / "bad.toml"
     p.write_text("[scenario]\nstop_time = -1.0\nstep = 0.01\n")
     for args in (["run", str(p)], ["run", str(tmp_path / "missing.toml")]):
-        r = subprocess.run([sys.executable, "-m", "uvms_fmu.cli", *args], capture_output=True, text=True, timeout=60)
+        r = subprocess.run([sys.executable, "-m", "uvms_fmu.app.cli", *args], capture_output=True, text=True, timeout=60)
         assert r.returncode == 2
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and "Traceback" not in r.stderr
@@ -87,10 +87,10 @@ def test_cli_reports_a_user_error_in_one_line(tmp_path):
 
 
 def test_cli_help_on_every_command():
-    from uvms_fmu.cli import build_parser
+    from uvms_fmu.app.cli import build_parser
 
     p = build_parser()
     sub = next(a for a in p._actions if a.dest == "command")
     for name in sub.choices:
-        r = subprocess.run([sys.executable, "-m", "uvms_fmu.cli", name, "--help"], capture_output=True, text=True, timeout=60)
+        r = subprocess.run([sys.executable, "-m", "uvms_fmu.app.cli", name, "--help"], capture_output=True, text=True, timeout=60)
         assert r.returncode == 0 and "usage: uvms " + name in r.stdout

@@ -1,7 +1,7 @@
 """The command line against malformed input, results streaming and interrupts (issue 8, items
 7 and 8).
 
-Every command-line case runs ``python -m uvms_fmu.cli`` in a subprocess and asserts exit code 2,
+Every command-line case runs ``python -m uvms_fmu.app.cli`` in a subprocess and asserts exit code 2,
 exactly one stderr line, no traceback, and that the line names the offending file, key or
 value. Scenarios are written into tmp_path with short stop times and point at a session copy
 of the built FMUs (``uvms_fmus``), so no case rebuilds the repository's fmus/.
@@ -22,13 +22,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uvms_fmu import results as results_mod
-from uvms_fmu import scenario
+from uvms_fmu.cosim import results as results_mod
+from uvms_fmu.app import scenario
 from uvms_fmu.errors import CoSimulationError, UvmsFmuError
-from uvms_fmu.master import Master, simulate
-from uvms_fmu.results import ResultWriter, read_results
-from uvms_fmu.ssp import read_ssd
-from uvms_fmu.system import SSD_NAME
+from uvms_fmu.cosim.master import Master, simulate
+from uvms_fmu.cosim.results import ResultWriter, read_results
+from uvms_fmu.cosim.ssp import read_ssd
+from uvms_fmu.app.system import SSD_NAME
 
 REPO = Path(__file__).resolve().parents[1]
 GOOD_TRAJ = "[trajectory]\nq_start_deg = [0, 0, 0, 0, -90, 0]\n"
@@ -43,7 +43,7 @@ def write_scenario(tmp_path: Path, system: Path, body: str = "", *, name: str = 
 
 
 def cli(*args, cwd=None, env=None, timeout=120) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "uvms_fmu.cli", *map(str, args)], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "uvms_fmu.app.cli", *map(str, args)], cwd=cwd,
                           env=env, capture_output=True, text=True, timeout=timeout)
 
 
@@ -241,7 +241,7 @@ class TestMalformedSystem:
 
     def test_system_without_the_arm(self, tmp_path, system_copy):
         spec = read_ssd(system_copy / SSD_NAME)
-        from uvms_fmu.ssp import SystemSpec, write_ssd
+        from uvms_fmu.cosim.ssp import SystemSpec, write_ssd
         comps = {k: v for k, v in spec.components.items() if k != "arm"}
         conns = [c for c in spec.connections if "arm" not in (c[0], c[2])]
         out = write_ssd(SystemSpec(comps, conns, {}, "noarm"), system_copy / "noarm.ssd",
@@ -413,7 +413,7 @@ class TestInterrupt:
         complete = tmp_path / "o" / "long" / "results.csv"
         before = complete.read_bytes()
         long = write_scenario(tmp_path, ssd, name="long", stop_time=600.0)
-        proc = subprocess.Popen([sys.executable, "-m", "uvms_fmu.cli", "run", str(long), "--no-plot", "--quiet", "--out", str(tmp_path / "o")],
+        proc = subprocess.Popen([sys.executable, "-m", "uvms_fmu.app.cli", "run", str(long), "--no-plot", "--quiet", "--out", str(tmp_path / "o")],
                                 env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         first = proc.stdout.readline()        # printed just before the run starts
         assert "600 s" in first

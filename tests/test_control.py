@@ -4,7 +4,7 @@ thruster dynamics, disturbance observer, anti-windup.
 Where each expected value comes from is stated per test: analytic formulas (pseudo-inverse,
 KKT system, partial-fraction step responses), independent solvers (scipy.optimize.lsq_linear,
 brute-force enumeration of active sets, scipy.linalg.expm), or simulation with
-:mod:`uvms_fmu.vehicle`.
+:mod:`uvms_fmu.physics.vehicle`.
 """
 import itertools
 import math
@@ -14,11 +14,11 @@ import pytest
 from scipy.linalg import expm
 from scipy.optimize import lsq_linear
 
-from uvms_fmu import control as ctl
-from uvms_fmu import vehicle as veh
+from uvms_fmu.physics import control as ctl
+from uvms_fmu.physics import vehicle as veh
 from uvms_fmu.errors import ParameterError
-from uvms_fmu.params import load_parameters
-from uvms_fmu.rotations import quat_to_euler
+from uvms_fmu.physics.params import load_parameters
+from uvms_fmu.physics.rotations import quat_to_euler
 
 
 @pytest.fixture(scope="module")
@@ -240,7 +240,7 @@ def test_pid_law_signs_feedforward_and_wrap(vm):
     w = np.array([10.0, -20.0, 300.0, 40.0, -500.0, 6.0])
     tau, e = ctl.pid_wrench(cfg, eta, np.zeros(6), ref, np.zeros(6), tau_ff=w)
     assert np.allclose(tau, ctl.restoring(cfg, eta) - w, atol=1e-9)
-    from uvms_fmu.rotations import euler_to_rot
+    from uvms_fmu.physics.rotations import euler_to_rot
     assert np.allclose(ctl.restoring(cfg, eta), veh.restoring_force(vm.W, vm.B, vm.r_g, vm.r_b, euler_to_rot(*eta[3:])), atol=1e-9)
     eta2 = np.r_[0, 0, 0, 0, 0, math.radians(179)]
     ref2 = ctl.reference_init(np.r_[0, 0, 0, 0, 0, math.radians(-179)])
@@ -334,7 +334,7 @@ def test_step_matches_characteristic_polynomial(vm, dp, dof, step, comp):
 
 # ------------------------------------------------------------------------------ observer
 def test_momentum_observer_converges_to_constant_disturbance(vm, dp):
-    """Free vehicle (uvms_fmu.vehicle.integrate, RK4) under a constant thrust and a constant
+    """Free vehicle (uvms_fmu.physics.vehicle.integrate, RK4) under a constant thrust and a constant
     external wrench, in a 0.3 m/s current: after 8 s (16 observer time constants in the slowest
     DOF) d_hat equals the external wrench to 0.1 % of its largest component; the first-order
     convergence d_hat = tau_ext (1 - exp(-K t)) holds at t = 0.5 s to 2 %."""

@@ -1,6 +1,6 @@
 """Coupling accuracy and stability (docs/coupling.md): heavy arms, iterated steps, energy.
 
-Expected values: the monolithic reference (uvms_fmu.reference) and the energy balance of the
+Expected values: the monolithic reference (uvms_fmu.app.reference) and the energy balance of the
 coupled equations (an analytic property: energy change = work of damping, thrusters, joints).
 """
 import dataclasses
@@ -8,11 +8,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from uvms_fmu import energy, scenario
+from uvms_fmu.app import energy, scenario
 from uvms_fmu.errors import CoSimulationError, IterationNotConvergedError
-from uvms_fmu.master import IterationOptions
-from uvms_fmu.reference import UVMSModel
-from uvms_fmu.system import SSD_NAME
+from uvms_fmu.cosim.master import IterationOptions
+from uvms_fmu.app.reference import UVMSModel
+from uvms_fmu.app.system import SSD_NAME
 
 
 def heavy(k):
@@ -26,7 +26,7 @@ def test_heavy_arm_delayed_diverges_interface_inertia_stays_accurate(uvms_fmus):
     """Arm mass and volume x10 at a 10 ms step (the added-mass instability of staggered schemes):
     the delayed exchange blows up within 20 s (measured: NaN at about 1 s before the FMUs bounded
     their inputs; now the coupling's wrench leaves the vehicle's input range, 1e6 N.m of
-    uvms_fmu/data/fmu_limits.toml, at 0.88 s and the vehicle rejects it), interface inertia with
+    uvms_fmu/physics/data/fmu_limits.toml, at 0.88 s and the vehicle rejects it), interface inertia with
     extrapolation stays within 1e-3 rad of the reference (measured 1.0e-4 rad over 20 s with the
     two-point wrench rate, 1.4e-6 rad over 10 s with the three-point one)."""
     scn = heavy(10)

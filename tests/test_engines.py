@@ -1,12 +1,12 @@
 """The five thesis scenarios in third-party FMI engines, from the SSP, against the project's
-master (uvms_fmu.engines; docs/other_tools.md).
+master (uvms_fmu.cosim.engines; docs/other_tools.md).
 
 Every scenario is written as an SSP whose inline parameter set 'default' holds exactly
 ``scenario.fmu_parameters`` (what the master gets), then run for the full 60 s at 10 ms in
 OSP libcosim (libcosimpy, each run in a subprocess, in parallel with the rest) and in ecos
 (ecospy in-process); one scenario also in the ecos command-line tool, a non-Python host, with
 the environment printed by ``uvms env``. Compared variables: vehicle position and Euler
-angles, arm joint torques (uvms_fmu.engines.SCENARIO_VARIABLES).
+angles, arm joint torques (uvms_fmu.app.engine_runs.SCENARIO_VARIABLES).
 
 Figures measured 2026-12-13 on the project's 2-core machine (Debian 12, CPython 3.11.7,
 libcosimpy 0.0.6 / libcosim 0.11.2, ecospy 0.7.2). Bounds are about twice the measured value.
@@ -31,10 +31,13 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from uvms_fmu import engines, scenario
-from uvms_fmu.system import SSD_NAME
+from uvms_fmu.app import engine_runs
+from uvms_fmu.cosim import engines
 
-V = engines.SCENARIO_VARIABLES
+from uvms_fmu.app import scenario
+from uvms_fmu.app.system import SSD_NAME
+
+V = engine_runs.SCENARIO_VARIABLES
 POS = [q for q in V if ".position_ned." in q]
 ANG = [q for q in V if ".euler." in q]
 TAU = [q for q in V if ".tau." in q]
@@ -83,15 +86,15 @@ def runs(uvms_fmus, tmp_path_factory):
         jobs = {}
         for name in SCENARIOS:
             scn = scenario.load_scenario(name + ".toml")
-            archive, folder = engines.write_scenario_ssp(scn, d, uvms_fmus)
+            archive, folder = engine_runs.write_scenario_ssp(scn, d, uvms_fmus)
             out[name] = {"scn": scn, "archive": archive, "folder": folder}
-            jobs[name] = (pool.submit(engines.run_libcosim, archive, scn.stop_time, scn.step),
-                          pool.submit(engines.run_libcosim, folder, FOLDER_STOP, scn.step))
+            jobs[name] = (pool.submit(engines.run_libcosim, archive, scn.stop_time, scn.step, V),
+                          pool.submit(engines.run_libcosim, folder, FOLDER_STOP, scn.step, V))
         for name in SCENARIOS:
             r = out[name]
             scn = r["scn"]
-            r["ecos"] = engines.run_ecos(r["archive"], scn.stop_time, scn.step)
-            r["ecos_folder"] = engines.run_ecos(r["folder"], FOLDER_STOP, scn.step)
+            r["ecos"] = engines.run_ecos(r["archive"], scn.stop_time, scn.step, V)
+            r["ecos_folder"] = engines.run_ecos(r["folder"], FOLDER_STOP, scn.step, V)
             r["jd"] = scenario.run(scn, system=ssd, ordering="jacobi-delayed", progress=False)
             r["gs"] = scenario.run(scn, system=ssd, ordering="gauss-seidel", progress=False)
             ref = scenario.reference(scn, t_eval=r["gs"]["time"])
@@ -103,7 +106,7 @@ def runs(uvms_fmus, tmp_path_factory):
 
 
 def test_scenario_ssp_carries_the_masters_parameters(runs, uvms_fmus):
-    from uvms_fmu.ssp import read_ssd
+    from uvms_fmu.cosim.ssp import read_ssd
 
     for name in SCENARIOS:
         r = runs[name]
@@ -162,7 +165,7 @@ def test_orderings_and_reference_differences(runs, name):
 
 # ------------------------------------------------------------------------------------------
 def _uvms_env_exports() -> str:
-    r = subprocess.run([sys.executable, "-m", "uvms_fmu.cli", "env"], capture_output=True, text=True, check=True)
+    r = subprocess.run([sys.executable, "-m", "uvms_fmu.app.cli", "env"], capture_output=True, text=True, check=True)
     return r.stdout
 
 
@@ -185,7 +188,7 @@ def test_ecos_cli_non_python_host_matches_the_master(runs, tmp_path):
     name = "8.3.1_downwards_still"
     r = runs[name]
     cmd = engines.ecos_cli_command(r["archive"], r["scn"].stop_time, r["scn"].step)
-    script = f'eval "$({shlex.quote(sys.executable)} -m uvms_fmu.cli env)" && {shlex.join(cmd)}'
+    script = f'eval "$({shlex.quote(sys.executable)} -m uvms_fmu.app.cli env)" && {shlex.join(cmd)}'
     env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
     p = subprocess.run(["bash", "-c", script], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
@@ -208,7 +211,7 @@ def test_uvms_engines_command_writes_the_engine_csv(uvms_fmus, tmp_path):
     equal to the master's 'jacobi-delayed' run of the same scenario to 1e-9 (the engine tests
     above; the CSV carries 17 significant digits)."""
     name = "8.3.1_downwards_still"
-    r = subprocess.run([sys.executable, "-m", "uvms_fmu.cli", "engines", f"{name}.toml", "--engine", "ecos",
+    r = subprocess.run([sys.executable, "-m", "uvms_fmu.app.cli", "engines", f"{name}.toml", "--engine", "ecos",
                         "--stop-time", "1.0", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     data = np.genfromtxt(tmp_path / name / "ecos.csv", delimiter=",", names=True, deletechars="")

@@ -10,9 +10,9 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from uvms_fmu import manipulator as arm, mount as mnt, vehicle as veh
-from uvms_fmu.rotations import euler_to_quat, quat_to_euler
-from uvms_fmu.system import fmu_paths
+from uvms_fmu.physics import manipulator as arm, mount as mnt, vehicle as veh
+from uvms_fmu.physics.rotations import euler_to_quat, quat_to_euler
+from uvms_fmu.app.system import fmu_paths
 
 NAMES = ("vehicle", "arm", "coupling")
 
@@ -107,7 +107,7 @@ def test_arm_fmu_equals_physics_core(uvms_fmus, model):
     A = replace(model.arm, drag_enabled=True)
     qs, qe = np.radians([0, -60, 60, 0, -90, 0]), np.radians([30, -20, 90, 10, -60, 20])
     fmu = Fmu(fmu_paths(uvms_fmus)["arm"], {"mode": 0, "q_start": qs, "q_end": qe, "t_start": 0.1, "duration": 1.0, "profile": 2, "drag_enabled": True})
-    from uvms_fmu.trajectory import JointTrajectory
+    from uvms_fmu.physics.trajectory import JointTrajectory
 
     tr = JointTrajectory(qs, qe, 0.1, 1.0, "quintic")
     try:

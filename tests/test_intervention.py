@@ -18,23 +18,23 @@ import numpy as np
 import pytest
 
 from uvms_fmu.errors import ParameterError, ReachError
-from uvms_fmu.manipulator import ArmModel, forward_dynamics, forward_kinematics, inverse_dynamics, jacobian, mass_matrix
-from uvms_fmu.intervention import load_intervention
-from uvms_fmu.intervention.arm_control import (
+from uvms_fmu.physics.manipulator import ArmModel, forward_dynamics, forward_kinematics, inverse_dynamics, jacobian, mass_matrix
+from uvms_fmu.physics.intervention import load_intervention
+from uvms_fmu.physics.intervention.arm_control import (
     computed_torque, gains_from_parameters, gravity_buoyancy_torque, pd_gravity, saturate, tune_gains,
 )
-from uvms_fmu.intervention.contact import (
+from uvms_fmu.physics.intervention.contact import (
     ContactParameters, contact_parameters, default_surfaces, end_effector_contact_wrench, end_effector_state,
     panel, plane_contact_force, seabed,
 )
-from uvms_fmu.intervention.ik import rotation_matrix, rotation_vector, solve_ik
-from uvms_fmu.intervention.payload import (
+from uvms_fmu.physics.intervention.ik import rotation_matrix, rotation_vector, solve_ik
+from uvms_fmu.physics.intervention.payload import (
     Payload, arm_model_at, attach_payload, end_effector_motion, is_attached, payload_from_parameters, payload_wrench,
 )
-from uvms_fmu.intervention.planning import (
+from uvms_fmu.physics.intervention.planning import (
     path_manipulability, path_peaks, plan_joint_path, plan_to_pose, sample_path, task_space_move,
 )
-from uvms_fmu.params import load_parameters
+from uvms_fmu.physics.params import load_parameters
 
 D = np.radians
 EXTENDED = D([0, -60, 120, 0, -60, 0])  # thesis eq. 8.1, full extension
@@ -119,7 +119,7 @@ def test_ik_random_reachable_and_unreachable(arm, ip, rng):
     start: position and orientation reached to 1e-9 (m, rad) inside the joint ranges; a target
     5 m away (the DH chain reaches 1.99 m at most) is reported with its residual, and raises
     ReachError on request."""
-    from uvms_fmu.intervention.ik import ik_options
+    from uvms_fmu.physics.intervention.ik import ik_options
 
     opts = ik_options(ip)
     for _ in range(50):

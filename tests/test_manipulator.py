@@ -10,7 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from uvms_fmu import manipulator as arm
+from uvms_fmu.physics import manipulator as arm
 from uvms_fmu.errors import ReachError
 
 pin = pytest.importorskip("pinocchio", reason="Pinocchio (package 'pin') is a test dependency: pip install -e .[test]")

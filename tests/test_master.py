@@ -1,4 +1,4 @@
-"""Tests of uvms_fmu.master on the toy two-mass + spring-damper system (tests/toy_fmus).
+"""Tests of uvms_fmu.cosim.master on the toy two-mass + spring-damper system (tests/toy_fmus).
 
 Reference solutions: the closed-form solution of the coupled linear ODE
 (``toy_fmus.build_toys.closed_form``, itself checked against scipy's solve_ivp below) and
@@ -17,8 +17,8 @@ from toy_fmus.build_toys import (C, K, M1, M2, V1_0, V2_0, X1_0, X2_0, cached_to
                                  closed_form, two_mass_system)
 from uvms_fmu.errors import (CoSimulationError, InitializationError,
                              IterationNotConvergedError, SystemDefinitionError)
-from uvms_fmu.master import IterationOptions, Master, simulate
-from uvms_fmu.ssp import write_ssp_archive
+from uvms_fmu.cosim.master import IterationOptions, Master, simulate
+from uvms_fmu.cosim.ssp import write_ssp_archive
 
 T_END = 2.0
 

@@ -2,8 +2,8 @@
 point's NED trajectory, wrench and inertia maps against power and energy identities."""
 import numpy as np
 
-from uvms_fmu import mount as mnt, vehicle as veh
-from uvms_fmu.rotations import quat_to_rot
+from uvms_fmu.physics import mount as mnt, vehicle as veh
+from uvms_fmu.physics.rotations import quat_to_rot
 
 
 def test_base_twist_and_acceleration_against_finite_differences(model):

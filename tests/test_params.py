@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from uvms_fmu.errors import ParameterError
-from uvms_fmu.params import DATA_DIR, SCHEMA, load_parameters
+from uvms_fmu.physics.params import DATA_DIR, SCHEMA, load_parameters
 
 
 @pytest.fixture

@@ -8,10 +8,10 @@ calibrated default set.
 import numpy as np
 import pytest
 
-from uvms_fmu import calibration
-from uvms_fmu.params import load_parameters
-from uvms_fmu.reference import MonolithicUVMS, UVMSModel, kinetic_energy, momentum
-from uvms_fmu.trajectory import JointTrajectory
+from uvms_fmu.app import calibration
+from uvms_fmu.physics.params import load_parameters
+from uvms_fmu.app.reference import MonolithicUVMS, UVMSModel, kinetic_energy, momentum
+from uvms_fmu.physics.trajectory import JointTrajectory
 
 D = np.radians
 FREE = {  # no damping, no added mass, no gravity/buoyancy, still water

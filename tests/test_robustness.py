@@ -21,7 +21,7 @@ from xml.etree import ElementTree as ET
 
 import pytest
 
-from uvms_fmu.system import FMU_BUNDLE, FMUS, fmu_paths
+from uvms_fmu.app.system import FMU_BUNDLE, FMUS, fmu_paths
 
 REPO = Path(__file__).resolve().parents[1]
 IDS = {inst: mid for inst, (_, mid) in FMUS.items()}
@@ -138,8 +138,8 @@ class TestIsolation:
         name), the FMU still runs its own bundle."""
         r = subprocess.run([sys.executable, "-c", textwrap.dedent(f"""
             import json, sys, types
-            import uvms_fmu, uvms_fmu.vehicle
-            sys.modules['uvms_fmu.vehicle'].VehicleModel = None    # a broken host copy
+            import uvms_fmu, uvms_fmu.physics.vehicle
+            sys.modules['uvms_fmu.physics.vehicle'].VehicleModel = None    # a broken host copy
             from fmpy import simulate_fmu
             res = simulate_fmu({fmus['vehicle']!r}, stop_time=0.1, step_size=0.01)
             files = [m.__file__ for n, m in sys.modules.items() if n.startswith('_uvms_Minerva2')
@@ -535,7 +535,7 @@ class TestEngines:
 
     def test_two_ecos_simulations_in_one_process(self, uvms_fmus):
         pytest.importorskip("ecospy", reason="ecospy is a test dependency (pyproject [test])")
-        from uvms_fmu.engines import find_tbb_dir
+        from uvms_fmu.cosim.engines import find_tbb_dir
 
         ssp = uvms_fmus / "uvms.ssp"
         r = run_clean("""
@@ -588,12 +588,12 @@ class TestCleanExit:
             lines.append(line)
         scn.write_text("\n".join(lines) + "\n")
         env = dict(os.environ)
-        first = subprocess.run([sys.executable, "-m", "uvms_fmu.cli", "run", str(scn), "--out",
+        first = subprocess.run([sys.executable, "-m", "uvms_fmu.app.cli", "run", str(scn), "--out",
                                 str(tmp_path / "first"), "--no-plot", "--quiet"],
                                capture_output=True, text=True, env=env, cwd=REPO, timeout=600)
         codes = [(first.returncode, first.stderr[-500:])]   # builds fmus/ if needed
         for k in range(5):
-            ps = [subprocess.Popen([sys.executable, "-m", "uvms_fmu.cli", "run", str(scn),
+            ps = [subprocess.Popen([sys.executable, "-m", "uvms_fmu.app.cli", "run", str(scn),
                                     "--out", str(tmp_path / f"out{k}_{j}"), "--no-plot",
                                     "--quiet", "--reference"],
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,

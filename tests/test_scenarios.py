@@ -1,5 +1,5 @@
 """The five thesis scenarios (ch. 8) co-simulated through the FMUs and the project's master,
-against the monolithic reference of the physics core (uvms_fmu.reference, an independent
+against the monolithic reference of the physics core (uvms_fmu.app.reference, an independent
 solution of the coupled equations of ch. 6 with DOP853 at rtol 1e-10).
 
 Two couplings at the default 10 ms macro step (docs/coupling.md), measured on 2026-12-13 over
@@ -13,8 +13,8 @@ the default must be at least 10 times tighter than the delayed exchange.
 import numpy as np
 import pytest
 
-from uvms_fmu import scenario
-from uvms_fmu.system import SSD_NAME
+from uvms_fmu.app import scenario
+from uvms_fmu.app.system import SSD_NAME
 
 SCENARIOS = [p.name for p in scenario.list_scenarios()]
 TOL_DELAYED = {"roll": 3e-4, "pitch": 3e-4, "yaw": 5e-3, "pos": 0.02}  # rad, m

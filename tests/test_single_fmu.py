@@ -12,7 +12,7 @@ u_0 already set in initialisation mode), row k+1 after the step from t_k. So:
 * vehicle: row k+1 = ``vehicle.integrate`` of row k with u_k (RK4, n_substeps);
 * arm (mode 1, joint motion from inputs): row k = ``manipulator.inverse_dynamics(u_{k-1})``
   (row 0: u_0), the outputs being computed at the end of the step from the inputs it held;
-* coupling (stateless, direct feedthrough): row k = the ``uvms_fmu.mount`` functions of
+* coupling (stateless, direct feedthrough): row k = the ``uvms_fmu.physics.mount`` functions of
   u_{k-1} (row 0: u_0): the recorder reads right after the step, before the next inputs.
 
 Tolerances: 1e-12 relative / 1e-10 absolute (floating-point reordering only; measured
@@ -23,9 +23,9 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.util import read_csv
 
-from uvms_fmu import manipulator as arm, mount as mnt, vehicle as veh
-from uvms_fmu.rotations import euler_to_quat, quat_to_euler
-from uvms_fmu.system import fmu_paths
+from uvms_fmu.physics import manipulator as arm, mount as mnt, vehicle as veh
+from uvms_fmu.physics.rotations import euler_to_quat, quat_to_euler
+from uvms_fmu.app.system import fmu_paths
 
 H, N = 0.05, 20           # communication step (s), number of steps
 

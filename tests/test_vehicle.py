@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from uvms_fmu import thrusters, vehicle as veh
-from uvms_fmu.rotations import (euler_rate_matrix, euler_to_quat, euler_to_rot, quat_rate, quat_to_euler,
+from uvms_fmu.physics import thrusters, vehicle as veh
+from uvms_fmu.physics.rotations import (euler_rate_matrix, euler_to_quat, euler_to_rot, quat_rate, quat_to_euler,
                                 quat_to_rot)
 
 

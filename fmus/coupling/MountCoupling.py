@@ -1,11 +1,11 @@
 """FMU adapter: the rigid mount between vehicle and arm (eq. 4.18-4.24, 4.41-4.43), stateless with
-direct feedthrough, a thin layer over ``uvms_fmu.mount``. fmus/coupling/README.md."""
+direct feedthrough, a thin layer over ``uvms_fmu.physics.mount``. fmus/coupling/README.md."""
 import numpy as np
 
-from uvms_fmu import mount as mnt
+from uvms_fmu.physics import mount as mnt
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.fmu_support import DOF, GEN, NED, TW, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, WR, XYZ, MOUNT_PARAMS, defaults, input_bounds, parameter_set
+from uvms_fmu.boundary import DOF, GEN, NED, TW, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, WR, XYZ, MOUNT_PARAMS, defaults, input_bounds, parameter_set
 
 PARAMS = MOUNT_PARAMS
 D = defaults(PARAMS)

@@ -1,12 +1,12 @@
 """FMU adapter: Minerva 2 vehicle hydrodynamics (thesis ch. 2-3, eq. 3.30), a thin layer over
-``uvms_fmu.vehicle``. Equations, frames and units: fmus/minerva2/README.md, docs/glossary.md."""
+``uvms_fmu.physics.vehicle``. Equations, frames and units: fmus/minerva2/README.md, docs/glossary.md."""
 import numpy as np
 
-from uvms_fmu import vehicle as veh
+from uvms_fmu.physics import vehicle as veh
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.fmu_support import DOF, GEN, NED, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, XYZ, VEHICLE_PARAMS, defaults, input_bounds, parameter_set
-from uvms_fmu.rotations import euler_to_quat, quat_to_euler
+from uvms_fmu.boundary import DOF, GEN, NED, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, XYZ, VEHICLE_PARAMS, defaults, input_bounds, parameter_set
+from uvms_fmu.physics.rotations import euler_to_quat, quat_to_euler
 
 PARAMS = VEHICLE_PARAMS
 D = defaults(PARAMS)

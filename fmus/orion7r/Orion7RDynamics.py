@@ -1,14 +1,14 @@
 """FMU adapter: Schilling Orion 7R manipulator dynamics on a moving base (thesis ch. 4-5), a thin
-layer over ``uvms_fmu.manipulator`` and ``uvms_fmu.trajectory``. fmus/orion7r/README.md."""
+layer over ``uvms_fmu.physics.manipulator`` and ``uvms_fmu.physics.trajectory``. fmus/orion7r/README.md."""
 import numpy as np
 
-from uvms_fmu import manipulator as arm
+from uvms_fmu.physics import manipulator as arm
 from uvms_fmu.errors import ParameterError
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.fmu_support import JOINTS, TW, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, WR, XYZ, ARM_PARAMS, defaults, input_bounds, parameter_set
-from uvms_fmu.params import check_joint_range
-from uvms_fmu.trajectory import PROFILES, JointTrajectory
+from uvms_fmu.boundary import JOINTS, TW, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, WR, XYZ, ARM_PARAMS, defaults, input_bounds, parameter_set
+from uvms_fmu.physics.params import check_joint_range
+from uvms_fmu.physics.trajectory import PROFILES, JointTrajectory
 
 PARAMS = ARM_PARAMS
 D = defaults(PARAMS)

@@ -1,4 +1,4 @@
-"""Toy FMU sources for the tests of ``uvms_fmu.fmi`` and ``uvms_fmu.master``.
+"""Toy FMU sources for the tests of ``uvms_fmu.fmi`` and ``uvms_fmu.cosim.master``.
 
 * ``toy_mass.py``   -- stateful point mass, m x'' = F (exact for a force held over the step).
 * ``toy_spring.py`` -- stateless spring-damper coupling with direct feedthrough,

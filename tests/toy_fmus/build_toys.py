@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from uvms_fmu.fmi.build import build_fmu
-from uvms_fmu.ssp import SystemSpec
+from uvms_fmu.cosim.ssp import SystemSpec
 
 HERE = Path(__file__).resolve().parent
 PACKAGE = HERE.parents[1] / "uvms_fmu"

@@ -18,7 +18,7 @@ import re
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Literal, Optional, Sequence, Union
 
-from ..errors import InterfaceError
+from uvms_fmu.errors import InterfaceError
 
 Causality = Literal["input", "output", "parameter", "local"]
 Variability = Literal["continuous", "discrete", "fixed", "tunable"]

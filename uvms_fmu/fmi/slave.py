@@ -69,7 +69,7 @@ What is checked, and where:
 
 * ``fmi2SetReal/Integer/Boolean``: unknown value references, setting an output, changing a
   ``fixed`` parameter after initialisation, non-finite values, values outside the declared
-  ``min``/``max`` (inputs are bounded by the magnitudes of ``uvms_fmu/data/fmu_limits.toml``):
+  ``min``/``max`` (inputs are bounded by the magnitudes of ``uvms_fmu/physics/data/fmu_limits.toml``):
   ``fmi2Error``, nothing of the call is applied.
 * ``fmi2ExitInitializationMode``: ``setup()`` (the adapter's physical validation of the
   parameters): a ``ValueError`` becomes ``fmi2Error`` naming the parameter.
@@ -102,7 +102,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real, String
 
-from .interface import ScalarInfo, Var, check_table
+from uvms_fmu.fmi.interface import ScalarInfo, Var, check_table
 
 __all__ = ["TableSlave", "Values", "FmiError", "STATE_MAGIC", "initial_of"]
 

@@ -1,0 +1,466 @@
+"""Command line: ``uvms <command>``; ``uvms --help`` and ``uvms <command> --help`` explain each.
+
+A user's mistake (missing or malformed scenario or system file, unknown key, bad value, bad
+FMU, bad output path, a run too large to fit) is reported as ONE line on stderr naming the
+file, the key or variable and what is wrong, with exit code 2, never a traceback (an
+unexpected internal error: one line, exit 1; ``UVMS_DEBUG=1`` shows its traceback).
+
+``uvms run`` streams its results to disk (:mod:`uvms_fmu.cosim.results`): written under a temporary
+name and renamed to ``results.csv`` (or ``.npz``) when complete. A failed run, or one stopped
+by SIGINT (Ctrl-C, exit 130) or SIGTERM (exit 143), leaves ``results.partial.<ext>`` and
+``results.partial.json`` (time reached, stop time, reason) and never touches an earlier
+complete ``results.<ext>``; the FMUs are terminated and their temporary folders removed. The
+signals are turned into a flag polled between macro steps, so they never interrupt an FMU's
+own code.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import math
+import os
+import re
+import signal
+import sys
+from pathlib import Path
+
+from uvms_fmu.errors import CoSimulationError, OutputPathError, RunInterrupted, UvmsFmuError
+
+DEFAULT_OUT = Path("results")
+EXIT_CODES = {"SIGINT": 130, "SIGTERM": 143}
+
+
+class _Stop(BaseException):
+    """Raised by the signal handler outside the master's step loop."""
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.name = name
+
+
+class _Signals:
+    """SIGINT/SIGTERM -> flag while a run is in progress (polled by the master between macro
+    steps), -> :class:`_Stop` elsewhere."""
+
+    def __init__(self):
+        self.received = None
+        self.deferred = 0
+
+    def install(self):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handler)
+
+    def _handler(self, signum, frame):
+        self.received = signal.Signals(signum).name
+        if not self.deferred:
+            raise _Stop(self.received)
+
+    def poll(self):
+        return self.received
+
+    @contextlib.contextmanager
+    def defer(self):
+        self.deferred += 1
+        try:
+            yield
+        finally:
+            self.deferred -= 1
+        if self.received and not self.deferred:
+            raise _Stop(self.received)
+
+
+SIGNALS = _Signals()
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse with its usage errors on one line (exit 2)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
+def _positive_float(option):
+    def conv(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+        if not (math.isfinite(v) and v > 0):
+            raise argparse.ArgumentTypeError(f"{text} s must be a positive, finite number of seconds")
+        return v
+    conv.__name__ = option
+    return conv
+
+
+def _positive_int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{v} must be >= 1")
+    return v
+
+
+def _precision(text):
+    if text == "full":
+        return "full"
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not 'full' or a number of significant digits 1..17") from None
+    if not 1 <= v <= 17:
+        raise argparse.ArgumentTypeError(f"{v} significant digits: must be 1..17 or 'full'")
+    return v
+
+
+def _patterns(text):
+    pats = [p.strip() for p in text.split(",")]
+    if not all(pats):
+        raise argparse.ArgumentTypeError(f"{text!r}: empty pattern (PATTERN[,PATTERN...], e.g. 'vehicle.nu.*,arm.tau.*')")
+    return pats
+
+
+def _cmd_build(args) -> int:
+    from uvms_fmu.app.system import FMU_DIR, build_all
+
+    build_all(Path(args.out) if args.out else FMU_DIR, verbose=True)
+    return 0
+
+
+def _out_folder(base: str, sub: str) -> Path:
+    """``base/sub``, created; :class:`OutputPathError` naming ``--out`` if impossible."""
+    b = Path(base)
+    if b.exists() and not b.is_dir():
+        raise OutputPathError(f"--out {base}: exists and is not a folder (--out names the results folder)")
+    out = b / sub
+    if out.exists() and not out.is_dir():
+        raise OutputPathError(f"--out {base}: {out} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputPathError(f"--out {base}: cannot create folder {out}: {e.strerror}") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise OutputPathError(f"--out {base}: folder {out} is not writable")
+    return out
+
+
+def _run_one(path, args) -> dict:
+    from uvms_fmu.app import scenario
+    from uvms_fmu.cosim.results import SUFFIX, ResultWriter
+
+    scn = scenario.load_scenario(path)
+    step = args.step if args.step is not None else scn.step
+    scenario.check_step(scn.stop_time, step, scn.path, "[scenario] stop_time", "--step" if args.step is not None else "[scenario] step")
+    out = _out_folder(args.out, scn.slug)
+    target = out / f"results{SUFFIX[args.format]}"
+    if target.exists() and not target.is_file():
+        raise OutputPathError(f"--out {args.out}: {target} exists and is not a file")
+    if args.record:
+        record = list(scenario.SUMMARY_RECORD) + [p for ps in args.record for p in ps]
+    else:
+        record = list(scenario.RECORD)
+    coupling = args.coupling or scn.coupling
+    ordering = "jacobi" if scenario.COUPLINGS[coupling][2] else (args.ordering or scn.ordering)
+    every = f", every {args.record_every} steps" if args.record_every > 1 else ""
+    print(f"{scn.name}: {scn.stop_time:g} s at a {step:g} s macro step ({ordering}, {coupling} coupling{every})", flush=True)
+    writer = ResultWriter(target, args.format, precision=args.precision, stop_time=scn.stop_time,
+                          summary=scenario.SUMMARY_RECORD)
+    try:
+        with SIGNALS.defer():
+            scenario.run(scn, step=step, ordering=args.ordering, coupling=args.coupling,
+                         progress=None if not args.quiet else False, record=record,
+                         record_connections=False, sink=writer, record_every=args.record_every,
+                         interrupt=SIGNALS.poll)
+    except CoSimulationError as e:
+        if writer.state == "open":
+            writer.abort(str(e), None)
+        e.args = (f"{scn.path}: {e}",)   # which scenario, for run-all
+        raise
+    except BaseException:
+        if writer.state == "open":
+            writer.abort("stopped before the run completed", None)
+        raise
+    preview = writer.preview()
+    ref = None
+    if args.reference:
+        ref = scenario.reference(scn, t_eval=preview["time"])
+    if not args.no_plot:
+        from uvms_fmu.app import plots
+
+        png = plots.response_figure(preview, f"{scn.name} (thesis {scn.thesis_section})", out / "response.png", ref)
+        print(f"  wrote {target} ({writer.rows} rows) and {png}")
+    else:
+        print(f"  wrote {target} ({writer.rows} rows)")
+    return scenario.summary_row(scn.slug, writer)
+
+
+def _print_summary(rows, path: Path | None):
+    cols = ["scenario", "final_depth_m", "min_roll_rad", "max_roll_rad", "min_pitch_rad", "max_pitch_rad", "min_yaw_rad", "max_yaw_rad"]
+    print("  ".join(f"{c:>14s}" if i else f"{c:24s}" for i, c in enumerate(cols)))
+    for r in rows:
+        print("  ".join(f"{r[c]:14.4f}" if i else f"{r[c]:24s}" for i, c in enumerate(cols)))
+    if path:
+        with open(path, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=cols)
+            w.writeheader()
+            w.writerows(rows)
+        print(f"wrote {path}")
+
+
+def _cmd_run(args) -> int:
+    rows = [_run_one(args.scenario, args)]
+    _print_summary(rows, None)
+    return 0
+
+
+def _cmd_run_all(args) -> int:
+    from uvms_fmu.app.scenario import list_scenarios
+
+    rows = [_run_one(p, args) for p in list_scenarios(Path(args.scenarios))]
+    _print_summary(rows, Path(args.out) / "summary.csv")
+    return 0
+
+
+def _cmd_summary(args) -> int:
+    from uvms_fmu.cosim.results import read_results
+    from uvms_fmu.app.scenario import summary_row
+
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise OutputPathError(f"--out {args.out}: exists and is not a folder")
+    rows = []
+    for p in sorted(list(Path(args.out).glob("*/results.csv")) + list(Path(args.out).glob("*/results.npz"))):
+        data = read_results(p)
+        for col in ("vehicle.position_ned.down", "vehicle.euler.roll", "vehicle.euler.pitch", "vehicle.euler.yaw"):
+            if col not in data.dtype.names:
+                raise UvmsFmuError(f"{p}: column {col!r} missing (not a `uvms run` result)")
+        if not len(data):
+            raise UvmsFmuError(f"{p}: no rows")
+        rows.append(summary_row(p.parent.name, data))
+    if not rows:
+        raise UvmsFmuError(f"{args.out}: no */results.csv or */results.npz found; run `uvms run-all` first")
+    _print_summary(rows, Path(args.out) / "summary.csv")
+    return 0
+
+
+def _cmd_params(args) -> int:
+    from uvms_fmu.app.paramdoc import markdown, update_file
+
+    if args.update:
+        changed = update_file(args.update)
+        print(f"{args.update}: {'updated' if changed else 'up to date'}")
+    else:
+        print(markdown(args.set))
+    return 0
+
+
+def _cmd_calibrate(args) -> int:
+    from uvms_fmu.app import calibration
+
+    r = calibration.calibrate_thesis() if args.set == "thesis" else calibration.calibrate_default()
+    print(f"r_b z = {r.r_b_z:.4f} m, mount x = {r.mount_x:.4f} m: steady pitch stowed {r.pitch_stowed:.4f} rad, extended {r.pitch_extended:.4f} rad")
+    print("record these values in uvms_fmu/data (minerva2.toml r_b; thesis_calibrated.toml) with the date")
+    return 0
+
+
+def _cmd_docs(args) -> int:
+    from uvms_fmu.app.docgen import update_all
+
+    changed = update_all()
+    print("updated: " + ", ".join(changed) if changed else "generated docs are up to date")
+    return 0
+
+
+def _cmd_env(args) -> int:
+    import shlex
+
+    from uvms_fmu.cosim.engines import python_host_env
+
+    env = python_host_env()
+    print("# environment for a non-Python FMI host (ecos CLI, C/C++ masters) to load the uvms FMUs")
+    print(f"# with this Python ({sys.executable}); use in a subshell: ( eval \"$(uvms env)\"; ecos simulate ... )")
+    for key, value in env.items():
+        print(f"export {key}={shlex.quote(value)}")
+    return 0
+
+
+def _cmd_engines(args) -> int:
+    from uvms_fmu.app import scenario
+    from uvms_fmu.app.engine_runs import run_scenario, write_scenario_ssp
+    from uvms_fmu.cosim.engines import write_csv
+
+    scn = scenario.load_scenario(args.scenario)
+    if args.stop_time is not None:
+        scenario.check_step(args.stop_time, scn.step, scn.path, "--stop-time", "[scenario] step")
+    out = _out_folder(args.out, scn.slug)
+    archive, folder = write_scenario_ssp(scn, out)
+    ssp = folder if args.folder else archive
+    csv_path = out / f"{args.engine}.csv"
+    print(f"{scn.name}: {args.stop_time or scn.stop_time:g} s at {scn.step:g} s in {args.engine} from {ssp}")
+    res = run_scenario(scn, args.engine, ssp, stop_time=args.stop_time, out_csv=csv_path if args.engine == "ecos-cli" else None)
+    if args.engine != "ecos-cli":
+        write_csv(res, csv_path)
+    print(f"  wrote {csv_path}")
+    return 0
+
+
+def _cmd_study(args) -> int:
+    from uvms_fmu.app import study
+
+    steps = tuple(args.steps) if args.steps else study.STEPS
+    variants = study.VARIANTS if not args.coupling else tuple(v for v in study.VARIANTS if v[0] in args.coupling)
+    study.run_study(Path(args.out), steps=steps, case_names=args.cases, workers=args.workers, variants=variants, merge=bool(args.coupling or args.cases))
+    print(f"wrote {Path(args.out) / 'study.csv'}, study_table.md, convergence.png")
+    return 0
+
+
+def _cmd_report(args) -> int:
+    from uvms_fmu.app.report import generate
+
+    print(f"wrote {generate(Path(args.docs))}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    # the choices come from the registries (defined once)
+    from uvms_fmu.app.scenario import COUPLINGS
+    from uvms_fmu.cosim.engines import ENGINES
+    from uvms_fmu.cosim.master import ORDERINGS
+    from uvms_fmu.physics.params import PARAMETER_SETS
+
+    p = _OneLineParser(prog="uvms", description="Co-simulation of the Minerva 2 ROV with a Schilling Orion 7R arm (Groenstad 2019) as FMI 2.0 FMUs.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="command")
+
+    b = sub.add_parser("build", help="build the three FMUs and the SSP system (fmus/*.fmu, SystemStructure.ssd, uvms.ssp, ssp/)")
+    b.add_argument("--out", help="output folder (default: the repository's fmus/)")
+    b.set_defaults(fn=_cmd_build)
+
+    def run_opts(sp):
+        sp.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default: results/); one sub-folder per scenario")
+        sp.add_argument("--step", type=_positive_float("--step"), help="macro step in s, positive and dividing the stop time (default: the scenario's)")
+        sp.add_argument("--ordering", choices=ORDERINGS, help="master ordering (default: the scenario's)")
+        sp.add_argument("--coupling", choices=tuple(COUPLINGS), help="vehicle-arm coupling variant (default: the scenario's; docs/coupling.md)")
+        sp.add_argument("--reference", action="store_true", help="also compute the monolithic reference and draw it dashed")
+        sp.add_argument("--no-plot", action="store_true", help="write the CSV only")
+        sp.add_argument("--quiet", action="store_true", help="no progress bar")
+        sp.add_argument("--record", type=_patterns, action="append", metavar="PATTERN[,PATTERN]",
+                        help="glob patterns over 'instance.variable' Real variables to record, e.g. 'vehicle.nu.*,arm.tau.*' (repeatable); "
+                             "the summary columns (vehicle position_ned and euler, arm q) are always recorded. Default: those plus arm qd, tau, "
+                             "ee_position and coupling.mount_power")
+        sp.add_argument("--record-every", type=_positive_int, default=1, metavar="N", help="record every N-th macro step (default 1; t = 0 and the last point always)")
+        sp.add_argument("--format", choices=("csv", "npz"), default="csv", help="results file: csv (default) or npz (float64 chunks, exact, compact; uvms_fmu.cosim.results.read_results)")
+        sp.add_argument("--precision", type=_precision, default=10, metavar="DIGITS|full",
+                        help="CSV significant digits 1..17 (default 10); 'full' = 17 (%%.17g), which round-trips every float64")
+
+    r = sub.add_parser("run", help="run one scenario: CSV and plots (displacement, orientation, joint angles) in results/<scenario>/")
+    r.add_argument("scenario", help="scenario file, e.g. scenarios/8.3.2_downwards_moving.toml (or its file name)")
+    run_opts(r)
+    r.set_defaults(fn=_cmd_run)
+
+    ra = sub.add_parser("run-all", help="run every scenario of a folder and print the summary table")
+    ra.add_argument("--scenarios", default=str(Path(__file__).resolve().parents[2] / "scenarios"), help="scenario folder (default: scenarios/)")
+    run_opts(ra)
+    ra.set_defaults(fn=_cmd_run_all)
+
+    s = sub.add_parser("summary", help="summary table (final depth, min/max roll, pitch, yaw) of the results in a folder")
+    s.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default: results/)")
+    s.set_defaults(fn=_cmd_summary)
+
+    pa = sub.add_parser("params", help="print the parameter tables (value, unit, source) as Markdown")
+    pa.add_argument("--set", default="default", choices=tuple(PARAMETER_SETS), help="parameter set")
+    pa.add_argument("--update", metavar="FILE", help="rewrite the generated section of FILE (docs/parameters.md)")
+    pa.set_defaults(fn=_cmd_params)
+
+    c = sub.add_parser("calibrate", help="re-run the calibration of the centre of buoyancy (and mount, --set thesis) against the thesis's pitches")
+    c.add_argument("--set", default="default", choices=tuple(PARAMETER_SETS), help="which parameter set to calibrate")
+    c.set_defaults(fn=_cmd_calibrate)
+
+    st = sub.add_parser("study", help="coupling convergence/stability study: every scenario and stress case, coupling variant, ordering and macro step 1-100 ms (takes about 20 min)")
+    st.add_argument("--out", default="docs/study", help="output folder (default: docs/study)")
+    st.add_argument("--steps", type=_positive_float("--steps"), nargs="+", help="macro steps in s (default: 0.001 0.002 0.005 0.01 0.02 0.05 0.1)")
+    st.add_argument("--cases", nargs="+", help="case names (default: all; see uvms_fmu/app/study.py)")
+    st.add_argument("--workers", type=_positive_int, default=2, help="parallel processes (default 2)")
+    st.add_argument("--coupling", nargs="+", help="redo only these coupling variants and merge them into the existing study.csv")
+    st.set_defaults(fn=_cmd_study)
+
+    rp = sub.add_parser("report", help="regenerate the validation report against the thesis (docs/validation.md and docs/figures/)")
+    rp.add_argument("--docs", default=str(Path(__file__).resolve().parents[2] / "docs"), help="docs folder (default: the repository's docs/)")
+    rp.set_defaults(fn=_cmd_report)
+
+    d = sub.add_parser("docs", help="regenerate the FMU and parameter tables in README.md and docs/")
+    d.set_defaults(fn=_cmd_docs)
+
+    e = sub.add_parser("env", help="print the shell `export` lines a non-Python FMI host (ecos CLI, a C/C++ master) needs to load these pythonfmu FMUs with this Python",
+                       description="Print LD_PRELOAD (shared libpython), PYTHONPATH (site-packages with numpy), PYTHONHOME (with this interpreter's own libpython) and LD_LIBRARY_PATH (libtbb for ecos) as `export` lines; use them in a subshell: ( eval \"$(uvms env)\"; ecos simulate --path fmus/uvms.ssp --stepSize 0.01 --stopTime 10.005 --parameterSet default ). Fails with a message if this Python has no shared libpython.")
+    e.set_defaults(fn=_cmd_env)
+
+    en = sub.add_parser("engines", help="run a scenario in a third-party engine (libcosim, ecos, ecos-cli) from its SSP and write results/<scenario>/<engine>.csv")
+    en.add_argument("scenario", help="scenario file, e.g. scenarios/8.3.2_downwards_moving.toml (or its file name)")
+    en.add_argument("--engine", choices=tuple(ENGINES), default="libcosim", help="engine (default: libcosim)")
+    en.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default: results/); the scenario SSP is written there too")
+    en.add_argument("--stop-time", type=_positive_float("--stop-time"), help="stop time in s (default: the scenario's)")
+    en.add_argument("--folder", action="store_true", help="run the folder form of the SSP instead of the .ssp archive")
+    en.set_defaults(fn=_cmd_engines)
+    return p
+
+
+def _one_line(text: str) -> str:
+    return re.sub(r"\s*\n\s*", " | ", str(text).strip())
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    SIGNALS.install()
+    if not os.environ.get("UVMS_DEBUG"):
+        # the master logs every FMU message (errors at ERROR level); without a handler Python
+        # would print them to stderr besides the one-line error that already quotes the last
+        import logging
+        import warnings
+
+        logging.getLogger("uvms_fmu").addHandler(logging.NullHandler())
+        logging.getLogger("uvms_fmu").propagate = False
+        warnings.formatwarning = lambda m, c, f, ln, line=None: f"uvms: warning: {c.__name__}: {_one_line(m)}\n"
+    prog = f"uvms {args.command}"
+    try:
+        return args.fn(args)
+    except _Stop as s:
+        print(f"{prog}: stopped by {s.name}", file=sys.stderr)
+        return EXIT_CODES.get(s.name, 1)
+    except RunInterrupted as e:
+        where = _partial_note(e)
+        print(f"{prog}: {_one_line(e)}{where}", file=sys.stderr)
+        return EXIT_CODES.get(e.reason, 1)
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+    except UvmsFmuError as exc:
+        print(f"{prog}: error: {_one_line(exc)}{_partial_note(exc)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"{prog}: error: out of memory", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        name = f"{exc.filename}: " if exc.filename else ""
+        print(f"{prog}: error: {name}{exc.strerror or _one_line(exc)}", file=sys.stderr)
+        return 2
+    except Exception as exc:
+        if os.environ.get("UVMS_DEBUG"):
+            raise
+        print(f"{prog}: internal error: {type(exc).__name__}: {_one_line(exc)} (UVMS_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 1
+
+
+def _partial_note(exc) -> str:
+    from uvms_fmu.cosim.results import ResultWriter
+
+    w = ResultWriter.last_aborted
+    if w is None or w.final_path is None:
+        return ""
+    t = f"{w.t_reached:.9g} s" if w.t_reached is not None else "?"
+    return f"; partial results ({w.rows} rows, to t = {t}) in {w.final_path}, marked in {w.marker.name}"
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,95 @@
+"""The UVMS scenarios in the third-party engines: scenario SSPs with their parameter set, the
+compared variables, and one call to run a scenario in an engine (uvms_fmu.cosim.engines)."""
+from __future__ import annotations
+
+import csv
+import ctypes
+import hashlib
+import importlib.util
+import json
+import os
+import shutil
+import site
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Optional, Sequence
+
+import numpy as np
+
+from uvms_fmu.cosim.engines import ENGINES
+
+#: the variables compared across engines: vehicle position and Euler angles, arm joint torques
+SCENARIO_VARIABLES: tuple[str, ...] = tuple(
+    [f"vehicle.position_ned.{c}" for c in ("north", "east", "down")]
+    + [f"vehicle.euler.{c}" for c in ("roll", "pitch", "yaw")]
+    + [f"arm.tau.{c}" for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll",
+                                 "wrist_pitch", "wrist_roll")])
+
+
+
+# ------------------------------------------------------------------------------------------
+# scenarios
+# ------------------------------------------------------------------------------------------
+def _typed_parameters(params: Mapping[str, Any], fmu_paths: Mapping[str, Path]) -> dict[str, dict[str, Any]]:
+    """``{'inst.var': v}`` -> ``{inst: {var: v}}`` with the Python type of the FMU variable's
+    type (Real -> float, Integer/Enumeration -> int, Boolean -> bool), so the SSP carries
+    ``ssv:Real`` for a Real parameter given as an int."""
+    from fmpy import read_model_description
+
+    types = {inst: {v.name: v.type for v in read_model_description(str(p)).modelVariables}
+             for inst, p in fmu_paths.items()}
+    out: dict[str, dict[str, Any]] = {}
+    for q, v in params.items():
+        inst, var = q.split(".", 1)
+        t = types[inst][var]
+        conv = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool}.get(t, str)
+        out.setdefault(inst, {})[var] = conv(v)
+    return out
+
+
+def write_scenario_ssp(scn, dest_dir, fmu_dir=None, name: Optional[str] = None) -> tuple[Path, Path]:
+    """Write ``<dest_dir>/<name>.ssp`` and the folder ``<dest_dir>/<name>/`` for a scenario:
+    the UVMS system over the FMUs of ``fmu_dir`` (default: the repository's ``fmus/``, built
+    on demand) with one inline parameter set ``'default'`` holding exactly
+    ``scenario.fmu_parameters(scn, spec)`` (what :func:`uvms_fmu.app.scenario.run` passes to the
+    master as ``parameter_overrides``). Returns ``(archive, folder)``."""
+    from uvms_fmu.app import scenario as scenario_mod
+    from uvms_fmu.cosim.ssp import write_ssp_archive, write_ssp_folder
+    from uvms_fmu.app.system import FMU_DIR, ensure_built, fmu_paths, system_spec
+
+    if fmu_dir is None:
+        ensure_built(FMU_DIR)
+        fmu_dir = FMU_DIR
+    dest = Path(dest_dir)
+    dest.mkdir(parents=True, exist_ok=True)
+    name = name or scn.slug
+    paths = fmu_paths(Path(fmu_dir))
+    spec = system_spec(Path(fmu_dir))
+    params = scenario_mod.fmu_parameters(scn, spec)
+    spec.parameters = _typed_parameters(params, paths)
+    spec.stop_time = scn.stop_time
+    archive = write_ssp_archive(spec, paths, dest / f"{name}.ssp")
+    folder = dest / name
+    write_ssp_folder(spec, paths, folder)
+    return archive, folder
+
+
+def run_scenario(scn, engine: str, ssp_path, stop_time: Optional[float] = None,
+                 step: Optional[float] = None, variables: Sequence[str] = SCENARIO_VARIABLES,
+                 out_csv=None) -> dict[str, np.ndarray]:
+    """Run a scenario SSP (from :func:`write_scenario_ssp`) in ``engine`` (one of
+    :data:`ENGINES`) for ``stop_time`` (default the scenario's) at ``step``."""
+    stop = stop_time or scn.stop_time
+    h = step or scn.step
+    if engine not in ENGINES:
+        raise ValueError(f"engine {engine!r} not one of {tuple(ENGINES)}")
+    if engine == "ecos-cli":
+        return ENGINES[engine](ssp_path, stop, h, variables, out_csv=out_csv)
+    return ENGINES[engine](ssp_path, stop, h, variables)
+
+

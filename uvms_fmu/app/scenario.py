@@ -1,0 +1,495 @@
+"""Scenarios: data files of a co-simulation run (scenarios/*.toml), their runner and reference.
+
+A scenario file::
+
+    [scenario]
+    name = "8.3.2 downwards, moving"      # free text
+    system = "../fmus/SystemStructure.ssd" # SSP system (SSD, .ssp archive or folder), relative
+                                          # to this file; the default one is built on demand
+    thesis_section = "8.3.2"              # where the case comes from
+    parameter_set = "default"             # or "thesis" (docs/parameters.md)
+    stop_time = 60.0                      # s
+    step = 0.01                           # macro (communication) step, s
+    ordering = "gauss-seidel"             # master ordering (uvms_fmu.cosim.master.ORDERINGS)
+    coupling = "interface-inertia+extrapolation"  # or "delayed", "interface-inertia",
+                                          # "delayed+extrapolation", "iterated" (docs/coupling.md)
+
+    [trajectory]                          # prescribed joint motion (arm FMU mode 0)
+    q_start_deg = [0, -60, 60, 0, -90, 0] # eq. 8.5
+    q_end_deg = [0, 0, 0, 0, -90, 0]      # eq. 8.6
+    t_start = 0.0                         # s
+    duration = 10.0                       # s
+    profile = "constant-rate"             # "hold" | "constant-rate" | "quintic"
+
+    [parameters]                          # physics overrides, keys of uvms_fmu/physics/data/*.toml
+    "orion7r.drag_enabled" = false
+
+    [fmu_parameters]                      # raw FMU parameter values, "instance.variable"
+    "vehicle.n_substeps" = 2
+
+Everything a scenario sets reaches the FMUs as parameter values of the SSP system, and the
+monolithic reference is built from the same parameter set, so the two are comparable.
+"""
+from __future__ import annotations
+
+import difflib
+import fnmatch
+import math
+import shutil
+import tempfile
+import tomllib
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from fmpy import read_model_description
+
+from uvms_fmu.errors import ParameterError, ResourceLimitError, ScenarioError, SystemFileError
+from uvms_fmu.boundary import ARM_PARAMS, MOUNT_PARAMS, VEHICLE_PARAMS
+from uvms_fmu.physics.params import ParameterSet, check_joint_range, load_parameters
+from uvms_fmu.physics.trajectory import PROFILES, JointTrajectory
+from uvms_fmu.cosim.master import ORDERINGS
+
+REPO = Path(__file__).resolve().parents[2]
+SCENARIO_DIR = REPO / "scenarios"
+DEFAULT_SYSTEM = REPO / "fmus" / "SystemStructure.ssd"
+FMU_PARAM_MAPS = {"vehicle": VEHICLE_PARAMS, "arm": ARM_PARAMS, "coupling": MOUNT_PARAMS}
+#: coupling variant -> (vehicle.coupling, vehicle.extrapolation, iterated); docs/coupling.md
+COUPLINGS = {
+    "delayed": (0, 0, False),
+    "delayed+extrapolation": (0, 1, False),
+    "interface-inertia": (1, 0, False),
+    "interface-inertia+extrapolation": (1, 2, False),
+    "iterated": (0, 3, True),
+}
+DEFAULT_COUPLING = "interface-inertia+extrapolation"
+SCENARIO_KEYS = ("name", "system", "thesis_section", "parameter_set", "stop_time", "step",
+                 "ordering", "coupling")
+TRAJECTORY_KEYS = ("q_start_deg", "q_end_deg", "t_start", "duration", "profile")
+#: a run of more macro steps is refused before it starts: at the measured ~0.65 ms of wall
+#: time per step of the three UVMS FMUs (2-core machine, 2026-12-14) that is about 18 hours;
+#: a 10 h run at 10 ms is 3.6e6 steps
+MAX_STEPS = 10**8
+#: relative round-off within which a step divides the stop time: |n*h - T| <= 1e-9*T
+STEP_RTOL = 1e-9
+
+
+def _did_you_mean(key: str, known) -> str:
+    close = difflib.get_close_matches(key, list(known), n=1, cutoff=0.6)
+    return f"unknown key; did you mean {close[0]!r}?" if close else \
+        f"unknown key (known: {', '.join(known)})"
+
+
+def check_step(stop_time: float, step: float, file, stop_field: str, step_field: str) -> int:
+    """Number of macro steps ``n = round(T/h)``; :class:`ScenarioError` unless ``h`` is
+    positive and finite and divides ``T`` within round-off (``|n*h - T| <= 1e-9*T``),
+    :class:`ResourceLimitError` above :data:`MAX_STEPS` steps."""
+    if isinstance(step, bool) or not isinstance(step, (int, float)) or not math.isfinite(step) or step <= 0:
+        raise ScenarioError(file, step_field, f"{step!r} s: the macro step must be a positive, finite number of seconds")
+    if not (math.isfinite(stop_time) and stop_time > 0):
+        raise ScenarioError(file, stop_field, f"{stop_time!r} s must be positive and finite")
+    if step > stop_time:
+        raise ScenarioError(file, step_field, f"{step!r} s is longer than stop_time = {stop_time!r} s")
+    ratio = stop_time / step
+    if ratio > MAX_STEPS:
+        raise ResourceLimitError(f"{file}: {stop_field} = {stop_time!r} s at a {step!r} s step ({step_field}) is "
+                                 f"{ratio:.3g} macro steps, more than the limit of {MAX_STEPS:.0e} (about 18 h of wall time at 0.65 ms per step)")
+    n = int(round(ratio))
+    if abs(n * step - stop_time) > STEP_RTOL * stop_time:
+        raise ScenarioError(file, step_field, f"{step!r} s does not divide stop_time = {stop_time!r} s "
+                            f"({ratio:.6g} steps; |n*h - T| must be <= {STEP_RTOL:g}*T); choose e.g. "
+                            f"{stop_time / max(n, 1):.9g} s")
+    return n
+
+
+@dataclass
+class Scenario:
+    name: str
+    path: Path
+    thesis_section: str
+    parameter_set: str
+    stop_time: float
+    step: float
+    ordering: str
+    coupling: str
+    trajectory: JointTrajectory
+    system: Path
+    parameters: dict[str, Any] = field(default_factory=dict)
+    fmu_parameters: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def slug(self) -> str:
+        return self.path.stem
+
+    def parameter_set_obj(self) -> ParameterSet:
+        return load_parameters(self.parameter_set, overrides=self.parameters)
+
+
+def _get(tbl: dict, key: str, kind, file: Path, section: str, default: Any = ...):
+    if key not in tbl:
+        if default is ...:
+            raise ScenarioError(file, f"[{section}] {key}", "missing")
+        return default
+    v = tbl[key]
+    if kind is float and isinstance(v, int) and not isinstance(v, bool):
+        v = float(v)
+    if not isinstance(v, kind):
+        raise ScenarioError(file, f"[{section}] {key}", f"must be {kind.__name__}, got {v!r}")
+    if kind is float and not math.isfinite(v):
+        raise ScenarioError(file, f"[{section}] {key}", f"must be finite, got {v!r}")
+    return v
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file; errors are :class:`ScenarioError` naming file and field."""
+    path = Path(path)
+    if not path.exists() and (SCENARIO_DIR / path).exists():
+        path = SCENARIO_DIR / path
+    if not path.exists():
+        raise ScenarioError(path, "<file>", "not found")
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(path, "<file>", f"not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(path, "<file>", "not a text file") from None
+    for sec in raw:
+        if sec not in ("scenario", "trajectory", "parameters", "fmu_parameters"):
+            raise ScenarioError(path, f"[{sec}]", "unknown section")
+    s = raw.get("scenario")
+    if not isinstance(s, dict):
+        raise ScenarioError(path, "[scenario]", "missing")
+    for key in s:
+        if key not in SCENARIO_KEYS:
+            raise ScenarioError(path, f"[scenario] {key}", _did_you_mean(key, SCENARIO_KEYS))
+    stop = _get(s, "stop_time", float, path, "scenario")
+    step = _get(s, "step", float, path, "scenario")
+    if not stop > 0:
+        raise ScenarioError(path, "[scenario] stop_time", f"{stop} s must be > 0")
+    if not 0 < step <= stop:
+        raise ScenarioError(path, "[scenario] step", f"{step} s must be > 0 and <= stop_time")
+    check_step(stop, step, path, "[scenario] stop_time", "[scenario] step")
+    ordering = _get(s, "ordering", str, path, "scenario", "gauss-seidel")
+    if ordering not in ORDERINGS:
+        raise ScenarioError(path, "[scenario] ordering", f"{ordering!r} is not one of {', '.join(ORDERINGS)}")
+    coupling = _get(s, "coupling", str, path, "scenario", DEFAULT_COUPLING)
+    if coupling not in COUPLINGS:
+        raise ScenarioError(path, "[scenario] coupling", f"{coupling!r} is not one of {', '.join(COUPLINGS)}")
+    pset = _get(s, "parameter_set", str, path, "scenario", "default")
+    params = raw.get("parameters", {})
+    if not isinstance(params, dict):
+        raise ScenarioError(path, "[parameters]", "must be a table")
+    try:
+        ps = load_parameters(pset, overrides=params)
+    except ParameterError as exc:
+        raise ScenarioError(path, f"[parameters] {exc.key}" if exc.key in params else "[scenario] parameter_set", exc.reason) from None
+    t = raw.get("trajectory")
+    if not isinstance(t, dict):
+        raise ScenarioError(path, "[trajectory]", "missing")
+    for key in t:
+        if key not in TRAJECTORY_KEYS:
+            raise ScenarioError(path, f"[trajectory] {key}", _did_you_mean(key, TRAJECTORY_KEYS))
+    profile = _get(t, "profile", str, path, "trajectory", "hold")
+    if profile not in PROFILES:
+        raise ScenarioError(path, "[trajectory] profile", f"{profile!r} is not one of {', '.join(PROFILES)}")
+    qs = []
+    for key in ("q_start_deg", "q_end_deg"):
+        if key == "q_end_deg" and profile == "hold" and key not in t:
+            qs.append(qs[0])
+            continue
+        v = t.get(key)
+        if not (isinstance(v, list) and len(v) == 6 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+            raise ScenarioError(path, f"[trajectory] {key}", f"must be a list of 6 joint angles in deg, got {v!r}")
+        q = np.radians(np.asarray(v, float))
+        try:
+            check_joint_range(q, np.radians(ps["orion7r.joint_lower_deg"]), np.radians(ps["orion7r.joint_upper_deg"]), key)
+        except ParameterError as exc:
+            raise ScenarioError(path, f"[trajectory] {key}", exc.reason) from None
+        qs.append(q)
+    t_start = _get(t, "t_start", float, path, "trajectory", 0.0)
+    duration = _get(t, "duration", float, path, "trajectory", 0.0)
+    if profile != "hold" and not duration > 0:
+        raise ScenarioError(path, "[trajectory] duration", f"{duration} s must be > 0 for profile {profile!r}")
+    if t_start < 0:
+        raise ScenarioError(path, "[trajectory] t_start", f"{t_start} s must be >= 0")
+    fmu_params = raw.get("fmu_parameters", {})
+    if not isinstance(fmu_params, dict):
+        raise ScenarioError(path, "[fmu_parameters]", "must be a table")
+    for k in fmu_params:
+        if k.split(".", 1)[0] not in FMU_PARAM_MAPS or "." not in k:
+            raise ScenarioError(path, f"[fmu_parameters] {k}", "must be 'vehicle.<var>', 'arm.<var>' or 'coupling.<var>'")
+    system = Path(_get(s, "system", str, path, "scenario", str(DEFAULT_SYSTEM)))
+    if not system.is_absolute():
+        system = (path.parent / system).resolve()
+    if system != DEFAULT_SYSTEM.resolve() and not system.exists():
+        raise ScenarioError(path, "[scenario] system", f"system file {system} not found")
+    return Scenario(
+        system=system,
+        name=_get(s, "name", str, path, "scenario", path.stem),
+        path=path,
+        thesis_section=_get(s, "thesis_section", str, path, "scenario", ""),
+        parameter_set=pset,
+        stop_time=stop,
+        step=step,
+        ordering=ordering,
+        coupling=coupling,
+        trajectory=JointTrajectory(qs[0], qs[1], t_start, duration, profile),
+        parameters=params,
+        fmu_parameters=fmu_params,
+    )
+
+
+def list_scenarios(directory: Path = SCENARIO_DIR) -> list[Path]:
+    return sorted(Path(directory).glob("*.toml"))
+
+
+# --------------------------------------------------------------------------------------------
+def model_description(fmu: Path, component: str, system_file):
+    """FMPy model description of a component's FMU; :class:`SystemFileError` naming the
+    system file, the component and the FMU when it is missing or not a valid FMU."""
+    fmu = Path(fmu)
+    where = f"component {component!r} (FMU {fmu})"
+    if not fmu.is_file():
+        raise SystemFileError(system_file, where, "FMU file not found" if not fmu.exists() else "not a file")
+    if not zipfile.is_zipfile(fmu):
+        raise SystemFileError(system_file, where, "not an FMU (not a zip archive: corrupt or truncated)")
+    try:
+        md = read_model_description(str(fmu), validate=False)
+    except Exception as e:
+        text = " ".join(str(e).split()) or type(e).__name__
+        raise SystemFileError(system_file, where, f"unreadable modelDescription.xml: {text[:300]}") from None
+    if md.coSimulation is None:
+        raise SystemFileError(system_file, where, "not a Co-Simulation FMU")
+    from fmpy import platform
+    with zipfile.ZipFile(fmu) as z:
+        ident = md.coSimulation.modelIdentifier
+        if not any(n.startswith(f"binaries/{platform}/{ident}.") for n in z.namelist()):
+            raise SystemFileError(system_file, where, f"has no binary for this platform (binaries/{platform}/{ident}.so missing)")
+    return md
+
+
+def _scalar_names(md_cache: dict, fmu: Path, var: str, component: str = "?", system_file="?") -> list[str]:
+    if fmu not in md_cache:
+        md_cache[fmu] = [v.name for v in model_description(fmu, component, system_file).modelVariables]
+    names = [n for n in md_cache[fmu] if n == var or n.startswith(var + ".") or n.startswith(var + "[")]
+    return names
+
+
+def check_connectors(spec, system_file) -> None:
+    """Each declared connector of the system file against its FMU: the variable exists, its
+    kind matches the FMU's causality and its unit the FMU's unit (SSP 1.0 section 5.3.5)."""
+    kinds = {"input": ("input", "inout"), "output": ("output", "inout"),
+             "parameter": ("parameter", "calculatedParameter", "input"), "calculatedParameter": ("calculatedParameter", "output")}
+    for (comp, name), (kind, typ, unit, where) in getattr(spec, "connectors", {}).items():
+        if comp not in spec.components:
+            continue
+        md = model_description(spec.fmu_path(comp), comp, system_file)
+        v = next((x for x in md.modelVariables if x.name == name), None)
+        if v is None:
+            close = difflib.get_close_matches(name, [x.name for x in md.modelVariables], n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise SystemFileError(system_file, where, f"the FMU {spec.fmu_path(comp).name} has no variable {name!r}{hint}")
+        if v.causality in kinds and kind not in kinds[v.causality]:
+            raise SystemFileError(system_file, where, f"kind {kind!r} but {comp}.{name} has causality {v.causality!r} in its FMU")
+        if typ is not None and typ != v.type and not (typ == "Integer" and v.type == "Enumeration"):
+            raise SystemFileError(system_file, where, f"type {typ} but {comp}.{name} is {v.type} in its FMU")
+        if typ == "Real" and (unit or None) != (v.unit or None):
+            raise SystemFileError(system_file, where, f"unit {unit!r} but {comp}.{name} has unit {v.unit!r} in its FMU")
+
+
+def expand_record(spec, patterns, system_file, option: str = "--record") -> list[str]:
+    """Glob patterns over ``'instance.variable'`` names of the FMUs' Real variables (e.g.
+    ``'vehicle.nu.*'``, ``'arm.q.*'``), in FMU variable order; a pattern matching nothing is
+    a :class:`ScenarioError` with the closest names."""
+    names: list[str] = []
+    for comp in spec.components:
+        md = model_description(spec.fmu_path(comp), comp, system_file)
+        names += [f"{comp}.{v.name}" for v in md.modelVariables if v.type == "Real"]
+    out: list[str] = []
+    for pat in patterns:
+        hit = [pat] if pat in names else [n for n in names if fnmatch.fnmatchcase(n, pat)]
+        if not hit:
+            close = difflib.get_close_matches(pat, names, n=2)
+            hint = f"; did you mean {' or '.join(map(repr, close))}?" if close else \
+                f" (components: {', '.join(spec.components)}; e.g. 'vehicle.nu.*')"
+            raise ScenarioError(system_file, option, f"pattern {pat!r} matches no Real variable of the system{hint}")
+        out += hit
+    return list(dict.fromkeys(out))
+
+
+def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str, Any]:
+    """``{"instance.scalar": value}`` for the master: the parameter set mapped onto the FMUs'
+    parameters, the trajectory onto the arm's, then the scenario's raw FMU parameters."""
+    paths = {inst: spec.fmu_path(inst) for inst in FMU_PARAM_MAPS}
+    ps = scn.parameter_set_obj()
+    cache: dict = {}
+    out: dict[str, Any] = {}
+
+    def put(inst, var, value):
+        names = _scalar_names(cache, paths[inst], var, inst, getattr(spec, "source_file", scn.system))
+        if not names:
+            close = difflib.get_close_matches(var, cache[paths[inst]], n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ScenarioError(scn.path, f"{inst}.{var}", f"the {inst} FMU has no parameter {var!r}{hint}")
+        if isinstance(value, (bool, int, str)) and not isinstance(value, float) and len(names) == 1:
+            out[f"{inst}.{names[0]}"] = value
+            return
+        vals = np.ravel(np.asarray(value, float))
+        if len(vals) != len(names):
+            raise ScenarioError(scn.path, f"{inst}.{var}", f"needs {len(names)} values, got {len(vals)}")
+        for n, x in zip(names, vals.tolist()):
+            out[f"{inst}.{n}"] = x
+
+    for inst, mapping in FMU_PARAM_MAPS.items():
+        for var, key in mapping.items():
+            put(inst, var, ps[key])
+    tr = scn.trajectory
+    put("arm", "mode", 0)
+    put("arm", "q_start", tr.q_start)
+    put("arm", "q_end", tr.q_end)
+    put("arm", "t_start", float(tr.t_start))
+    put("arm", "duration", float(tr.duration) if tr.duration > 0 else 1.0)
+    put("arm", "profile", PROFILES.index(tr.profile))
+    c, e, _ = COUPLINGS[coupling or scn.coupling]
+    put("vehicle", "coupling", c)
+    put("vehicle", "extrapolation", e)
+    for k, v in scn.fmu_parameters.items():
+        inst, var = k.split(".", 1)
+        try:
+            put(inst, var, v)
+        except ScenarioError as e:
+            raise ScenarioError(scn.path, f"[fmu_parameters] {k}", e.problem) from None
+        except (TypeError, ValueError):
+            raise ScenarioError(scn.path, f"[fmu_parameters] {k}", f"value {v!r} is not a number, a list of numbers or a boolean") from None
+    return out
+
+
+def default_iteration():
+    """IterationOptions of the ``iterated`` coupling (see ITERATION_VARS)."""
+    from uvms_fmu.cosim.master import IterationOptions
+
+    return IterationOptions(rel_tol=1e-8, abs_tol=1e-6, max_iter=30, vars=tuple(ITERATION_VARS), hold="end")
+
+
+#: exchanged variables checked by the iterated coupling (base acceleration and wrench); the
+#: default tolerance is 1e-6 (m/s2, rad/s2, N, N m) + 1e-8 relative, above the round-off
+#: (~1e-9 N m) at which the fixed point stagnates
+ITERATION_VARS = [f"coupling.base_acceleration.{c}" for c in ("vx", "vy", "vz", "wx", "wy", "wz")] + [
+    f"coupling.tau_manipulator.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]
+
+
+RECORD = (
+    [f"vehicle.position_ned.{c}" for c in ("north", "east", "down")]
+    + [f"vehicle.euler.{c}" for c in ("roll", "pitch", "yaw")]
+    + [f"arm.q.{c}" for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
+    + [f"arm.qd.{c}" for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
+    + [f"arm.tau.{c}" for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
+    + [f"arm.ee_position.{c}" for c in "xyz"]
+    + ["coupling.mount_power"]
+)
+
+
+#: columns the summary table and the response plot need; always recorded by the command line
+SUMMARY_RECORD = RECORD[:12]
+
+
+def run(scn: Scenario, system: Path | None = None, step: float | None = None, ordering: str | None = None,
+        progress: bool | None = None, output_csv: Path | None = None, stop_time: float | None = None,
+        coupling: str | None = None, iterate=None, record=None, record_connections: bool = True,
+        sink=None, record_every: int = 1, interrupt=None, **master_kw):
+    """Co-simulate a scenario with the project's master; returns the master's structured array
+    (or ``sink``, a :class:`uvms_fmu.cosim.results.ResultWriter`, when given: results streamed).
+
+    ``system`` replaces the scenario's system file (an SSD, .ssp archive or folder);
+    ``coupling`` the scenario's coupling variant (:data:`COUPLINGS`); ``iterate`` the
+    :class:`~uvms_fmu.cosim.master.IterationOptions` of the iterated variant. ``step`` and
+    ``stop_time`` replace the scenario's (``None``: the scenario's; a given value is checked
+    as the file's are, :func:`check_step`). ``record``: qualified names to record (default
+    :data:`RECORD`); ``record_connections``, ``sink``, ``record_every``, ``interrupt``: see
+    :meth:`uvms_fmu.cosim.master.Master.run`. An ``.ssp`` archive is extracted into a temporary
+    folder removed afterwards."""
+    from uvms_fmu.errors import SystemDefinitionError
+    from uvms_fmu.cosim.master import simulate
+    from uvms_fmu.cosim.ssp import read_ssd
+    from uvms_fmu.app.system import FMU_DIR, ensure_built
+
+    system = Path(system) if system else scn.system
+    T = stop_time if stop_time is not None else scn.stop_time
+    h = step if step is not None else scn.step
+    check_step(T, h, scn.path, "stop_time" if stop_time is not None else "[scenario] stop_time",
+               "step" if step is not None else "[scenario] step")
+    if system.resolve() == DEFAULT_SYSTEM.resolve():
+        ensure_built(FMU_DIR)
+    extract = None
+    if system.is_file() and zipfile.is_zipfile(system):
+        extract = Path(tempfile.mkdtemp(prefix="uvms_ssp_"))
+    try:
+        spec = read_ssd(system, extract_dir=extract)
+        for inst in FMU_PARAM_MAPS:
+            if inst not in spec.components:
+                raise ScenarioError(system, f"component {inst!r}", "missing: the system must have the vehicle, arm and coupling FMUs")
+        check_connectors(spec, getattr(spec, "source_file", system))
+        coupling = coupling or scn.coupling
+        if coupling not in COUPLINGS:
+            raise ScenarioError(scn.path, "coupling", f"{coupling!r} is not one of {', '.join(COUPLINGS)}")
+        params = fmu_parameters(scn, spec, coupling)
+        if record is not None:
+            record = expand_record(spec, record, getattr(spec, "source_file", system))
+        if COUPLINGS[coupling][2]:
+            ordering = "jacobi"  # the iterated step is a repeated Jacobi step (uvms_fmu.cosim.master)
+            iterate = iterate or default_iteration()
+        try:
+            return simulate(
+                spec,
+                stop_time=T,
+                step=h,
+                ordering=ordering or scn.ordering,
+                iterate=iterate,
+                record=RECORD if record is None else record,
+                record_connections=record_connections,
+                progress=progress,
+                parameter_overrides=params,
+                output_csv=output_csv,
+                order=["vehicle", "coupling", "arm"],
+                sink=sink,
+                record_every=record_every,
+                interrupt=interrupt,
+                **master_kw,
+            )
+        except SystemDefinitionError as e:
+            if str(e).startswith("parameter override"):
+                raise ScenarioError(scn.path, "[fmu_parameters]", str(e)) from None
+            raise SystemFileError(getattr(spec, "source_file", system), "system", str(e)) from None
+    finally:
+        if extract is not None:
+            shutil.rmtree(extract, ignore_errors=True)
+
+
+def reference(scn: Scenario, t_eval: np.ndarray | None = None, stop_time: float | None = None):
+    """The monolithic reference (``uvms_fmu.app.reference``) of the same scenario."""
+    from uvms_fmu.app.reference import MonolithicUVMS, UVMSModel
+
+    model = UVMSModel.from_parameters(scn.parameter_set_obj())
+    T = stop_time or scn.stop_time
+    if t_eval is None:
+        t_eval = np.linspace(0.0, T, int(round(T / scn.step)) + 1)
+    return MonolithicUVMS(model, scn.trajectory).simulate(T, t_eval=t_eval)
+
+
+def summary_row(name: str, res) -> dict[str, float]:
+    """Final depth and min/max roll, pitch, yaw (rad) of a master result: a structured array,
+    or a :class:`uvms_fmu.cosim.results.ResultWriter` (its running min/max/last over every row)."""
+    if hasattr(res, "stats"):
+        st = res.stats
+        row = {"scenario": name, "final_depth_m": st["vehicle.position_ned.down"]["last"]}
+        for a in ("roll", "pitch", "yaw"):
+            x = st[f"vehicle.euler.{a}"]
+            row[f"min_{a}_rad"], row[f"max_{a}_rad"] = x["min"], x["max"]
+        return row
+    row = {"scenario": name, "final_depth_m": float(res["vehicle.position_ned.down"][-1])}
+    for a in ("roll", "pitch", "yaw"):
+        x = res[f"vehicle.euler.{a}"]
+        row[f"min_{a}_rad"], row[f"max_{a}_rad"] = float(x.min()), float(x.max())
+    return row

@@ -1,0 +1,129 @@
+"""The UVMS co-simulation system: the three FMUs, how they are built, and how they are wired.
+
+``build_all()`` regenerates ``fmus/*.fmu`` from the sources in ``fmus/<name>/`` and writes the SSP
+system in the three forms tools expect: ``fmus/SystemStructure.ssd`` (next to the FMUs),
+``fmus/uvms.ssp`` (an archive with the FMUs inside) and ``fmus/ssp/`` (the same, unzipped).
+
+Wiring (instance names ``vehicle``, ``coupling``, ``arm``)::
+
+    vehicle.quaternion, nu, nu_dot --> coupling --> arm.base_twist, base_acceleration,
+                                                    gravity_base, water_velocity_base
+    arm.wrench_base --> coupling --> vehicle.tau_manipulator
+
+The coupling FMU is stateless with direct feedthrough, so the master resolves it within each
+communication point; the loop vehicle -> arm -> vehicle closes through the vehicle's
+``nu_dot`` output, which is the acceleration at the end of the vehicle's last step: that is the
+one documented step of delay (docs/coupling.md).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from fmpy import read_model_description
+
+from uvms_fmu.errors import SystemDefinitionError
+from uvms_fmu.cosim.ssp import SystemSpec, write_ssd, write_ssp_archive, write_ssp_folder
+
+REPO = Path(__file__).resolve().parents[2]
+FMU_DIR = REPO / "fmus"
+#: instance name -> (source script relative to fmus/, model identifier)
+FMUS = {
+    "vehicle": ("minerva2/Minerva2Hydrodynamics.py", "Minerva2Hydrodynamics"),
+    "coupling": ("coupling/MountCoupling.py", "MountCoupling"),
+    "arm": ("orion7r/Orion7RDynamics.py", "Orion7RDynamics"),
+}
+#: (from instance, output variable, to instance, input variable); vectors connect component-wise
+WIRING = [
+    ("vehicle", "quaternion", "coupling", "quaternion"),
+    ("vehicle", "nu", "coupling", "nu"),
+    ("vehicle", "nu_dot", "coupling", "nu_dot"),
+    ("arm", "wrench_base", "coupling", "wrench_base"),
+    ("coupling", "base_twist", "arm", "base_twist"),
+    ("coupling", "base_acceleration", "arm", "base_acceleration"),
+    ("coupling", "gravity_base", "arm", "gravity_base"),
+    ("coupling", "water_velocity_base", "arm", "water_velocity_base"),
+    ("coupling", "tau_manipulator", "vehicle", "tau_manipulator"),
+    # interface-inertia coupling (used when vehicle.coupling = 1)
+    ("arm", "wrench_base_free", "coupling", "wrench_base_free"),
+    ("arm", "locked_inertia", "coupling", "locked_inertia"),
+    ("arm", "wrench_base_free_rate", "coupling", "wrench_base_free_rate"),
+    ("coupling", "tau_manipulator_free_rate", "vehicle", "tau_manipulator_free_rate"),
+    ("coupling", "tau_manipulator_free", "vehicle", "tau_manipulator_free"),
+    ("coupling", "interface_inertia", "vehicle", "interface_inertia"),
+]
+#: the package files an FMU runs (allow-list, relative to uvms_fmu/): the physics, the FMU side
+#: of the FMI layer and the parameter data. Nothing else is bundled (tests/test_robustness.py
+#: checks the built FMUs against it).
+FMU_BUNDLE = (
+    "__init__.py", "errors.py", "boundary.py", "physics/*",
+    "fmi/__init__.py", "fmi/interface.py", "fmi/slave.py",
+)
+SSD_NAME = "SystemStructure.ssd"
+SSP_ARCHIVE = "uvms.ssp"
+SSP_FOLDER = "ssp"
+
+
+def fmu_paths(fmu_dir: Path = FMU_DIR) -> dict[str, Path]:
+    return {inst: Path(fmu_dir) / f"{mid}.fmu" for inst, (_, mid) in FMUS.items()}
+
+
+def _scalars(fmu: Path, var: str) -> list[str]:
+    names = [v.name for v in read_model_description(str(fmu)).modelVariables]
+    out = [n for n in names if n == var or n.startswith(var + ".") or n.startswith(var + "[")]
+    if not out:
+        raise SystemDefinitionError(f"{fmu.name} has no variable {var!r}")
+    return out
+
+
+def system_spec(fmu_dir: Path = FMU_DIR, parameters: dict | None = None) -> SystemSpec:
+    """The UVMS system over the FMUs in ``fmu_dir`` (they must exist: the wiring is read from
+    their model descriptions)."""
+    paths = fmu_paths(fmu_dir)
+    missing = [str(p) for p in paths.values() if not p.exists()]
+    if missing:
+        raise SystemDefinitionError(f"FMU(s) not built: {', '.join(missing)}; run `uvms build`")
+    conns = []
+    for a, va, b, vb in WIRING:
+        sa, sb = _scalars(paths[a], va), _scalars(paths[b], vb)
+        if [s[len(va):] for s in sa] != [s[len(vb):] for s in sb]:
+            raise SystemDefinitionError(f"{a}.{va} and {b}.{vb} have different components")
+        conns += [(a, x, b, y) for x, y in zip(sa, sb)]
+    return SystemSpec(
+        components={inst: p.name for inst, p in paths.items()},
+        connections=conns,
+        parameters=parameters or {},
+        name="UVMS_Minerva2_Orion7R",
+        start_time=0.0,
+        stop_time=60.0,
+        base_dir=Path(fmu_dir),
+    )
+
+
+def build_all(fmu_dir: Path = FMU_DIR, source_dir: Path = FMU_DIR, verbose: bool = False) -> dict[str, Path]:
+    """Build the three FMUs from ``source_dir`` into ``fmu_dir`` and write the SSP system files."""
+    from uvms_fmu.fmi.build import build_fmu
+
+    fmu_dir, source_dir = Path(fmu_dir), Path(source_dir)
+    out = {}
+    for inst, (src, _) in FMUS.items():
+        script = source_dir / src
+        out[inst] = build_fmu(script, fmu_dir, REPO / "uvms_fmu", FMU_BUNDLE)
+        if verbose:
+            print(f"built {out[inst]}")
+    spec = system_spec(fmu_dir)
+    write_ssd(spec, fmu_dir / SSD_NAME, fmu_paths=out)
+    arch = {inst: p for inst, p in out.items()}
+    write_ssp_archive(spec, arch, fmu_dir / SSP_ARCHIVE)
+    write_ssp_folder(spec, arch, fmu_dir / SSP_FOLDER)
+    if verbose:
+        print(f"wrote {fmu_dir / SSD_NAME}, {fmu_dir / SSP_ARCHIVE}, {fmu_dir / SSP_FOLDER}/")
+    return out
+
+
+def ensure_built(fmu_dir: Path = FMU_DIR) -> None:
+    """Build the FMUs if any is missing or older than its sources or the physics package."""
+    paths = fmu_paths(fmu_dir)
+    newest_src = max(p.stat().st_mtime for p in list((REPO / "uvms_fmu").rglob("*.py")) + list((REPO / "uvms_fmu" / "physics").rglob("*.toml")) + list(FMU_DIR.glob("*/*.py")) + list((REPO / "uvms_fmu" / "fmi").glob("*.c")))
+    if all(p.exists() and p.stat().st_mtime >= newest_src for p in paths.values()) and (Path(fmu_dir) / SSD_NAME).exists():
+        return
+    build_all(fmu_dir)

@@ -1,0 +1,113 @@
+"""Glue shared by the three FMU adapters in fmus/: FMU parameters -> a validated parameter set.
+
+No physics here: it maps FMI parameter names onto the keys of uvms_fmu/physics/data/*.toml, reshapes
+vectors into the shapes the schema wants, and turns a :class:`ParameterError` into a
+``ValueError`` that names the *FMU* parameter, its value and unit (the FMU logs it and returns an
+error status from fmi2ExitInitializationMode).
+"""
+from __future__ import annotations
+
+from typing import Mapping
+
+import numpy as np
+
+from uvms_fmu.errors import ParameterError
+from uvms_fmu.physics.params import SCHEMA, ParameterSet, load_parameters
+
+
+# ---- component names and units shared by the FMU variable tables (docs/glossary.md)
+XYZ = ("x", "y", "z")
+NED = ("north", "east", "down")
+DOF = ("u", "v", "w", "p", "q", "r")  # nu, body frame b
+GEN = ("X", "Y", "Z", "K", "M", "N")  # generalised force at CO, body frame b
+TW = ("vx", "vy", "vz", "wx", "wy", "wz")  # twist / acceleration in frame 0
+WR = ("fx", "fy", "fz", "mx", "my", "mz")  # wrench in frame 0
+JOINTS = ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")  # Table 1.2
+U_VEL = ("m/s",) * 3 + ("rad/s",) * 3
+U_ACC = ("m/s2",) * 3 + ("rad/s2",) * 3
+U_WRENCH = ("N",) * 3 + ("N.m",) * 3
+U_WRENCH_RATE = ("N/s",) * 3 + ("N.m/s",) * 3
+#: units of a 6x6 spatial inertia, row-major: kg, kg.m off the diagonal blocks, kg.m2
+U_M66 = tuple(("kg", "kg.m", "kg.m", "kg.m2")[2 * (i >= 3) + (j >= 3)] for i in range(6) for j in range(6))
+
+#: FMU parameter -> physics key, per FMU (the adapters in fmus/ and the scenario runner use these)
+VEHICLE_PARAMS = {
+    "mass": "minerva2.mass",
+    "r_g": "minerva2.r_g",
+    "inertia_cg": "minerva2.inertia_cg",
+    "added_mass": "minerva2.added_mass",
+    "linear_damping": "minerva2.linear_damping",
+    "quadratic_damping": "minerva2.quadratic_damping",
+    "volume": "minerva2.volume",
+    "r_b": "minerva2.r_b",
+    "rho": "environment.rho",
+    "g": "environment.g",
+    "thruster_max_force": "minerva2.thruster_max_force",
+}
+ARM_PARAMS = {
+    "mass_air": "orion7r.mass_air",
+    "mass_water": "orion7r.mass_water",
+    "gripper_mass": "orion7r.gripper_mass",
+    "housing_length": "orion7r.housing_length",
+    "drag_coefficient": "orion7r.drag_coefficient",
+    "drag_enabled": "orion7r.drag_enabled",
+    "rho": "environment.rho",
+}
+MOUNT_PARAMS = {"mount_position": "mount.position", "mount_rpy": "mount.rpy", "g": "environment.g"}
+
+
+def _limits() -> dict[str, float]:
+    from uvms_fmu.physics.params import DATA_DIR, _read_toml
+
+    return {unit: float(t["value"]) for unit, t in _read_toml(DATA_DIR / "fmu_limits.toml").items()}
+
+
+LIMITS = _limits()
+
+
+def input_bounds(units) -> dict[str, tuple[float, ...]]:
+    """``min``/``max`` keyword arguments of a Real input :class:`Var` of these units (one or a
+    tuple per component): +-the magnitude of ``uvms_fmu/physics/data/fmu_limits.toml``."""
+    units = (units,) if isinstance(units, str) else tuple(units)
+    try:
+        mags = tuple(LIMITS[u] for u in units)
+    except KeyError as e:
+        raise KeyError(f"unit {e.args[0]!r} has no bound in uvms_fmu/physics/data/fmu_limits.toml") from None
+    if len(set(mags)) == 1:
+        return {"min": -mags[0], "max": mags[0]}
+    return {"min": tuple(-m for m in mags), "max": mags}
+
+
+def parameter_set(slave, mapping: Mapping[str, str], parameter_set_name: str = "default") -> ParameterSet:
+    """Defaults of ``parameter_set_name`` overridden by the slave's FMI parameters.
+
+    ``mapping``: FMU variable name -> physics key (``{"mass": "minerva2.mass", ...}``).
+    """
+    base = load_parameters(parameter_set_name)
+    overrides = {}
+    for fmu_name, key in mapping.items():
+        file, name = key.split(".", 1)
+        shape = SCHEMA[file][name][0]
+        value = slave.v[fmu_name]
+        overrides[key] = np.reshape(np.asarray(value, float), shape) if shape else value
+        if isinstance(value, bool):
+            overrides[key] = value
+    try:
+        return base.with_overrides(overrides, origin=f"FMU parameters of {slave.instance_name}")
+    except ParameterError as exc:
+        fmu_name = next((n for n, k in mapping.items() if k == exc.key), None)
+        if fmu_name is None:  # a check across keys named another one
+            raise ValueError(f"parameter set of {slave.instance_name}: {exc.reason}") from None
+        unit = next((s.unit for s in slave._scalars if s.var.name == fmu_name), "1")
+        unit = "" if unit == "1" else f" {unit}"
+        raise ValueError(f"parameter '{fmu_name}' = {np.round(np.asarray(slave.v[fmu_name]), 6).tolist()}{unit}: {exc.reason}") from None
+
+
+def defaults(keys: Mapping[str, str]) -> dict[str, object]:
+    """Default values (flattened lists or scalars) of the physics keys, for FMU start values."""
+    ps = load_parameters()
+    out = {}
+    for fmu_name, key in keys.items():
+        v = ps[key]
+        out[fmu_name] = v if isinstance(v, bool) else (np.asarray(v, float).ravel().tolist() if np.ndim(v) else v)
+    return out

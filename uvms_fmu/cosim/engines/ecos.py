@@ -1,0 +1,156 @@
+"""Ecos: through ecospy in this process, and its command-line tool (a non-Python host)."""
+from __future__ import annotations
+
+import csv
+import ctypes
+import hashlib
+import importlib.util
+import json
+import os
+import shutil
+import site
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Optional, Sequence
+
+import numpy as np
+
+from uvms_fmu.cosim.engines.common import _n_steps, _split, ssp_parameter_sets
+from uvms_fmu.cosim.engines.hostenv import _preload_tbb, find_tbb_dir, host_environ
+
+# ------------------------------------------------------------------------------------------
+# ecos (in-process)
+# ------------------------------------------------------------------------------------------
+def run_ecos(ssp_path, stop: float, step: float, variables: Sequence[str],
+             parameter_set: Optional[str] = "default", log_level: str = "warn") -> dict[str, np.ndarray]:
+    """Simulate an SSP (archive or folder) in ecos through ecospy, in this process.
+
+    ecos applies SSP parameters ONLY from the set named in ``init(0, parameter_set)``; with
+    none or an unknown name it silently keeps the FMU defaults, so an unknown name raises
+    ``ValueError`` here. ecos accumulates time in floating point (``time`` drifts by ulps).
+    """
+    if parameter_set is not None:
+        sets = ssp_parameter_sets(ssp_path)
+        if parameter_set not in sets:
+            raise ValueError(f"parameter set {parameter_set!r} not in {ssp_path} (has "
+                             f"{sorted(sets)}); ecos would silently ignore it")
+    _preload_tbb()
+    from ecospy import EcosLib, EcosSimulation
+
+    EcosLib.set_log_level(log_level)
+    n = _n_steps(stop, step)
+    ids = [f"{i}::{v}" for i, v in _split(variables)]
+    sim = EcosSimulation(step_size=step, ssp_path=str(ssp_path))
+    try:
+        if not sim.init(0, parameter_set):
+            raise RuntimeError(f"ecos init failed: {EcosLib.get_last_error()}")
+        data = np.empty((n + 1, len(ids) + 1))
+        get = sim.get_real
+
+        def sample(k: int) -> None:
+            data[k, 0] = sim.get_time()
+            for j, ident in enumerate(ids):
+                data[k, j + 1] = get(ident)
+
+        sample(0)
+        for k in range(1, n + 1):
+            sim.step(1)
+            sample(k)
+        sim.terminate()
+    finally:
+        sim.free()
+    out = {"time": data[:, 0]}
+    for j, q in enumerate(variables):
+        out[q] = data[:, j + 1]
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# ecos CLI (non-Python host)
+# ------------------------------------------------------------------------------------------
+def ecos_binary() -> str:
+    """An executable copy of the ``ecos`` CLI of the ecospy wheel (which installs it without
+    the execute bit): copied once to ``$TMPDIR/ecospy-bin-<sha1>/`` and chmod 755."""
+    spec = importlib.util.find_spec("ecospy")
+    if spec is None or not spec.submodule_search_locations:
+        raise FileNotFoundError("ecospy is not installed (pip install ecospy)")
+    bindir = Path(list(spec.submodule_search_locations)[0]) / "binaries"
+    src = bindir / "ecos"
+    if os.access(src, os.X_OK):
+        return str(src)
+    digest = hashlib.sha1(src.read_bytes()).hexdigest()[:12]
+    cache = Path(tempfile.gettempdir()) / f"ecospy-bin-{digest}"
+    if not (cache / "ecos").exists():
+        tmp = Path(tempfile.mkdtemp(dir=tempfile.gettempdir()))
+        for name in ("ecos", "proxyfmu"):
+            if (bindir / name).exists():
+                shutil.copy(bindir / name, tmp / name)
+                os.chmod(tmp / name, 0o755)
+        try:
+            tmp.rename(cache)
+        except OSError:                      # a concurrent caller won
+            shutil.rmtree(tmp, ignore_errors=True)
+    return str(cache / "ecos")
+
+
+def read_ecos_csv(path, variables: Optional[Sequence[str]] = None) -> dict[str, np.ndarray]:
+    """Parse an ecos CSV (``iterations, time, inst::var[REAL], ...``; values printed with
+    ``%f``, 6 decimals) into ``{"time", "inst.var"}`` arrays."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f, skipinitialspace=True))
+    header = [h.split("[")[0].strip().replace("::", ".") for h in rows[0]]
+    data = np.array([[float(x) for x in r] for r in rows[1:] if r])
+    cols = {h: data[:, i] for i, h in enumerate(header)}
+    keys = list(variables) if variables else [h for h in header if h not in ("time", "iterations")]
+    return {"time": cols["time"], **{k: cols[k] for k in keys}}
+
+
+def ecos_cli_command(ssp_path, stop: float, step: float, parameter_set: Optional[str] = "default",
+                     binary: Optional[str] = None) -> list[str]:
+    """The ``ecos simulate`` command line for ``stop`` s at ``step`` s (see run_ecos_cli)."""
+    n = max(_n_steps(stop, step), 10)
+    cmd = [binary or ecos_binary(), "simulate", "--path", str(ssp_path), "--stepSize", repr(step),
+           "--stopTime", repr(n * step + step / 2), "-l", "warn"]
+    if parameter_set is not None:
+        cmd += ["--parameterSet", parameter_set]
+    return cmd
+
+
+def run_ecos_cli(ssp_path, stop: float, step: float, out_csv=None,
+                 variables: Optional[Sequence[str]] = None,
+                 parameter_set: Optional[str] = "default", env: Optional[Mapping[str, str]] = None,
+                 timeout: float = 1200) -> dict[str, np.ndarray]:
+    """Run ``ecos simulate`` (a non-Python host) in a subprocess with :func:`host_environ`
+    and return its CSV (6 decimals) as arrays; ``out_csv`` keeps a copy of the CSV.
+
+    Workarounds for the ecos v0.7.2 CLI: it writes ``<ssp stem>.csv`` into the current
+    folder (run in a temporary one); it loops on an accumulated float time, so the last step
+    is dropped unless ``--stopTime`` is ``stop + step/2``; fewer than 10 steps crash it
+    (SIGFPE): at least 10 are run and the rows truncated.
+    """
+    ssp_path = Path(ssp_path).resolve()
+    if parameter_set is not None and parameter_set not in ssp_parameter_sets(ssp_path):
+        raise ValueError(f"parameter set {parameter_set!r} not in {ssp_path}; ecos would ignore it")
+    n = _n_steps(stop, step)
+    n_run = max(n, 10)
+    cmd = ecos_cli_command(ssp_path, stop, step, parameter_set)
+    with tempfile.TemporaryDirectory(prefix="uvms_ecos_cli_") as cwd:
+        r = subprocess.run(cmd, cwd=cwd, env=dict(env) if env is not None else host_environ(),
+                           capture_output=True, text=True, timeout=timeout)
+        produced = Path(cwd) / f"{ssp_path.stem}.csv"
+        if r.returncode != 0 or not produced.exists():
+            raise RuntimeError(f"ecos CLI exit {r.returncode}: {' '.join(cmd)}\n"
+                               f"{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
+        rows = produced.read_text().splitlines()
+        if len(rows) != n_run + 2:
+            raise RuntimeError(f"ecos CSV has {len(rows) - 1} rows, expected {n_run + 1}")
+        target = Path(out_csv) if out_csv is not None else Path(cwd) / "trimmed.csv"
+        target.write_text("\n".join(rows[: n + 2]) + "\n")
+        return read_ecos_csv(target, variables)
+
+

@@ -1,0 +1,101 @@
+"""OSP libcosim through libcosimpy: one run per subprocess."""
+from __future__ import annotations
+
+import csv
+import ctypes
+import hashlib
+import importlib.util
+import json
+import os
+import shutil
+import site
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Optional, Sequence
+
+import numpy as np
+
+from uvms_fmu.cosim.engines.common import _n_steps, _split
+
+# ------------------------------------------------------------------------------------------
+# libcosim
+# ------------------------------------------------------------------------------------------
+def _libcosim_inprocess(ssp_path: str, stop: float, step: float, names: Sequence[str],
+                        log_level: str = "WARNING") -> dict[str, np.ndarray]:
+    """One libcosim run in this process (use :func:`run_libcosim`, which isolates it)."""
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy._internal import libcosimc, wrap_function
+
+    log_output_level(CosimLogLevel[log_level])
+    n = _n_steps(stop, step)
+    read = _split(names)
+    ex = CosimExecution.from_ssp_file(str(ssp_path), step_size=int(round(step * 1e9)))
+    index = {s.name.decode(): s.index for s in ex.slave_infos()}
+    refs = []
+    for inst, var in read:
+        if inst not in index:
+            raise KeyError(f"no instance {inst!r} in {sorted(index)}")
+        vrs = {v.name.decode(): v.reference for v in ex.slave_variables(index[inst])}
+        if var not in vrs:
+            raise KeyError(f"no variable {var!r} in {inst}")
+        refs.append((index[inst], vrs[var]))
+    ts = CosimObserver.create_time_series()
+    ex.add_observer(ts)
+    for si, vr in refs:
+        ts.start_time_series(si, vr, CosimVariableType.REAL)
+    if not ex.step(n):                       # the first step() also initialises
+        raise RuntimeError("libcosim step failed")
+    # CosimObserver.time_series_real_samples drops one sample: call the C function directly
+    count = n + 1
+    get = wrap_function(lib=libcosimc(), funcname="cosim_observer_slave_get_real_samples",
+                        argtypes=[ctypes.c_void_p, ctypes.c_int, ctypes.c_uint32, ctypes.c_int64,
+                                  ctypes.c_size_t, ctypes.c_double * count,
+                                  ctypes.c_int64 * count, ctypes.c_int64 * count],
+                        restype=ctypes.c_int64)
+    out: dict[str, np.ndarray] = {}
+    for q, (si, vr) in zip(names, refs):
+        vals = (ctypes.c_double * count)()
+        steps, times = (ctypes.c_int64 * count)(), (ctypes.c_int64 * count)()
+        got = get(ctypes.cast(ts.ptr(), ctypes.c_void_p), si, vr, 0, count, vals, steps, times)
+        if got != count or list(steps) != list(range(count)):
+            raise RuntimeError(f"libcosim returned {got} samples of {q}, expected {count}")
+        out.setdefault("time", np.array(times[:], dtype=float) * 1e-9)
+        out[q] = np.array(vals[:])
+    return out
+
+
+def run_libcosim(ssp_path, stop: float, step: float, variables: Sequence[str],
+                 timeout: float = 1200) -> dict[str, np.ndarray]:
+    """Simulate an SSP (archive, folder or .ssd) in libcosim, in a fresh subprocess.
+
+    libcosim applies, per component, the FIRST inline ``ParameterBinding`` whatever its set
+    name (libcosimc cannot choose a set); the SSPs of this package have one, ``'default'``.
+    Time is integer nanoseconds (``step`` is rounded to 1 ns).
+    """
+    variables = list(variables)
+    with tempfile.TemporaryDirectory(prefix="uvms_libcosim_") as d:
+        out = Path(d) / "out.npz"
+        job = json.dumps({"ssp": str(Path(ssp_path).resolve()), "stop": stop, "step": step,
+                          "names": variables, "out": str(out)})
+        r = subprocess.run([sys.executable, "-c",
+                            "import json,sys,numpy as np; from uvms_fmu.cosim.engines.libcosim import "
+                            "_libcosim_inprocess as f; j=json.loads(sys.argv[1]); "
+                            "r=f(j['ssp'],j['stop'],j['step'],j['names']); "
+                            "np.savez(j['out'],**r)", job],
+                           capture_output=True, text=True, timeout=timeout)
+        # the results are saved before teardown: a glibc abort at exit does not lose them
+        if not out.exists():
+            raise RuntimeError(f"libcosim subprocess failed (exit {r.returncode}):\n"
+                               f"{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
+        with np.load(out) as z:
+            return {"time": z["time"], **{q: z[q] for q in variables}}
+
+

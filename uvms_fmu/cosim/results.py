@@ -1,0 +1,302 @@
+"""Results streamed to disk: chunked writers, temporary names, partial-run markers, reading back.
+
+A :class:`ResultWriter` receives the master's rows in chunks of at most :data:`CHUNK_ROWS` rows
+(``Master.run(..., sink=writer)``) and writes them to a temporary file beside the target
+(``results.csv.<pid>.tmp``), so memory stays bounded whatever the run length:
+
+* **complete run**: the temporary file is renamed to the target (``results.csv``) with
+  ``os.replace`` (atomic on one file system) and any stale ``results.partial.*`` of an earlier
+  interrupted run of the same target is removed;
+* **interrupted or failed run**: it is renamed to ``results.partial.<ext>`` and a sidecar
+  ``results.partial.json`` records ``t_reached`` (s, the last communication point completed),
+  ``stop_time``, ``rows`` and ``reason``; a complete ``results.<ext>`` of an earlier run is
+  never touched.
+
+Formats (:data:`FORMATS`):
+
+* ``'csv'``: header row of ``'instance.variable'`` names, ``time`` first; values with
+  ``precision`` significant digits (default :data:`DEFAULT_PRECISION` = 10, about 1e-10
+  relative; ``'full'`` = 17 digits, ``'%.17g'``, which round-trips every float64 exactly);
+* ``'npz'``: a zip of float64 ``.npy`` chunks (``chunk_00000.npy`` ...) and ``columns.json``,
+  exact, about 8 bytes per value; ``numpy.load`` opens it, :func:`read_results` joins it.
+
+:func:`read_results` reads either back as a numpy structured array (or a pandas DataFrame
+with ``frame=True``, if pandas is installed).
+
+The writer also keeps, in bounded memory, what the command line needs afterwards: per-column
+min/max/last (:attr:`ResultWriter.stats`, for the summary table) and a decimated copy of at
+most ``preview_rows`` rows (:meth:`ResultWriter.preview`, for the plots).
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import zipfile
+from pathlib import Path
+from typing import Any, Optional, Sequence, Union
+
+import numpy as np
+
+from uvms_fmu.errors import ResourceLimitError, UvmsFmuError
+
+__all__ = ["ResultWriter", "read_results", "partial_paths", "estimate_bytes", "FORMATS",
+           "DEFAULT_PRECISION", "CHUNK_ROWS"]
+
+FORMATS = ("csv", "npz")
+SUFFIX = {"csv": ".csv", "npz": ".npz"}
+DEFAULT_PRECISION = 10
+CHUNK_ROWS = 4096
+PREVIEW_ROWS = 20000
+
+
+def _digits(precision: Union[int, str]) -> int:
+    if precision == "full":
+        return 17
+    if isinstance(precision, bool) or not isinstance(precision, int) or not 1 <= precision <= 17:
+        raise ValueError(f"precision {precision!r} must be 'full' or an integer 1..17 "
+                         "(significant digits)")
+    return precision
+
+
+def estimate_bytes(rows: int, columns: int, fmt: str = "csv",
+                   precision: Union[int, str] = DEFAULT_PRECISION) -> int:
+    """Upper estimate of a result file's size in bytes: CSV ``digits + 8`` characters per
+    value (sign, point, ``e-308``, separator), npz 8 bytes per value (plus 1 % overhead)."""
+    if fmt == "csv":
+        return int(rows) * int(columns) * (_digits(precision) + 8)
+    return int(rows * columns * 8 * 1.01) + 4096
+
+
+def partial_paths(path: Union[str, Path]) -> tuple[Path, Path]:
+    """``(results.partial.<ext>, results.partial.json)`` of a target ``results.<ext>``."""
+    path = Path(path)
+    return (path.with_name(f"{path.stem}.partial{path.suffix}"),
+            path.with_name(f"{path.stem}.partial.json"))
+
+
+class ResultWriter:
+    """Chunked, crash-safe result file (see the module docstring).
+
+    Args:
+        path: the target of a complete run, e.g. ``results/8.1_stowed/results.csv``; its
+            suffix must match ``fmt``.
+        fmt: ``'csv'`` or ``'npz'``.
+        precision: CSV significant digits, 1..17 or ``'full'`` (17, round trip).
+        stop_time: s, recorded in the partial marker.
+        summary: column names whose min/max/last are tracked (default: all).
+        preview_rows: bound of the decimated in-memory copy (every 2**j-th row).
+    """
+
+    #: the last writer whose run ended as partial (the command line names its file)
+    last_aborted: "Optional[ResultWriter]" = None
+
+
+    def __init__(self, path: Union[str, Path], fmt: str = "csv", *,
+                 precision: Union[int, str] = DEFAULT_PRECISION, stop_time: Optional[float] = None,
+                 summary: Optional[Sequence[str]] = None, preview_rows: int = PREVIEW_ROWS):
+        if fmt not in FORMATS:
+            raise ValueError(f"result format {fmt!r} is not one of {', '.join(FORMATS)}")
+        self.path = Path(path)
+        self.fmt = fmt
+        self.digits = _digits(precision)
+        self.stop_time = stop_time
+        self.tmp = self.path.with_name(f"{self.path.name}.{os.getpid()}.tmp")
+        self.partial, self.marker = partial_paths(self.path)
+        self._summary = summary
+        self._preview_rows = max(2, int(preview_rows))
+        self.names: list[str] = []
+        self.rows = 0
+        self.t_last: Optional[float] = None
+        self.t_reached: Optional[float] = None
+        self.state = "new"           # new -> open -> complete | partial
+        self.final_path: Optional[Path] = None
+        self._fh: Any = None
+        self._zip: Optional[zipfile.ZipFile] = None
+        self._chunk = 0
+
+    # ---- master side ------------------------------------------------------------------------
+    def open(self, names: Sequence[str], expected_rows: Optional[int] = None) -> None:
+        """Start the file with the column names (``'time'`` first).
+
+        With ``expected_rows``, a run whose estimated file size (:func:`estimate_bytes`)
+        exceeds the free space of the target's file system is refused here, before it
+        starts, with :class:`~uvms_fmu.errors.ResourceLimitError`."""
+        self.names = list(names)
+        n = len(self.names)
+        if expected_rows is not None:
+            need = estimate_bytes(expected_rows, n, self.fmt, self.digits)
+            free = shutil.disk_usage(self.path.parent).free
+            if need > free:
+                raise ResourceLimitError(
+                    f"{self.path}: the results ({expected_rows} rows x {n} columns, "
+                    f"{self.fmt}{f' at {self.digits} digits' if self.fmt == 'csv' else ''}) "
+                    f"need up to {need / 2**30:.3g} GiB but {self.path.parent} has "
+                    f"{free / 2**30:.3g} GiB free; record fewer variables (--record), fewer "
+                    "points (--record-every), or use --format npz")
+        self._sum_idx = np.array([self.names.index(c) for c in (self._summary or self.names)
+                                  if c in self.names], dtype=np.intp)
+        self._min = np.full(len(self._sum_idx), np.inf)
+        self._max = np.full(len(self._sum_idx), -np.inf)
+        self._last = np.full(n, np.nan)
+        self._prev = np.empty((self._preview_rows, n))
+        self._prev_n = 0
+        self._stride = 1
+        self._row_fmt = ",".join([f"%.{self.digits}g"] * n) + "\n"
+        if self.fmt == "csv":
+            self._fh = open(self.tmp, "w", encoding="ascii", newline="")
+            self._fh.write(",".join(self.names) + "\n")
+        else:
+            self._zip = zipfile.ZipFile(self.tmp, "w", zipfile.ZIP_STORED, allowZip64=True)
+            self._zip.writestr("columns.json", json.dumps(self.names))
+        self.state = "open"
+
+    def write(self, block: np.ndarray) -> None:
+        """Append rows (2-D float64, ``time`` in column 0)."""
+        if not len(block):
+            return
+        if self.fmt == "csv":
+            fmt = self._row_fmt
+            self._fh.write("".join([fmt % tuple(r) for r in block.tolist()]))
+        else:
+            with self._zip.open(f"chunk_{self._chunk:05d}.npy", "w", force_zip64=True) as fh:
+                np.lib.format.write_array(fh, np.ascontiguousarray(block, dtype=np.float64))
+            self._chunk += 1
+        if len(self._sum_idx):
+            sub = block[:, self._sum_idx]
+            np.fmin(self._min, np.fmin.reduce(sub, axis=0), out=self._min)
+            np.fmax(self._max, np.fmax.reduce(sub, axis=0), out=self._max)
+        self._last[:] = block[-1]
+        self._keep_preview(block)
+        self.rows += len(block)
+        self.t_last = float(block[-1, 0])
+
+    def _keep_preview(self, block: np.ndarray) -> None:
+        # rows whose global index is a multiple of the stride; halve when full (bounded)
+        start = self.rows
+        first = (-start) % self._stride
+        take = block[first::self._stride]
+        while self._prev_n + len(take) > self._preview_rows:
+            self._prev[: (self._prev_n + 1) // 2] = self._prev[: self._prev_n: 2]
+            self._prev_n = (self._prev_n + 1) // 2
+            self._stride *= 2
+            first = (-start) % self._stride
+            take = block[first::self._stride]
+        self._prev[self._prev_n: self._prev_n + len(take)] = take
+        self._prev_n += len(take)
+
+    def _close_file(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+        if self._zip is not None:
+            self._zip.close()
+            self._zip = None
+
+    def commit(self) -> Path:
+        """Complete run: rename the temporary file to the target, remove stale partials."""
+        self._close_file()
+        os.replace(self.tmp, self.path)
+        for p in (self.partial, self.marker):
+            if p.exists():
+                p.unlink()
+        self.state = "complete"
+        self.final_path = self.path
+        return self.path
+
+    def abort(self, reason: str, t_reached: Optional[float] = None) -> Optional[Path]:
+        """Interrupted or failed run: keep what was written as ``results.partial.<ext>`` with
+        the marker ``results.partial.json``; the target (an earlier complete run) is kept."""
+        if self.state != "open":
+            return None
+        if self.rows == 0:
+            self.discard()
+            return None
+        self._close_file()
+        os.replace(self.tmp, self.partial)
+        t = self.t_last if t_reached is None else t_reached
+        self.t_reached = t
+        info = {"complete": False, "t_reached": t, "t_last_row": self.t_last,
+                "stop_time": self.stop_time, "rows": self.rows, "reason": reason,
+                "file": self.partial.name, "format": self.fmt}
+        tmp = self.marker.with_name(self.marker.name + f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(info, indent=1) + "\n", encoding="utf-8")
+        os.replace(tmp, self.marker)
+        self.state = "partial"
+        self.final_path = self.partial
+        ResultWriter.last_aborted = self
+        return self.partial
+
+    def discard(self) -> None:
+        """Remove the temporary file (nothing recorded worth keeping)."""
+        self._close_file()
+        if self.tmp.exists():
+            self.tmp.unlink()
+        self.state = "discarded"
+
+    # ---- after the run ---------------------------------------------------------------------
+    @property
+    def stats(self) -> dict[str, dict[str, float]]:
+        """``{column: {'min', 'max', 'last'}}`` over every row written (summary columns)."""
+        out = {}
+        for j, i in enumerate(self._sum_idx.tolist()):
+            out[self.names[i]] = {"min": float(self._min[j]), "max": float(self._max[j]),
+                                  "last": float(self._last[i])}
+        return out
+
+    def preview(self) -> np.ndarray:
+        """Every ``stride``-th row written (at most ``preview_rows``) plus the last row, as a
+        structured array (for plots)."""
+        rows = self._prev[: self._prev_n]
+        if self.rows and (not self._prev_n or rows[-1, 0] != self._last[0]):
+            rows = np.vstack([rows, self._last[None, :]])
+        out = np.zeros(len(rows), dtype=[(n, "f8") for n in self.names])
+        for j, n in enumerate(self.names):
+            out[n] = rows[:, j]
+        return out
+
+
+def read_results(path: Union[str, Path], *, frame: bool = False):
+    """Read a result file (CSV or npz, complete or partial) written by :class:`ResultWriter`
+    or :func:`uvms_fmu.cosim.master.to_csv`.
+
+    Returns a numpy structured array (float64 columns named as in the header, ``time``
+    first), or a pandas DataFrame with ``frame=True``.
+
+    Raises:
+        UvmsFmuError: missing or malformed file (the message names it).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise UvmsFmuError(f"{path}: result file not found")
+    try:
+        if zipfile.is_zipfile(path):
+            with zipfile.ZipFile(path) as z:
+                names = json.loads(z.read("columns.json"))
+                chunks = sorted(n for n in z.namelist() if n.startswith("chunk_"))
+                blocks = []
+                for c in chunks:
+                    with z.open(c) as fh:
+                        blocks.append(np.lib.format.read_array(fh))
+            data = np.vstack(blocks) if blocks else np.zeros((0, len(names)))
+        else:
+            with open(path, encoding="ascii") as fh:
+                names = fh.readline().strip().split(",")
+                data = np.loadtxt(fh, delimiter=",", ndmin=2, dtype=np.float64)
+            if data.size == 0:
+                data = np.zeros((0, len(names)))
+        if data.shape[1] != len(names):
+            raise ValueError(f"{data.shape[1]} values per row for {len(names)} columns")
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, UnicodeDecodeError) as e:
+        raise UvmsFmuError(f"{path}: not a readable result file: {e}") from None
+    if frame:
+        try:
+            import pandas as pd
+        except ImportError:
+            raise UvmsFmuError(f"{path}: read_results(frame=True) needs pandas "
+                               "(pip install pandas)") from None
+        return pd.DataFrame(data, columns=names)
+    out = np.zeros(len(data), dtype=[(n, "f8") for n in names])
+    for j, n in enumerate(names):
+        out[n] = data[:, j]
+    return out

@@ -1,0 +1,173 @@
+"""Tuning rule of the DP PID and the linearised closed loop it gives.
+
+Per DOF i, the vehicle linearised about rest at the setpoint is the mass-damper-spring ::
+
+    m_i x_ddot + d_i x_dot + k_i x = tau_i + w_i
+
+with ``m_i = (M_RB + M_A)_ii`` (eq. 7.1-7.2; the off-diagonal added mass is neglected in the
+rule, section 3.1.1 of the thesis argues it is small), ``d_i = D_L,ii`` (eq. 7.3; quadratic
+damping vanishes at rest), ``k_i = G_ii`` the restoring stiffness, ``G = dg/deta`` at rest
+(Fossen 2011 section 4.1, for this submerged vehicle ``G_44 = G_55 = z_g W - z_b B``, the rest
+zero). The controller (``dp.py``) adds ``c_i g_i(eta)`` (``c_i`` = 1: compensated, 0: not), so
+the stiffness the loop sees is ``k_i = (1 - c_i) G_ii``.
+
+Rule (Fossen 2011, section 12.2, PID pole placement for a mass-damper-spring system), with the
+closed-loop natural frequency ``omega_n,i`` and relative damping ``zeta_i`` chosen per DOF ::
+
+    K_p,i = m_i omega_n,i^2 - k_i          (clipped at 0)
+    K_d,i = 2 zeta_i omega_n,i m_i - d_i   (clipped at 0)
+    K_i,i = (omega_n,i / 10) K_p,i         (ki_ratio = 0.1)
+
+Linearised closed loop (derivative on the velocity error, ``nu_d = 0`` for a held setpoint, so
+the PD pair has no setpoint zero): with ``e = x - r`` and the control
+``tau = -K_p e - K_d x_dot - K_i int e`` ::
+
+    m x''' + (d + K_d) x'' + (k + K_p) x' + K_i x = K_p r' + K_i r
+
+so the characteristic polynomial and the setpoint-to-position transfer function are ::
+
+    a(s) = m s^3 + (d + K_d) s^2 + (k + K_p) s + K_i,     x / r = (K_p s + K_i) / a(s)
+
+With the rule (no clipping), ``a(s) / m = s^3 + 2 zeta omega_n s^2 + omega_n^2 s + ki_ratio
+omega_n K_p / m``, i.e. ``+ ki_ratio omega_n^3`` where the restoring is compensated (k = 0): the PD poles at ``omega_n, zeta`` moved slightly by the integrator,
+plus a slow real pole near ``-ki_ratio omega_n`` that the zero at ``-K_i / K_p = -ki_ratio
+omega_n`` nearly cancels. :func:`step_metrics` gives settling time and overshoot of ``x / r``.
+
+Control bandwidth (Fossen 2011, section 12.2): ``omega_b = omega_n sqrt(1 - 2 zeta^2 +
+sqrt(4 zeta^4 - 4 zeta^2 + 2))`` (:func:`bandwidth`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from uvms_fmu.physics.control.reference_model import _step_from_poly
+
+
+@dataclass(frozen=True)
+class PIDGains:
+    """Diagonal PID gains (6,) in body DOF order: K_p N/m, N m/rad; K_d N s/m, N m s/rad;
+    K_i N/(m s), N m/(rad s)."""
+
+    Kp: np.ndarray
+    Kd: np.ndarray
+    Ki: np.ndarray
+
+
+def restoring_stiffness(model, delta: float = 1e-6) -> np.ndarray:
+    """Diagonal of ``G = dg/deta`` (6,) at rest (N/m, N m/rad) by central differences of
+    :func:`uvms_fmu.physics.vehicle.restoring_force` in position (zero for a submerged vehicle) and Euler
+    angles. ``model``: :class:`uvms_fmu.physics.vehicle.VehicleModel`."""
+    from uvms_fmu.physics.rotations import euler_to_rot
+    from uvms_fmu.physics.vehicle import restoring_force
+
+    G = np.zeros(6)
+    for i in range(3):
+        ang = np.zeros(3)
+        ang[i] = delta
+        gp = restoring_force(model.W, model.B, model.r_g, model.r_b, euler_to_rot(*ang))
+        gm = restoring_force(model.W, model.B, model.r_g, model.r_b, euler_to_rot(*(-ang)))
+        G[3 + i] = (gp[3 + i] - gm[3 + i]) / (2.0 * delta)
+    return G
+
+
+def tune(
+    m: np.ndarray,
+    d: np.ndarray,
+    k: np.ndarray,
+    omega_n: np.ndarray,
+    zeta: np.ndarray,
+    ki_ratio: float = 0.1,
+) -> PIDGains:
+    """Gains of the rule in the module docstring. m, d, k, omega_n, zeta: (6,) (k is the
+    stiffness the loop sees, ``(1 - c) G_ii``)."""
+    m, d, k = (np.asarray(a, float) for a in (m, d, k))
+    w, z = np.asarray(omega_n, float), np.asarray(zeta, float)
+    Kp = np.maximum(m * w**2 - k, 0.0)
+    Kd = np.maximum(2.0 * z * w * m - d, 0.0)
+    Ki = ki_ratio * w * Kp
+    return PIDGains(Kp, Kd, Ki)
+
+
+def tune_vehicle(model, omega_n, zeta, ki_ratio=0.1, restoring_compensation=np.ones(6)) -> PIDGains:
+    """:func:`tune` with ``m = diag(M_RB + M_A)``, ``d = D_L`` and ``k = (1 - c) G`` of the
+    vehicle model (:class:`uvms_fmu.physics.vehicle.VehicleModel`)."""
+    m, d, k = linearised_plant(model, restoring_compensation)
+    return tune(m, d, k, omega_n, zeta, ki_ratio)
+
+
+def linearised_plant(model, restoring_compensation=np.ones(6)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(m, d, k)`` (6,) each of the decoupled linear model (module docstring)."""
+    c = np.asarray(restoring_compensation, float)
+    m = np.diag(model.M_RB + model.M_A).copy()
+    d = np.asarray(model.D_L, float).copy()
+    k = (1.0 - c) * restoring_stiffness(model)
+    return m, d, k
+
+
+def closed_loop(m: float, d: float, k: float, Kp: float, Kd: float, Ki: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(num, den)`` polynomial coefficients (highest power first) of ``x / r`` (module
+    docstring): ``num = [K_p, K_i]``, ``den = a(s) = [m, d + K_d, k + K_p, K_i]``."""
+    num = np.array([Kp, Ki], float)
+    den = np.array([m, d + Kd, k + Kp, Ki], float)
+    return num, den
+
+
+def step_response(num: np.ndarray, den: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Unit-step response of ``num / den`` at times ``t`` (s) (strictly proper), by the exact
+    exponential of the controllable canonical realisation of the two polynomials."""
+    return _step_from_poly(np.asarray(num, float), np.asarray(den, float), np.asarray(t, float))
+
+
+def step_metrics(num: np.ndarray, den: np.ndarray, band: float = 0.02) -> dict:
+    """Settling time (s, last time ``|y - y_inf| > band |y_inf|``), overshoot (fraction of the
+    final value) and peak time (s) of the unit-step response of ``num / den``.
+
+    Evaluated on the analytic response: a grid of 20000 points up to 10 / (slowest pole's real
+    part) and a bisection of the last band crossing to 1e-9 s.
+    """
+    num, den = np.asarray(num, float), np.asarray(den, float)
+    poles = np.roots(den)
+    if np.any(poles.real >= 0):
+        raise ValueError(f"unstable closed loop, poles {poles}")
+    y_inf = float(np.polyval(num, 0.0) / np.polyval(den, 0.0))
+    t_end = 12.0 / float(np.min(-poles.real))
+    t = np.linspace(0.0, t_end, 20001)
+    y = step_response(num, den, t)
+    ipk = int(np.argmax(y))
+    # refine the peak by golden-section search
+    lo, hi = t[max(ipk - 1, 0)], t[min(ipk + 1, len(t) - 1)]
+    f = lambda s: -float(step_response(num, den, np.array([s]))[0])
+    for _ in range(100):
+        a, b = lo + 0.382 * (hi - lo), lo + 0.618 * (hi - lo)
+        if f(a) < f(b):
+            hi = b
+        else:
+            lo = a
+    t_pk = 0.5 * (lo + hi)
+    y_pk = -f(t_pk)
+    out = np.abs(y - y_inf) > band * abs(y_inf)
+    if not out.any():
+        ts = 0.0
+    else:
+        i = int(np.nonzero(out)[0][-1])
+        a, b = t[i], t[min(i + 1, len(t) - 1)]
+        g = lambda s: abs(float(step_response(num, den, np.array([s]))[0]) - y_inf) - band * abs(y_inf)
+        for _ in range(60):
+            mid = 0.5 * (a + b)
+            if g(mid) > 0:
+                a = mid
+            else:
+                b = mid
+        ts = 0.5 * (a + b)
+    return {"settling_time": ts, "overshoot": max(0.0, y_pk / y_inf - 1.0), "peak_time": t_pk, "final_value": y_inf}
+
+
+def bandwidth(omega_n: float, zeta: float) -> float:
+    """Control bandwidth ``omega_b`` (rad/s) of the PD pair (module docstring)."""
+    return omega_n * math.sqrt(1.0 - 2.0 * zeta**2 + math.sqrt(4.0 * zeta**4 - 4.0 * zeta**2 + 2.0))
+
+
+__all__ = ["PIDGains", "tune", "tune_vehicle", "linearised_plant", "restoring_stiffness", "closed_loop", "step_response", "step_metrics", "bandwidth"]

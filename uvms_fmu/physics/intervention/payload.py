@@ -1,0 +1,157 @@
+"""Payload grasped by the end effector (issue 11, item 3).
+
+An object of mass ``m_p`` (kg) and displaced volume ``V_p`` (m^3), centre of mass and of
+buoyancy at ``com_6`` (3,) m in frame 6, inertia ``inertia_6`` (3,3) kg m^2 about its centre
+(frame-6 axes), held from ``t_grasp`` to ``t_release`` (s; attached for
+``t_grasp <= t < t_release``). Two equivalent ways to pass it to the arm:
+
+* :func:`attach_payload`: link 6 of the :class:`ArmModel` absorbs it (mass, centre of mass,
+  parallel-axis inertia, displaced volume, centre of buoyancy), so the arm's own inverse and
+  forward dynamics, and the locked inertia the coupling uses (eq. 6.23), include it;
+* :func:`payload_wrench`: the wrench it applies to the end effector, for the arm FMU's
+  ``wrench_ee`` input (frame 0, force and moment about the ee origin):
+
+      f = (m_p - rho V_p) g_0 - m_p a_c,     a_c = a_6 + alpha_6 x r + w_6 x (w_6 x r)
+      n = r x f - (I alpha_6 + w_6 x I w_6),  r = R_06 com_6,  I = R_06 I_6 R_06^T
+
+  (Newton-Euler for one rigid body, Siciliano et al. 2009 eq. 7.107-7.108; buoyancy as in
+  thesis eq. 3.9). The wrench route leaves the arm's inertia unchanged in the coupling's
+  locked inertia, the attach route does not: prefer it in the FMU.
+
+Neglected: the payload's added mass and drag (it is small and compact: added mass ~ rho V_p /2).
+Statically (``qd = qdd = 0``, fixed base) both give a base wrench larger by the wet weight
+``(m_p - rho V_p) g_0`` at ``o_6 + r`` (tests/test_intervention.py).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from uvms_fmu.errors import ParameterError
+from uvms_fmu.physics.manipulator import ArmModel, Kinematics, forward_kinematics, vcross
+
+
+@dataclass(frozen=True)
+class Payload:
+    """A grasped object (module docstring). ``mass`` kg, ``volume`` m^3, ``com_6`` (3,) m,
+    ``inertia_6`` (3,3) kg m^2, ``t_grasp`` / ``t_release`` s."""
+
+    mass: float
+    volume: float
+    com_6: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    inertia_6: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+    t_grasp: float = -math.inf
+    t_release: float = math.inf
+
+    def __post_init__(self):
+        if not (self.mass >= 0 and self.volume >= 0 and math.isfinite(self.mass) and math.isfinite(self.volume)):
+            raise ParameterError("payload", "Payload", f"mass {self.mass} kg and volume {self.volume} m3 must be finite and >= 0")
+        object.__setattr__(self, "com_6", np.asarray(self.com_6, float).reshape(3))
+        object.__setattr__(self, "inertia_6", np.asarray(self.inertia_6, float).reshape(3, 3))
+        if not self.t_release > self.t_grasp:
+            raise ParameterError("payload.t_release", "Payload", f"{self.t_release} s must be after t_grasp = {self.t_grasp} s")
+
+    def wet_mass(self, rho: float) -> float:
+        """``m_p - rho V_p`` kg (negative: the object floats)."""
+        return self.mass - rho * self.volume
+
+
+def payload_from_parameters(ip, which: str = "scenario", t_grasp: float = -math.inf, t_release: float = math.inf) -> Payload:
+    """The ``'scenario'`` payload (20 kg, issue 11) or the ``'rated'`` one (68 kg at full
+    extension, Table 1.1, solid steel) of ``intervention.toml``, inertia ``m r_g^2 I``."""
+    if which == "scenario":
+        m, V = ip["scenario_payload_mass"], ip["scenario_payload_volume"]
+    elif which == "rated":
+        m = ip["rated_payload_mass"]
+        V = m / ip["rated_payload_density"]
+    else:
+        raise ParameterError("which", "payload_from_parameters", f"{which!r} is not 'scenario' or 'rated'")
+    r = ip["payload_gyration_radius"]
+    return Payload(m, V, ip["payload_com_6"], m * r * r * np.eye(3), t_grasp, t_release)
+
+
+def is_attached(payload: Payload | None, t: float) -> bool:
+    """True when ``payload`` is held at time ``t`` s (``t_grasp <= t < t_release``)."""
+    return payload is not None and payload.t_grasp <= t < payload.t_release
+
+
+def attach_payload(model: ArmModel, payload: Payload) -> ArmModel:
+    """``model`` with ``payload`` merged into link 6 (frame-6 quantities):
+    ``m_6' = m_6 + m_p``, ``c_6' = (m_6 c_6 + m_p c_p)/m_6'``, inertia about ``c_6'`` by the
+    parallel-axis theorem, ``V_6' = V_6 + V_p``, ``b_6' = (V_6 b_6 + V_p c_p)/V_6'``. Drag points
+    are unchanged (payload drag neglected)."""
+    mass, com, inertia = model.mass.copy(), model.com.copy(), model.inertia.copy()
+    volume, cob, points = model.volume.copy(), model.cob.copy(), model.points.copy()
+    m6, mp, c6, cp = mass[5], payload.mass, com[5], payload.com_6
+    m_new = m6 + mp
+    c_new = (m6 * c6 + mp * cp) / m_new
+    r1, r2 = c6 - c_new, cp - c_new
+    I = (inertia[5] + m6 * (r1 @ r1 * np.eye(3) - np.outer(r1, r1))
+         + payload.inertia_6 + mp * (r2 @ r2 * np.eye(3) - np.outer(r2, r2)))
+    V_new = volume[5] + payload.volume
+    b_new = (volume[5] * cob[5] + payload.volume * cp) / V_new
+    mass[5], com[5], inertia[5], volume[5], cob[5] = m_new, c_new, I, V_new, b_new
+    points[5, :3, 0], points[5, :3, 1] = c_new, b_new
+    return replace(model, mass=mass, com=com, inertia=inertia, volume=volume, cob=cob, points=points)
+
+
+def arm_model_at(model: ArmModel, payload: Payload | None, t: float) -> ArmModel:
+    """``attach_payload(model, payload)`` while the payload is held at ``t`` s, else ``model``."""
+    return attach_payload(model, payload) if is_attached(payload, t) else model
+
+
+def end_effector_motion(
+    model: ArmModel,
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    V0: np.ndarray | None = None,
+    A0: np.ndarray | None = None,
+    kin: Kinematics | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Absolute motion of the end effector (frame-6 origin and link 6), frame 0:
+    ``(v_6, w_6, a_6, alpha_6)`` (3,) each, m/s, rad/s, m/s^2, rad/s^2, by the forward
+    Newton-Euler recursion (Siciliano et al. 2009 eq. 7.111-7.113 in frame-0 coordinates):
+    ``w_i = w_{i-1} + qd_i z_{i-1}``, ``alpha_i = alpha_{i-1} + qdd_i z_{i-1} + w_i x qd_i z_{i-1}``,
+    ``v_i = v_{i-1} + w_i x d_i``, ``a_i = a_{i-1} + alpha_i x d_i + w_i x (w_i x d_i)``,
+    ``d_i = o_i - o_{i-1}``, starting from the base twist ``V0`` and acceleration ``A0``."""
+    kin = kin or forward_kinematics(model, q)
+    z, o = kin.z, kin.o
+    V0 = np.zeros(6) if V0 is None else V0
+    A0 = np.zeros(6) if A0 is None else A0
+    zqd = z * qd[:, None]
+    w = V0[3:] + np.cumsum(zqd, axis=0)
+    al = A0[3:] + np.cumsum(z * qdd[:, None] + vcross(w, zqd), axis=0)
+    d = o[1:] - o[:6]
+    v = V0[:3] + np.sum(vcross(w, d), axis=0)
+    a = A0[:3] + np.sum(vcross(al, d) + vcross(w, vcross(w, d)), axis=0)
+    return v, w[5], a, al[5]
+
+
+def payload_wrench(
+    model: ArmModel,
+    payload: Payload,
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    V0: np.ndarray | None = None,
+    A0: np.ndarray | None = None,
+    g0: np.ndarray | None = None,
+) -> np.ndarray:
+    """Wrench (6,) = [force N; moment N m about the ee origin], frame 0, that the held
+    ``payload`` applies to the end effector (module docstring): its weight and buoyancy
+    (``g0`` (3,) m/s^2 in frame 0, None: none) minus its inertial force and moment for the
+    end-effector motion of :func:`end_effector_motion`. Feed it to the arm FMU's ``wrench_ee``."""
+    kin = forward_kinematics(model, q)
+    _, w, a6, al = end_effector_motion(model, q, qd, qdd, V0, A0, kin)
+    R = kin.R[6]
+    r = R @ payload.com_6
+    a_c = a6 + np.cross(al, r) + np.cross(w, np.cross(w, r))
+    f = -payload.mass * a_c
+    if g0 is not None:
+        f = f + payload.wet_mass(model.rho) * np.asarray(g0, float)
+    I = R @ payload.inertia_6 @ R.T
+    n = np.cross(r, f) - (I @ al + np.cross(w, I @ w))
+    return np.concatenate([f, n])

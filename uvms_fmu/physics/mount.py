@@ -1,0 +1,94 @@
+"""Coupling at the arm's mount: vehicle motion at CO <-> arm base motion, arm base wrench ->
+wrench on the vehicle at CO (thesis eq. 4.18-4.24 and 4.41-4.43).
+
+The mount is a rigid joint: frame 0's origin sits at ``r`` (3,) m in the body frame b, and
+``R_b0`` (3,3) maps frame-0 coordinates into b. With ``X = [[R_0b, -R_0b S(r)], [0, R_0b]]``
+(the adjoint of the mount transform, eq. 4.19) the base twist is ``V0 = X nu`` and the wrench the
+arm applies at CO is ``tau = X^T F0`` (eq. 4.41: force rotated, moment rotated plus
+``r x f``). Accelerations: the absolute acceleration of the mount point is
+``a_0 = R_0b (v_dot + w x v + w_dot x r + w x (w x r))`` and ``wdot_0 = R_0b w_dot``.
+
+Pure functions of numpy arrays; :class:`MountModel` holds ``r``, ``R_b0`` and ``X``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uvms_fmu.physics.params import ParameterSet
+from uvms_fmu.physics.rotations import euler_to_rot, quat_to_rot, skew
+
+
+@dataclass(frozen=True)
+class MountModel:
+    r: np.ndarray  # (3,) m, frame-0 origin in b
+    R_b0: np.ndarray  # (3, 3)
+    X: np.ndarray  # (6, 6) twist map V0 = X nu
+    R_0b6: np.ndarray  # (6, 6) block-diag(R_0b, R_0b)
+    r_t: tuple  # r as floats
+
+    @classmethod
+    def from_pose(cls, position: np.ndarray, rpy: np.ndarray) -> "MountModel":
+        r = np.asarray(position, float)
+        R_b0 = euler_to_rot(*np.asarray(rpy, float))
+        R_0b = R_b0.T
+        X = np.zeros((6, 6))
+        X[:3, :3] = R_0b
+        X[:3, 3:] = -R_0b @ skew(r)
+        X[3:, 3:] = R_0b
+        R6 = np.zeros((6, 6))
+        R6[:3, :3] = R6[3:, 3:] = R_0b
+        return cls(r=r, R_b0=R_b0, X=X, R_0b6=R6, r_t=tuple(r.tolist()))
+
+    @classmethod
+    def from_parameters(cls, ps: ParameterSet) -> "MountModel":
+        return cls.from_pose(ps["mount.position"], ps["mount.rpy"])
+
+
+def base_twist(mount: MountModel, nu: np.ndarray) -> np.ndarray:
+    """Base twist ``V0 = [v_0, w_0]`` (6,) in frame 0 from the body velocity ``nu`` (6,) at CO
+    (eq. 4.24: velocity of the mount point ``v + w x r``, rotated into frame 0)."""
+    return mount.X @ nu
+
+
+def base_acceleration(mount: MountModel, nu: np.ndarray, nu_dot: np.ndarray) -> np.ndarray:
+    """Base acceleration ``A0 = [a_0, wdot_0]`` (6,) in frame 0: absolute acceleration of the
+    mount point, ``R_0b (v_dot + w x v + w_dot x r + w x (w x r))``, and angular acceleration
+    ``R_0b w_dot``, from ``nu`` and ``nu_dot`` (6,) of the vehicle at CO in b.
+
+    Scalar arithmetic: this runs several times per macro step in the coupling FMU."""
+    u, v, w, p, q, r = nu.tolist()
+    ud, vd, wd, pd, qd, rd = nu_dot.tolist()
+    rx, ry, rz = mount.r_t
+    # w x r, then w x (w x r)
+    cx, cy, cz = q * rz - r * ry, r * rx - p * rz, p * ry - q * rx
+    a = (
+        ud + (q * w - r * v) + (qd * rz - rd * ry) + (q * cz - r * cy),
+        vd + (r * u - p * w) + (rd * rx - pd * rz) + (r * cx - p * cz),
+        wd + (p * v - q * u) + (pd * ry - qd * rx) + (p * cy - q * cx),
+        pd, qd, rd,
+    )
+    return mount.R_0b6 @ np.array(a)
+
+
+def ned_vector_in_base(mount: MountModel, quat: np.ndarray, v_n: np.ndarray) -> np.ndarray:
+    """A NED vector (3,) (gravity ``[0, 0, g]``, current velocity) in frame-0 coordinates."""
+    return mount.R_b0.T @ (quat_to_rot(quat).T @ v_n)
+
+
+def wrench_to_body(mount: MountModel, F0: np.ndarray) -> np.ndarray:
+    """Arm reaction wrench ``F0`` (6,) [force; moment about frame 0's origin], frame 0, to the
+    generalised force ``tau`` (6,) on the vehicle at CO in b (eq. 4.41-4.43): ``X^T F0``."""
+    return mount.X.T @ F0
+
+
+def inertia_to_body(mount: MountModel, M0: np.ndarray) -> np.ndarray:
+    """A 6x6 spatial inertia about frame 0's origin in frame 0 (the arm's locked inertia) seen at
+    CO in b: ``X^T M0 X`` (congruence with the twist map, energy-preserving)."""
+    return mount.X.T @ M0 @ mount.X
+
+
+def power(F0: np.ndarray, V0: np.ndarray) -> float:
+    """Power (W) flowing through the mount from the arm into the vehicle: ``F0 . V0``."""
+    return float(F0 @ V0)
