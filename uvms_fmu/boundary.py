@@ -54,12 +54,25 @@ ARM_PARAMS = {
     "rho": "environment.rho",
 }
 MOUNT_PARAMS = {"mount_position": "mount.position", "mount_rpy": "mount.rpy", "g": "environment.g"}
+#: the DP controller FMU (fmus/dp) carries its own copy of the vehicle, arm and mount model
+#: parameters (its model of the plant: restoring compensation, tuning rule, allocation, the
+#: model-based feed-forward and the observer); same FMU names as on the other three FMUs
+DP_PARAMS = {**VEHICLE_PARAMS, **ARM_PARAMS, **MOUNT_PARAMS}
+#: DP controller FMU parameter -> key of uvms_fmu/physics/control/data/dp.toml
+DP_CONTROL_PARAMS = {k: k for k in (
+    "sample_period", "omega_n", "zeta", "ki_ratio", "restoring_compensation", "integral_limit_fraction",
+    "conditional_integration", "reference_omega", "reference_zeta", "reference_velocity_max",
+    "reference_acceleration_max", "observer_gain")}
+U_KP = ("N/m",) * 3 + ("N.m/rad",) * 3
+U_KD = ("N.s/m",) * 3 + ("N.m.s/rad",) * 3
+U_KI = ("N/m.s",) * 3 + ("N.m/rad.s",) * 3
+U_POSE = ("m",) * 3 + ("rad",) * 3
 
 
 def _limits() -> dict[str, float]:
-    from uvms_fmu.physics.params import DATA_DIR, _read_toml
+    from uvms_fmu.physics.params import DATA_DIR, read_toml
 
-    return {unit: float(t["value"]) for unit, t in _read_toml(DATA_DIR / "fmu_limits.toml").items()}
+    return {unit: float(t["value"]) for unit, t in read_toml(DATA_DIR / "fmu_limits.toml").items()}
 
 
 LIMITS = _limits()

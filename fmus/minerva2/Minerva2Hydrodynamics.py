@@ -62,10 +62,10 @@ class Minerva2Hydrodynamics(TableSlave):
         self.extrapolation = int(v.extrapolation)
         if self.extrapolation == 2 and not self.interface:
             raise ValueError("parameter 'extrapolation' = 2 (arm-provided rate) needs 'coupling' = 1 (interface inertia)")
-        self.extrapolate = self.extrapolation > 0
         self.w_prev = None  # manipulator wrench exchanged at the previous communication point
         self.M_prev = None  # interface inertia exchanged at the previous communication point
-        self._write_outputs(self._tau(), self._m_inv())
+        M_inv = veh.interface_mass_inverse(self.model, v.interface_inertia.reshape(6, 6)) if self.interface else None
+        self._write_outputs(self._tau(), M_inv)
 
     def _wrench(self):
         return self.v.tau_manipulator_free if self.interface else self.v.tau_manipulator
@@ -76,13 +76,6 @@ class Minerva2Hydrodynamics(TableSlave):
         f = v.thruster_force
         return tau + veh.thrust(self.model, f) if f.any() else tau
 
-    def _m_inv(self, M_b=None):
-        if not self.interface:
-            return None
-        if M_b is None:
-            M_b = self.v.interface_inertia.reshape(6, 6)
-        return np.linalg.inv(self.model.M_RB + self.model.M_A + M_b)
-
     def _write_outputs(self, tau, M_inv):
         v, x = self.v, self.x
         v.position_ned = x[:3]
@@ -92,24 +85,13 @@ class Minerva2Hydrodynamics(TableSlave):
         v.nu_dot = veh.accelerations(self.model, x[3:7], x[7:13], tau, v.current_ned, M_inv)
 
     def step(self, t, h):
-        tau = self._tau()
-        w = self._wrench().copy()
-        rate, M_inv = None, None
-        if self.interface:
-            M_b = self.v.interface_inertia.reshape(6, 6).copy()
-            # with extrapolation the inertia is taken at mid-step (linear in time, like the wrench)
-            M_inv = self._m_inv(M_b if not (self.extrapolate and self.M_prev is not None) else 1.5 * M_b - 0.5 * self.M_prev)
-            self.M_prev = M_b
-        if self.extrapolation == 2:
-            rate = self.v.tau_manipulator_free_rate.copy()
-        elif self.extrapolation == 1 and self.w_prev is not None:
-            rate = (w - self.w_prev) / h
-        elif self.extrapolation == 3 and self.w_prev is not None:
-            rate = (w - self.w_prev) / h
-            tau = tau - w + self.w_prev  # start from the previous value, end at the input
-        self.w_prev = w
-        self.x = veh.integrate(self.model, self.x, h, self.n_sub, tau, self.v.current_ned, tau_rate=rate, M_inv=M_inv)
-        self._write_outputs(tau if rate is None else tau + h * rate, M_inv)
+        v = self.v
+        self.x, tau_end, M_inv, self.w_prev, self.M_prev = veh.manipulator_coupled_step(
+            self.model, self.x, h, self.n_sub, self._tau(), self._wrench(), v.current_ned,
+            interface=self.interface, extrapolation=self.extrapolation, w_prev=self.w_prev,
+            M_b=v.interface_inertia.reshape(6, 6) if self.interface else None, M_prev=self.M_prev,
+            w_rate=v.tau_manipulator_free_rate if self.extrapolation == 2 else None)
+        self._write_outputs(tau_end, M_inv)
 
     def hidden_state(self):
         return {"x": self.x, "w_prev": self.w_prev, "M_prev": self.M_prev}

@@ -8,7 +8,7 @@ from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
 from uvms_fmu.boundary import JOINTS, TW, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, WR, XYZ, ARM_PARAMS, defaults, input_bounds, parameter_set
 from uvms_fmu.physics.params import check_joint_range
-from uvms_fmu.physics.trajectory import PROFILES, JointTrajectory
+from uvms_fmu.physics.trajectory import PROFILES, JointTrajectory, snap_to_breakpoint
 
 PARAMS = ARM_PARAMS
 D = defaults(PARAMS)
@@ -88,60 +88,30 @@ class Orion7RDynamics(TableSlave):
 
     def _outputs(self, t):
         v = self.v
-        # hosts that add up the step in floating point (ecos) reach a trajectory breakpoint at
-        # 9.999999999999831 s instead of 10 s: snap to it, so the kink falls on the same step
-        for b in self.traj.breakpoints:
-            if abs(t - b) <= 1e-9 * max(1.0, abs(b)):
-                t = b
+        t = snap_to_breakpoint(t, self.traj.breakpoints)
         q, qd, qdd = self._joint_motion(t)
         kin = arm.forward_kinematics(self.model, q)
         V0, A0 = v.base_twist, v.base_acceleration
         tau, F0, M0 = arm.inverse_dynamics_and_locked_inertia(self.model, q, qd, qdd, V0, A0, v.gravity_base, v.water_velocity_base, v.wrench_ee, kin)
-        # free wrench: F0 is affine in A0 with slope -M0 (eq. 6.23); remove the part of A0 that is
-        # not the frame's own velocity product w0 x v0
-        dA = A0.copy()
-        dA[:3] -= arm._cross3(V0[3:], V0[:3])
-        F_free = F0 + M0 @ dA
+        F_free, A0_free = arm.free_wrench(F0, M0, V0, A0)
         v.q, v.qd, v.qdd, v.tau, v.wrench_base = q, qd, qdd, tau, F0
         v.wrench_base_free = F_free
         v.locked_inertia = M0.ravel()
-        rate, kink = self._free_rate(t, F_free, V0, A0 - dA)
+        kink = arm.crossed_breakpoint(None if self.prev is None else self.prev[0], t, self.traj.breakpoints)
+        if self.mode == "trajectory" and kink:
+            rate = arm.trajectory_wrench_rate(self.model, self.traj, t, F_free, V0, A0_free, v.gravity_base, v.water_velocity_base, v.wrench_ee)
+        else:
+            rate = arm.wrench_rate_three_point(t, F_free, self.prev, self.prev2)
         v.wrench_base_free_rate = rate
         self.prev2 = None if kink else self.prev
         self.prev = (t, F_free)
         v.ee_position = kin.o[6]
         v.ee_euler_zyz = arm.zyz_euler(kin.R[6])
 
-    def _free_rate(self, t, F_free, V0, A0_free):
-        """Rate of the free wrench over the coming step (see the variable's description) and
-        whether a trajectory kink was just crossed."""
-        kink = self.prev is None or any(self.prev[0] < b <= t + 1e-12 for b in self.traj.breakpoints)
-        if self.mode == "trajectory" and kink:
-            eps = 1e-6
-            q, qd, qdd = self.traj(t + eps)
-            v = self.v
-            _, F1 = arm.inverse_dynamics(self.model, q, qd, qdd, V0, A0_free, v.gravity_base, v.water_velocity_base, v.wrench_ee)
-            return (F1 - F_free) / eps, True
-        if self.prev is None or t <= self.prev[0]:
-            return np.zeros(6), kink
-        h = t - self.prev[0]
-        if self.prev2 is not None and abs((self.prev[0] - self.prev2[0]) - h) < 1e-9 * h:
-            # the slope whose linear wrench over the coming step has the impulse of the
-            # quadratic through the last three values: (11 F_k - 16 F_k-1 + 5 F_k-2) / 6h
-            return (11.0 * F_free - 16.0 * self.prev[1] + 5.0 * self.prev2[1]) / (6.0 * h), kink
-        return (F_free - self.prev[1]) / h, kink
-
     def step(self, t, h):
         if self.mode == "torque":
             v = self.v
-            args = (v.tau_in, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, v.wrench_ee)
-            f = lambda y: np.concatenate([y[6:], arm.forward_dynamics(self.model, y[:6], y[6:], *args)])
-            dt = h / int(v.n_substeps)
-            y = self.y
-            for _ in range(int(v.n_substeps)):
-                k1 = f(y); k2 = f(y + 0.5 * dt * k1); k3 = f(y + 0.5 * dt * k2); k4 = f(y + dt * k3)
-                y = y + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-            self.y = y
+            self.y = arm.integrate_torque_mode(self.model, self.y, h, int(v.n_substeps), v.tau_in, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, v.wrench_ee)
         self._outputs(t + h)
 
     def hidden_state(self):

@@ -231,7 +231,8 @@ def build_fmu(
         entry, pkg = _stage(slave_script, package, include, model_identifier, root)
         # an FMU of this very build may have been loaded in this process (tests do): its
         # bundle modules would shadow the staged copy
-        for name in [m for m in sys.modules if m == pkg or m.startswith(pkg + ".")]:
+        for name in [m for m in sys.modules if m == pkg or m.startswith(pkg + ".")
+                     or m == entry.stem]:
             del sys.modules[name]
         sys.path.insert(0, str(root / "bundle"))
         # pythonfmu's builder looks for subclasses of *its* Fmi2Slave: at build time the

@@ -28,16 +28,10 @@ import numpy as np
 
 from uvms_fmu.errors import ParameterError, ReachError
 from uvms_fmu.physics.params import ParameterSet
+from uvms_fmu.physics.integration import rk4
+from uvms_fmu.physics.rotations import cross3, vcross
 
 N_JOINTS = 6
-_I1 = np.array([1, 2, 0])
-_I2 = np.array([2, 0, 1])
-
-
-def vcross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product over the last axis of (..., 3) arrays, broadcasting the others (np.cross
-    is 6x slower on small arrays)."""
-    return a.take(_I1, axis=-1) * b.take(_I2, axis=-1) - a.take(_I2, axis=-1) * b.take(_I1, axis=-1)
 
 
 def _revcumsum(x: np.ndarray) -> np.ndarray:
@@ -301,7 +295,7 @@ def static_wrench_propagation(model: ArmModel, q: np.ndarray, F_ee: np.ndarray) 
     W = np.empty((7, 6))
     for i in range(6, -1, -1):
         W[i, :3] = f
-        W[i, 3:] = n_ee + np.cross(kin.o[6] - kin.o[i], f)
+        W[i, 3:] = n_ee + cross3(kin.o[6] - kin.o[i], f)
     tau = np.einsum("ij,ij->i", kin.z, W[:6, 3:])
     return tau, W
 
@@ -430,7 +424,7 @@ def _rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin):
         Fnet = Fnet.copy()
         Fnet[5] -= F_ee[:3]
         G = G.copy()
-        G[5] -= _cross3(o[6], F_ee[:3]) + F_ee[3:]
+        G[5] -= cross3(o[6], F_ee[:3]) + F_ee[3:]
     f_cum = acc(Fnet[::-1], axis=0)[::-1]  # force of link i-1 on link i
     n_cum_O = acc(G[::-1], axis=0)[::-1]  # its moment about frame 0's origin
     n_cum = n_cum_O - vcross(o[:6], f_cum)  # about o_{i-1}
@@ -443,10 +437,6 @@ _ZERO3 = np.zeros(3)
 _EYE4 = np.eye(4)
 _RZ_TEMPLATE = np.zeros((N_JOINTS, 4, 4))
 _RZ_TEMPLATE[:, 2, 2] = _RZ_TEMPLATE[:, 3, 3] = 1.0
-
-
-def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def _com_jacobians(kin: Kinematics, c: np.ndarray) -> np.ndarray:
@@ -552,3 +542,59 @@ def forward_dynamics(
     kin = forward_kinematics(model, q)
     h, _ = inverse_dynamics(model, q, qd, np.zeros(6), V0, A0, g0, v_w0, F_ee, kin)
     return np.linalg.solve(mass_matrix(model, q, kin), tau - h)
+
+
+# --------------------------------------------------------------------------------------------
+# the arm as a co-simulation component: free wrench, its rate, torque-driven integration
+# (used by the arm FMU, fmus/orion7r; docs/coupling.md)
+def free_wrench(F0: np.ndarray, M0: np.ndarray, V0: np.ndarray, A0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The base wrench the arm would apply if the base twist components stayed constant.
+
+    ``F0`` (6,) is affine in the base acceleration ``A0`` with slope ``-M0`` (eq. 6.23; M0 the
+    locked inertia (6, 6) about frame 0's origin): removing the part of A0 that is not the
+    frame's own velocity product ``w0 x v0`` gives ``F_free = F0 + M0 (A0 - [w0 x v0, 0])``.
+    Returns ``(F_free, A0_free)``, A0_free = ``[w0 x v0, 0]``, frame 0.
+    """
+    dA = A0.copy()
+    dA[:3] -= cross3(V0[3:], V0[:3])
+    return F0 + M0 @ dA, A0 - dA
+
+
+def wrench_rate_three_point(t: float, F: np.ndarray, prev, prev2) -> np.ndarray:
+    """Slope of a wrench over the coming step from its last values ``prev = (t_k-1, F_k-1)``
+    and ``prev2`` (or None): the slope whose linear wrench over the step has the impulse of the
+    quadratic through the three values, ``(11 F_k - 16 F_k-1 + 5 F_k-2) / 6h`` on an even
+    grid, else the two-point slope; zero without history (units of F per second)."""
+    if prev is None or t <= prev[0]:
+        return np.zeros(6)
+    h = t - prev[0]
+    if prev2 is not None and abs((prev[0] - prev2[0]) - h) < 1e-9 * h:
+        return (11.0 * F - 16.0 * prev[1] + 5.0 * prev2[1]) / (6.0 * h)
+    return (F - prev[1]) / h
+
+
+def crossed_breakpoint(t_prev: float | None, t: float, breakpoints) -> bool:
+    """Whether a trajectory breakpoint lies in ``(t_prev, t]`` (or there is no history)."""
+    return t_prev is None or any(t_prev < b <= t + 1e-12 for b in breakpoints)
+
+
+def trajectory_wrench_rate(model: ArmModel, traj, t: float, F_free: np.ndarray, V0, A0_free, g0,
+                           v_w0, F_ee, eps: float = 1e-6) -> np.ndarray:
+    """Forward difference of the free wrench along a prescribed trajectory ``traj(t) -> (q, qd,
+    qdd)`` over ``eps`` s, the base held: the wrench rate right after a kink of the trajectory."""
+    q, qd, qdd = traj(t + eps)
+    _, F1 = inverse_dynamics(model, q, qd, qdd, V0, A0_free, g0, v_w0, F_ee)
+    return (F1 - F_free) / eps
+
+
+def integrate_torque_mode(model: ArmModel, y: np.ndarray, h: float, n_sub: int, tau: np.ndarray,
+                          V0, A0, g0, v_w0, F_ee) -> np.ndarray:
+    """Advance the joint state ``y = [q, qd]`` (12,) over ``h`` s with the joint torques ``tau``
+    and the base motion held, ``n_sub`` RK4 sub-steps of the forward dynamics (eq. 5.4)."""
+    def f(s, yy):
+        return np.concatenate([yy[6:], forward_dynamics(model, yy[:6], yy[6:], tau, V0, A0, g0, v_w0, F_ee)])
+
+    dt = h / n_sub
+    for _ in range(n_sub):
+        y = rk4(f, y, dt)
+    return y

@@ -164,7 +164,7 @@ def _check(key: str, raw: Any, origin: str) -> Any:
 _TOML_CACHE: dict[str, tuple[Any, dict[str, Any]]] = {}
 
 
-def _read_toml(path: Path) -> dict[str, Any]:
+def read_toml(path: Path) -> dict[str, Any]:
     """Parsed TOML file, read once per path and process (an FMU reads its data files when it is
     first loaded; a host may delete the unpacked folder later while another instance of the
     same build still needs them)."""
@@ -187,7 +187,7 @@ def _read_toml(path: Path) -> dict[str, Any]:
         raise ParameterError("<file>", str(path), f"not valid TOML: {exc}") from None
 
 
-def _table(path: Path, key: str, table: Any) -> tuple[Any, str, str]:
+def read_entry(path: Path, key: str, table: Any) -> tuple[Any, str, str]:
     if not isinstance(table, dict) or "value" not in table:
         raise ParameterError(key, str(path), "entry must be a table with 'value', 'unit' and 'source'")
     for f in ("unit", "source"):
@@ -199,13 +199,13 @@ def _table(path: Path, key: str, table: Any) -> tuple[Any, str, str]:
 def load_file(file: str, path: Path | None = None) -> dict[str, Entry]:
     """Read and validate one data file (``file`` in :data:`FILES`)."""
     path = path or DATA_DIR / f"{file}.toml"
-    raw = _read_toml(path)
+    raw = read_toml(path)
     out: dict[str, Entry] = {}
     for name in SCHEMA[file]:
         key = f"{file}.{name}"
         if name not in raw:
             raise ParameterError(key, str(path), "missing")
-        value, unit, source = _table(path, key, raw[name])
+        value, unit, source = read_entry(path, key, raw[name])
         out[key] = Entry(_check(key, value, str(path)), unit, source, str(path))
     extra = set(raw) - set(SCHEMA[file])
     if extra:
@@ -229,10 +229,10 @@ def load_parameters(
     overlay = PARAMETER_SETS[parameter_set]
     if overlay:
         path = data_dir / overlay
-        raw = _read_toml(path)
+        raw = read_toml(path)
         values = {}
         for key, table in raw.items():
-            value, unit, source = _table(path, key, table)
+            value, unit, source = read_entry(path, key, table)
             values[key] = value
         ps = ps.with_overrides(values, origin=str(path))
         # keep the overlay's own source text

@@ -15,6 +15,22 @@ import math
 import numpy as np
 
 
+_I1 = np.array([1, 2, 0])
+_I2 = np.array([2, 0, 1])
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` of two (3,) vectors (the package's one scalar cross product; ``np.cross`` costs
+    several microseconds on small arrays, this about 1 us; same arithmetic, same result)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def vcross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product over the last axis of (..., 3) arrays, broadcasting the others (the batched
+    form of :func:`cross3`)."""
+    return a.take(_I1, axis=-1) * b.take(_I2, axis=-1) - a.take(_I2, axis=-1) * b.take(_I1, axis=-1)
+
+
 def skew(a: np.ndarray) -> np.ndarray:
     """Cross-product operator ``S(a)`` with ``S(a) b = a x b`` (eq. 4.20). a: (3,) -> (3, 3)."""
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])

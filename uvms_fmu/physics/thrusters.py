@@ -22,6 +22,8 @@ import math
 
 import numpy as np
 
+from uvms_fmu.physics.rotations import vcross
+
 
 def cad_to_body(p_cad: np.ndarray) -> np.ndarray:
     """CAD-frame coordinates (..., 3) -> body-frame coordinates (..., 3), same units."""
@@ -46,4 +48,4 @@ def configuration_matrix(positions_cad_mm: np.ndarray, angles_deg: np.ndarray) -
     """
     r = cad_to_body(positions_cad_mm) / 1000.0
     d = directions(angles_deg)
-    return np.vstack([d.T, np.cross(r, d).T])
+    return np.vstack([d.T, vcross(r, d).T])

@@ -66,3 +66,16 @@ class JointTrajectory:
         sd = 30 * tau**2 * (1 - tau) ** 2 / T
         sdd = 60 * tau * (1 - tau) * (1 - 2 * tau) / T**2
         return self.q_start + s * dq, sd * dq, sdd * dq
+
+
+def snap_to_breakpoint(t: float, breakpoints, rtol: float = 1e-9) -> float:
+    """``t`` (s), or the breakpoint it lies within ``rtol`` (relative, at least 1 s scale) of.
+
+    Hosts that add up the macro step in floating point (ecos) reach a breakpoint at
+    9.999999999999831 s instead of 10 s; snapping puts the kink on the same step as in hosts that
+    count steps (the master, libcosim)."""
+    for b in breakpoints:
+        if abs(t - b) <= rtol * max(1.0, abs(b)):
+            t = b
+    return t
+

@@ -22,7 +22,8 @@ import numpy as np
 
 from uvms_fmu.physics import thrusters
 from uvms_fmu.physics.params import ParameterSet
-from uvms_fmu.physics.rotations import normalize_quat, skew
+from uvms_fmu.physics.integration import rk4
+from uvms_fmu.physics.rotations import cross3, normalize_quat, skew
 
 STATE_SIZE = 13
 
@@ -82,7 +83,7 @@ def restoring_force(W: float, B: float, r_g: np.ndarray, r_b: np.ndarray, R_nb: 
     k = R_nb[2]  # R^T e_z: the NED down axis in body coordinates
     f_g = W * k
     f_b = -B * k
-    return -np.concatenate([f_g + f_b, np.cross(r_g, f_g) + np.cross(r_b, f_b)])
+    return -np.concatenate([f_g + f_b, cross3(r_g, f_g) + cross3(r_b, f_b)])
 
 
 # --------------------------------------------------------------------------------------------
@@ -252,17 +253,9 @@ def state_derivative(
 
 
 def rk4_step(f, x: np.ndarray, h: float, *args) -> np.ndarray:
-    """One classical Runge-Kutta step of ``x_dot = f(t_local, x, *args)`` with the quaternion
-    (``x[3:7]``) renormalised afterwards. ``f`` receives the stage time offset in [0, h].
-
-    Written out rather than taken from scipy: ``solve_ivp`` costs ~0.3 ms per call in set-up
-    alone, more than a whole FMU macro step is allowed to cost.
-    """
-    k1 = f(0.0, x, *args)
-    k2 = f(0.5 * h, x + 0.5 * h * k1, *args)
-    k3 = f(0.5 * h, x + 0.5 * h * k2, *args)
-    k4 = f(h, x + h * k3, *args)
-    xn = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    """One RK4 step (:func:`uvms_fmu.physics.integration.rk4`) of ``x_dot = f(t_local, x,
+    *args)`` with the quaternion (``x[3:7]``) renormalised afterwards."""
+    xn = rk4(f, x, h, *args)
     xn[3:7] = normalize_quat(xn[3:7])
     return xn
 
@@ -294,7 +287,69 @@ def integrate(
     return x
 
 
+#: how the manipulator's wrench varies over a macro step (vehicle FMU parameter ``extrapolation``)
+EXTRAPOLATIONS = ("hold", "linear", "arm-rate", "previous-to-current")
+
+
+def interface_mass_inverse(model: VehicleModel, M_b: np.ndarray) -> np.ndarray:
+    """``(M_RB + M_A + M_b)^-1`` (6, 6): the vehicle's mass matrix with the manipulator's locked
+    inertia at CO added (interface-inertia coupling, docs/coupling.md)."""
+    return np.linalg.inv(model.M_RB + model.M_A + M_b)
+
+
+def manipulator_coupled_step(
+    model: VehicleModel,
+    x: np.ndarray,
+    h: float,
+    n_sub: int,
+    tau: np.ndarray,
+    w: np.ndarray,
+    v_c_n: np.ndarray,
+    *,
+    interface: bool,
+    extrapolation: int,
+    w_prev: np.ndarray | None,
+    M_b: np.ndarray | None = None,
+    M_prev: np.ndarray | None = None,
+    w_rate: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray, np.ndarray | None]:
+    """Advance the vehicle over one macro step with the manipulator's wrench (docs/coupling.md).
+
+    tau (6,): the whole generalised force at CO at the start of the step (manipulator wrench
+    ``w`` (6,) + control + thrust), N and N.m, frame b. ``extrapolation`` (an index of
+    :data:`EXTRAPOLATIONS`): 0 held; 1 linear from the last two exchanged values (``w_prev``);
+    2 linear with the rate ``w_rate`` the arm provides; 3 linear from the previous
+    communication point's value to the input (iterated coupling, whose input is the
+    end-of-step value). With ``interface`` the locked inertia ``M_b`` (6, 6) is added to the mass
+    matrix, taken at mid-step (``1.5 M_b - 0.5 M_prev``) when extrapolating.
+
+    Returns ``(x_next, tau_end, M_inv, w_prev_next, M_prev_next)``: the state, the force at the
+    end of the step (for the output accelerations), the inverse mass matrix used (or None) and
+    the memory for the next step.
+    """
+    w = w.copy()
+    rate, M_inv = None, None
+    extrapolate = extrapolation > 0
+    if interface:
+        M_b = M_b.copy()
+        M_inv = interface_mass_inverse(
+            model, M_b if not (extrapolate and M_prev is not None) else 1.5 * M_b - 0.5 * M_prev)
+        M_prev = M_b
+    if extrapolation == 2:
+        rate = w_rate.copy()
+    elif extrapolation == 1 and w_prev is not None:
+        rate = (w - w_prev) / h
+    elif extrapolation == 3 and w_prev is not None:
+        rate = (w - w_prev) / h
+        tau = tau - w + w_prev  # start from the previous value, end at the input
+    x = integrate(model, x, h, n_sub, tau, v_c_n, tau_rate=rate, M_inv=M_inv)
+    return x, (tau if rate is None else tau + h * rate), M_inv, w, M_prev
+
+
 __all__ = [
+    "EXTRAPOLATIONS",
+    "interface_mass_inverse",
+    "manipulator_coupled_step",
     "VehicleModel",
     "rigid_body_mass",
     "coriolis_rb",

@@ -9,7 +9,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from uvms_fmu.errors import ParameterError
-from uvms_fmu.physics.params import Entry, _read_toml, _table
+from uvms_fmu.physics.params import Entry, read_toml, read_entry
 
 DP_FILE = Path(__file__).resolve().parent / "data" / "dp.toml"
 
@@ -88,12 +88,12 @@ def load_dp_parameters(path: Path | None = None, overrides: Mapping[str, Any] | 
     """Entries of ``dp.toml`` keyed by name (``"omega_n"``, ...), validated; ``overrides``
     ``{name: value}`` replace values (validated the same way, source 'override')."""
     path = Path(path) if path else DP_FILE
-    raw = _read_toml(path)
+    raw = read_toml(path)
     out: dict[str, Entry] = {}
     for key in SCHEMA:
         if key not in raw:
             raise ParameterError(f"dp.{key}", str(path), "missing")
-        value, unit, source = _table(path, f"dp.{key}", raw[key])
+        value, unit, source = read_entry(path, f"dp.{key}", raw[key])
         out[key] = Entry(_check(key, value, str(path)), unit, source, str(path))
     extra = set(raw) - set(SCHEMA)
     if extra:

@@ -53,7 +53,7 @@ from typing import Mapping
 
 import numpy as np
 
-from uvms_fmu.physics.rotations import euler_rate_matrix, euler_to_rot
+from uvms_fmu.physics.rotations import cross3, euler_rate_matrix, euler_to_rot
 from uvms_fmu.physics.vehicle import VehicleModel
 from uvms_fmu.physics.control.allocation import AllocationResult, allocate, single_dof_capacity, weighted_pseudo_inverse
 from uvms_fmu.physics.control.config import load_dp_parameters
@@ -181,7 +181,7 @@ def restoring(cfg: DPConfig, eta: np.ndarray) -> np.ndarray:
     ``k = R_nb^T e_z``, written with a scalar cross product (np.cross costs ~60 us)."""
     k = euler_to_rot(*(float(a) for a in eta[3:6]))[2]
     a = cfg.W * cfg.r_g - cfg.B * cfg.r_b
-    mom = np.array([a[1] * k[2] - a[2] * k[1], a[2] * k[0] - a[0] * k[2], a[0] * k[1] - a[1] * k[0]])
+    mom = cross3(a, k)
     return -np.concatenate([(cfg.W - cfg.B) * k, mom])
 
 

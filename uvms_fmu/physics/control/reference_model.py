@@ -99,7 +99,7 @@ def linear_step_response(omega: float, zeta: float, t: np.ndarray) -> np.ndarray
     """Unit-step response of ``omega^3 / ((s + omega)(s^2 + 2 zeta omega s + omega^2))`` (the
     model without saturation), by the exact exponential of its state-space realisation."""
     den = np.polymul([1.0, omega], [1.0, 2.0 * zeta * omega, omega**2])
-    return _step_from_poly(np.array([omega**3]), den, np.asarray(t, float))
+    return step_from_poly(np.array([omega**3]), den, np.asarray(t, float))
 
 
 def _expm(A: np.ndarray) -> np.ndarray:
@@ -118,7 +118,7 @@ def _expm(A: np.ndarray) -> np.ndarray:
     return E
 
 
-def _step_from_poly(num: np.ndarray, den: np.ndarray, t: np.ndarray) -> np.ndarray:
+def step_from_poly(num: np.ndarray, den: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Unit-step response of the strictly proper ``num(s) / den(s)`` at times ``t`` >= 0: the
     controllable canonical realisation of the polynomials, ``y(t) = C x(t)`` with
     ``[x(t); 1] = expm([[A, B], [0, 0]] t) [0; 1]`` (exact for repeated poles too)."""

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uvms_fmu.physics.control.reference_model import _step_from_poly
+from uvms_fmu.physics.control.reference_model import step_from_poly
 
 
 @dataclass(frozen=True)
@@ -118,7 +118,7 @@ def closed_loop(m: float, d: float, k: float, Kp: float, Kd: float, Ki: float) -
 def step_response(num: np.ndarray, den: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Unit-step response of ``num / den`` at times ``t`` (s) (strictly proper), by the exact
     exponential of the controllable canonical realisation of the two polynomials."""
-    return _step_from_poly(np.asarray(num, float), np.asarray(den, float), np.asarray(t, float))
+    return step_from_poly(np.asarray(num, float), np.asarray(den, float), np.asarray(t, float))
 
 
 def step_metrics(num: np.ndarray, den: np.ndarray, band: float = 0.02) -> dict:

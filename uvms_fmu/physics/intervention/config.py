@@ -13,7 +13,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from uvms_fmu.errors import ParameterError
-from uvms_fmu.physics.params import Entry, _read_toml, _table
+from uvms_fmu.physics.params import Entry, read_toml, read_entry
 
 INTERVENTION_FILE = Path(__file__).resolve().parent / "data" / "intervention.toml"
 
@@ -116,12 +116,12 @@ def _check(key: str, raw: Any, origin: str) -> Any:
 def load_intervention(path: Path | str | None = None, overrides: Mapping[str, Any] | None = None) -> InterventionParameters:
     """Read and validate ``intervention.toml`` (default: the package's data file)."""
     path = Path(path) if path else INTERVENTION_FILE
-    raw = _read_toml(path)
+    raw = read_toml(path)
     entries: dict[str, Entry] = {}
     for name in SCHEMA:
         if name not in raw:
             raise ParameterError(f"intervention.{name}", str(path), "missing")
-        value, unit, source = _table(path, f"intervention.{name}", raw[name])
+        value, unit, source = read_entry(path, f"intervention.{name}", raw[name])
         entries[name] = Entry(_check(name, value, str(path)), unit, source, str(path))
     extra = set(raw) - set(SCHEMA)
     if extra:

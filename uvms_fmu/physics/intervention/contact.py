@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uvms_fmu.physics.rotations import cross3
+
 from uvms_fmu.errors import ParameterError
 from uvms_fmu.physics.manipulator import ArmModel, forward_kinematics, jacobian
 
@@ -146,14 +148,14 @@ def end_effector_contact_wrench(
     [f; r x f about the ee origin], ContactState)``."""
     r = tool_offset * np.asarray(R_e, float)[:, 2]
     tip = np.asarray(p_ee, float) + r
-    v_tip = np.asarray(v_ee, float) + np.cross(w_ee, r)
+    v_tip = np.asarray(v_ee, float) + cross3(w_ee, r)
     f = np.zeros(3)
     pen, fn, fw = [], [], []
     for plane in surfaces:
         fi, d, Fn = plane_contact_force(plane, cp, tip, v_tip)
         f += fi
         pen.append(d), fn.append(Fn), fw.append(fi)
-    m = np.cross(r, f)
+    m = cross3(r, f)
     if R_w0 is not None:
         f, m = R_w0.T @ f, R_w0.T @ m
     return np.concatenate([f, m]), ContactState(np.array(pen), np.array(fn), np.array(fw).reshape(-1, 3), tip)
@@ -177,6 +179,6 @@ def end_effector_state(
     R = np.eye(3) if R_w0 is None else R_w0
     p = np.zeros(3) if p_w0 is None else p_w0
     o6 = kin.o[6]
-    v0 = V0[:3] + np.cross(V0[3:], o6) + J[:3] @ qd
+    v0 = V0[:3] + cross3(V0[3:], o6) + J[:3] @ qd
     w0 = V0[3:] + J[3:] @ qd
     return p + R @ o6, R @ kin.R[6], R @ v0, R @ w0

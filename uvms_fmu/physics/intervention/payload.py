@@ -30,7 +30,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from uvms_fmu.errors import ParameterError
-from uvms_fmu.physics.manipulator import ArmModel, Kinematics, forward_kinematics, vcross
+from uvms_fmu.physics.manipulator import ArmModel, Kinematics, forward_kinematics
+from uvms_fmu.physics.rotations import vcross
 
 
 @dataclass(frozen=True)
