@@ -47,7 +47,7 @@ import numpy as np
 from fmpy import read_model_description
 
 from uvms_fmu.errors import ParameterError, ResourceLimitError, ScenarioError, SystemFileError
-from uvms_fmu.boundary import ARM_PARAMS, MOUNT_PARAMS, VEHICLE_PARAMS
+from uvms_fmu.boundary import ARM_PARAMS, DP_PARAMS, MOUNT_PARAMS, VEHICLE_PARAMS
 from uvms_fmu.physics.params import ParameterSet, check_joint_range, load_parameters
 from uvms_fmu.physics.trajectory import PROFILES, JointTrajectory
 from uvms_fmu.cosim.master import ORDERINGS
@@ -56,6 +56,11 @@ REPO = Path(__file__).resolve().parents[2]
 SCENARIO_DIR = REPO / "scenarios"
 DEFAULT_SYSTEM = REPO / "fmus" / "SystemStructure.ssd"
 FMU_PARAM_MAPS = {"vehicle": VEHICLE_PARAMS, "arm": ARM_PARAMS, "coupling": MOUNT_PARAMS}
+#: components a system may have besides the three: the DP controller (docs/station_keeping.md);
+#: the parameter set reaches them when the system has them
+OPTIONAL_PARAM_MAPS = {"dp": DP_PARAMS}
+#: ``[scenario] system`` may name a system of uvms_fmu.app.system.SYSTEMS instead of a file
+SYSTEM_FILES = {"uvms": "SystemStructure.ssd", "uvms_dp": "SystemStructureDP.ssd"}
 #: coupling variant -> (vehicle.coupling, vehicle.extrapolation, iterated); docs/coupling.md
 COUPLINGS = {
     "delayed": (0, 0, False),
@@ -218,12 +223,13 @@ def load_scenario(path: str | Path) -> Scenario:
     if not isinstance(fmu_params, dict):
         raise ScenarioError(path, "[fmu_parameters]", "must be a table")
     for k in fmu_params:
-        if k.split(".", 1)[0] not in FMU_PARAM_MAPS or "." not in k:
-            raise ScenarioError(path, f"[fmu_parameters] {k}", "must be 'vehicle.<var>', 'arm.<var>' or 'coupling.<var>'")
-    system = Path(_get(s, "system", str, path, "scenario", str(DEFAULT_SYSTEM)))
+        if k.split(".", 1)[0] not in {**FMU_PARAM_MAPS, **OPTIONAL_PARAM_MAPS} or "." not in k:
+            raise ScenarioError(path, f"[fmu_parameters] {k}", "must be 'vehicle.<var>', 'arm.<var>', 'coupling.<var>' or 'dp.<var>'")
+    system = _get(s, "system", str, path, "scenario", str(DEFAULT_SYSTEM))
+    system = Path(DEFAULT_SYSTEM.parent / SYSTEM_FILES[system] if system in SYSTEM_FILES else system)
     if not system.is_absolute():
         system = (path.parent / system).resolve()
-    if system != DEFAULT_SYSTEM.resolve() and not system.exists():
+    if system != DEFAULT_SYSTEM.resolve() and not system.exists() and system.name not in SYSTEM_FILES.values():
         raise ScenarioError(path, "[scenario] system", f"system file {system} not found")
     return Scenario(
         system=system,
@@ -323,6 +329,8 @@ def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str
     """``{"instance.scalar": value}`` for the master: the parameter set mapped onto the FMUs'
     parameters, the trajectory onto the arm's, then the scenario's raw FMU parameters."""
     paths = {inst: spec.fmu_path(inst) for inst in FMU_PARAM_MAPS}
+    optional = {inst: m for inst, m in OPTIONAL_PARAM_MAPS.items() if inst in spec.components}
+    paths.update({inst: spec.fmu_path(inst) for inst in optional})
     ps = scn.parameter_set_obj()
     cache: dict = {}
     out: dict[str, Any] = {}
@@ -342,7 +350,7 @@ def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str
         for n, x in zip(names, vals.tolist()):
             out[f"{inst}.{n}"] = x
 
-    for inst, mapping in FMU_PARAM_MAPS.items():
+    for inst, mapping in {**FMU_PARAM_MAPS, **optional}.items():
         for var, key in mapping.items():
             put(inst, var, ps[key])
     tr = scn.trajectory
@@ -357,6 +365,8 @@ def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str
     put("vehicle", "extrapolation", e)
     for k, v in scn.fmu_parameters.items():
         inst, var = k.split(".", 1)
+        if inst not in paths:
+            raise ScenarioError(scn.path, f"[fmu_parameters] {k}", f"the system has no component {inst!r} (a 'dp.' parameter needs system = \"uvms_dp\")")
         try:
             put(inst, var, v)
         except ScenarioError as e:
@@ -391,6 +401,17 @@ RECORD = (
 )
 
 
+#: recorded besides RECORD when the system has the DP controller
+RECORD_DP = (
+    [f"dp.thruster_force[{i}]" for i in range(1, 8)]
+    + [f"dp.thruster_saturated[{i}]" for i in range(1, 8)]
+    + [f"dp.tau_cmd.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]
+    + [f"dp.tau_feedforward.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]
+    + [f"coupling.tau_manipulator.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]
+    + [f"dp.reference_pose.{c}" for c in ("north", "east", "down", "roll", "pitch", "yaw")]
+)
+
+
 #: columns the summary table and the response plot need; always recorded by the command line
 SUMMARY_RECORD = RECORD[:12]
 
@@ -420,7 +441,7 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
     h = step if step is not None else scn.step
     check_step(T, h, scn.path, "stop_time" if stop_time is not None else "[scenario] stop_time",
                "step" if step is not None else "[scenario] step")
-    if system.resolve() == DEFAULT_SYSTEM.resolve():
+    if system.resolve() == DEFAULT_SYSTEM.resolve() or system.resolve() == (DEFAULT_SYSTEM.parent / SYSTEM_FILES["uvms_dp"]).resolve():
         ensure_built(FMU_DIR)
     extract = None
     if system.is_file() and zipfile.is_zipfile(system):
@@ -447,12 +468,12 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
                 step=h,
                 ordering=ordering or scn.ordering,
                 iterate=iterate,
-                record=RECORD if record is None else record,
+                record=(RECORD + (RECORD_DP if "dp" in spec.components else [])) if record is None else record,
                 record_connections=record_connections,
                 progress=progress,
                 parameter_overrides=params,
                 output_csv=output_csv,
-                order=["vehicle", "coupling", "arm"],
+                order=(["dp"] if "dp" in spec.components else []) + ["vehicle", "coupling", "arm"],
                 sink=sink,
                 record_every=record_every,
                 interrupt=interrupt,

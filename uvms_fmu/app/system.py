@@ -62,9 +62,33 @@ SSD_NAME = "SystemStructure.ssd"
 SSP_ARCHIVE = "uvms.ssp"
 SSP_FOLDER = "ssp"
 
+#: the four-FMU system with the DP controller (fmus/dp, docs/station_keeping.md): the three
+#: FMUs above plus ``dp``; the controller reads the vehicle's measured pose and velocity, the
+#: mount's wrench (force-torque sensor, feed-forward mode 1) and the arm's joint states (mode 2),
+#: and commands the vehicle's seven thruster forces
+FMUS_DP = {**FMUS, "dp": ("dp/DPController.py", "DPController")}
+WIRING_DP = WIRING + [
+    ("vehicle", "position_ned", "dp", "position_ned"),
+    ("vehicle", "euler", "dp", "euler"),
+    ("vehicle", "nu", "dp", "nu"),
+    ("coupling", "tau_manipulator", "dp", "tau_ff"),
+    ("arm", "q", "dp", "arm_q"),
+    ("arm", "qd", "dp", "arm_qd"),
+    ("arm", "qdd", "dp", "arm_qdd"),
+    ("dp", "thruster_force", "vehicle", "thruster_force"),
+]
+SSD_NAME_DP = "SystemStructureDP.ssd"
+SSP_ARCHIVE_DP = "uvms_dp.ssp"
+SSP_FOLDER_DP = "ssp_dp"
+#: system name -> (FMUs, wiring, SSD file, SSP archive, SSP folder, SSP system name)
+SYSTEMS = {
+    "uvms": (FMUS, WIRING, SSD_NAME, SSP_ARCHIVE, SSP_FOLDER, "UVMS_Minerva2_Orion7R"),
+    "uvms_dp": (FMUS_DP, WIRING_DP, SSD_NAME_DP, SSP_ARCHIVE_DP, SSP_FOLDER_DP, "UVMS_Minerva2_Orion7R_DP"),
+}
 
-def fmu_paths(fmu_dir: Path = FMU_DIR) -> dict[str, Path]:
-    return {inst: Path(fmu_dir) / f"{mid}.fmu" for inst, (_, mid) in FMUS.items()}
+
+def fmu_paths(fmu_dir: Path = FMU_DIR, system: str = "uvms") -> dict[str, Path]:
+    return {inst: Path(fmu_dir) / f"{mid}.fmu" for inst, (_, mid) in SYSTEMS[system][0].items()}
 
 
 def _scalars(fmu: Path, var: str) -> list[str]:
@@ -75,15 +99,15 @@ def _scalars(fmu: Path, var: str) -> list[str]:
     return out
 
 
-def system_spec(fmu_dir: Path = FMU_DIR, parameters: dict | None = None) -> SystemSpec:
-    """The UVMS system over the FMUs in ``fmu_dir`` (they must exist: the wiring is read from
-    their model descriptions)."""
-    paths = fmu_paths(fmu_dir)
+def system_spec(fmu_dir: Path = FMU_DIR, parameters: dict | None = None, system: str = "uvms") -> SystemSpec:
+    """The UVMS system (``system``: a key of :data:`SYSTEMS`) over the FMUs in ``fmu_dir``
+    (they must exist: the wiring is read from their model descriptions)."""
+    paths = fmu_paths(fmu_dir, system)
     missing = [str(p) for p in paths.values() if not p.exists()]
     if missing:
         raise SystemDefinitionError(f"FMU(s) not built: {', '.join(missing)}; run `uvms build`")
     conns = []
-    for a, va, b, vb in WIRING:
+    for a, va, b, vb in SYSTEMS[system][1]:
         sa, sb = _scalars(paths[a], va), _scalars(paths[b], vb)
         if [s[len(va):] for s in sa] != [s[len(vb):] for s in sb]:
             raise SystemDefinitionError(f"{a}.{va} and {b}.{vb} have different components")
@@ -92,7 +116,7 @@ def system_spec(fmu_dir: Path = FMU_DIR, parameters: dict | None = None) -> Syst
         components={inst: p.name for inst, p in paths.items()},
         connections=conns,
         parameters=parameters or {},
-        name="UVMS_Minerva2_Orion7R",
+        name=SYSTEMS[system][5],
         start_time=0.0,
         stop_time=60.0,
         base_dir=Path(fmu_dir),
@@ -105,25 +129,27 @@ def build_all(fmu_dir: Path = FMU_DIR, source_dir: Path = FMU_DIR, verbose: bool
 
     fmu_dir, source_dir = Path(fmu_dir), Path(source_dir)
     out = {}
-    for inst, (src, _) in FMUS.items():
+    for inst, (src, _) in FMUS_DP.items():
         script = source_dir / src
         out[inst] = build_fmu(script, fmu_dir, REPO / "uvms_fmu", FMU_BUNDLE)
         if verbose:
             print(f"built {out[inst]}")
-    spec = system_spec(fmu_dir)
-    write_ssd(spec, fmu_dir / SSD_NAME, fmu_paths=out)
-    arch = {inst: p for inst, p in out.items()}
-    write_ssp_archive(spec, arch, fmu_dir / SSP_ARCHIVE)
-    write_ssp_folder(spec, arch, fmu_dir / SSP_FOLDER)
-    if verbose:
-        print(f"wrote {fmu_dir / SSD_NAME}, {fmu_dir / SSP_ARCHIVE}, {fmu_dir / SSP_FOLDER}/")
-    return out
+    for system, (fmus, _, ssd, archive, folder, _) in SYSTEMS.items():
+        spec = system_spec(fmu_dir, system=system)
+        arch = {inst: out[inst] for inst in fmus}
+        write_ssd(spec, fmu_dir / ssd, fmu_paths=arch)
+        write_ssp_archive(spec, arch, fmu_dir / archive)
+        write_ssp_folder(spec, arch, fmu_dir / folder)
+        if verbose:
+            print(f"wrote {fmu_dir / ssd}, {fmu_dir / archive}, {fmu_dir / folder}/")
+    return {inst: out[inst] for inst in FMUS}
 
 
 def ensure_built(fmu_dir: Path = FMU_DIR) -> None:
     """Build the FMUs if any is missing or older than its sources or the physics package."""
-    paths = fmu_paths(fmu_dir)
+    paths = fmu_paths(fmu_dir, "uvms_dp")
     newest_src = max(p.stat().st_mtime for p in list((REPO / "uvms_fmu").rglob("*.py")) + list((REPO / "uvms_fmu" / "physics").rglob("*.toml")) + list(FMU_DIR.glob("*/*.py")) + list((REPO / "uvms_fmu" / "fmi").glob("*.c")))
-    if all(p.exists() and p.stat().st_mtime >= newest_src for p in paths.values()) and (Path(fmu_dir) / SSD_NAME).exists():
+    if all(p.exists() and p.stat().st_mtime >= newest_src for p in paths.values()) and (Path(fmu_dir) / SSD_NAME).exists() \
+            and (Path(fmu_dir) / SSD_NAME_DP).exists():
         return
     build_all(fmu_dir)

@@ -1,0 +1,212 @@
+"""FMU adapter: dynamic-positioning controller of Minerva 2 (issue 10), a thin layer over
+``uvms_fmu.physics.control`` (nonlinear PID with restoring compensation, reference model,
+anti-windup, tuning rule, thrust allocation, arm-wrench feed-forward, disturbance observer).
+Control law, sampling and variants: docs/station_keeping.md; frames and units: docs/glossary.md.
+
+Sampling (zero-order hold): samples at t_k = t_0 + k sample_period, t_0 the first communication
+point. At ``fmi2DoStep(t, h)`` a sample is taken when ``t`` has reached the next sample instant
+(relative tolerance ``dp.time_tolerance``): it reads the inputs of ``t`` (the latest exchanged
+measurement), computes the command, allocates it and sets every output; between samples the
+outputs are held. The outputs of a sample taken in the step from t appear at t + h (the
+controller has no direct feedthrough): in a Gauss-Seidel master that steps the controller first
+the vehicle uses them over [t, t + h]; in a Jacobi master over [t + h, t + 2 h] (one macro step of
+computation delay). A sample_period that is not a multiple of the macro step samples at the
+first communication point at or after each instant (jitter below one macro step); a macro step
+longer than sample_period is refused (fmi2Error).
+"""
+import numpy as np
+
+from uvms_fmu.physics import control as ctl
+from uvms_fmu.physics.control.feedforward import model_wrench
+from uvms_fmu.physics.manipulator import ArmModel
+from uvms_fmu.physics.mount import MountModel
+from uvms_fmu.physics.rotations import euler_to_quat
+from uvms_fmu.physics.vehicle import VehicleModel
+from uvms_fmu.errors import ParameterError
+from uvms_fmu.fmi.interface import Var
+from uvms_fmu.fmi.slave import TableSlave
+from uvms_fmu.boundary import (DOF, GEN, JOINTS, NED, U_KD, U_KI, U_KP, U_M66, U_POSE, U_VEL, U_WRENCH, XYZ, DP_CONTROL_PARAMS,
+                               DP_PARAMS, defaults, input_bounds, parameter_set)
+
+PARAMS = DP_PARAMS
+D = defaults(PARAMS)
+DPD = {k: e.value for k, e in ctl.load_dp_parameters().items()}
+I33 = tuple(f"{a}{b}" for a in XYZ for b in XYZ)
+POSE = ("north", "east", "down", "roll", "pitch", "yaw")
+RPY = ("roll", "pitch", "yaw")
+FF_MODES = ("none", "measured", "model", "observer")
+
+
+def _l(x):
+    return np.asarray(x, float).tolist()
+
+
+class DPController(TableSlave):
+    author = "uvms-fmu"
+    description = ("Dynamic-positioning controller of Minerva 2: nonlinear PID in the body frame with restoring-force "
+                   "compensation, reference model, anti-windup (Fossen 2011 ch. 12), thrust allocation over the 7 thrusters "
+                   "(Tables 1.3-1.4), feed-forward of the arm's wrench (none, measured, model-based, observer); sampled, zero-order hold")
+    DEFAULT_EXPERIMENT = (0.0, 60.0, 0.01)
+    VARIABLES = (
+        # ---- inputs
+        Var("position_ned", "input", "continuous", "m", "measured position of CO, m, NED", [0.0] * 3, NED, **input_bounds("m")),
+        Var("euler", "input", "continuous", "rad", "measured ZYX Euler angles roll, pitch, yaw (eq. 2.6), rad, body relative to NED", [0.0] * 3, RPY, **input_bounds("rad")),
+        Var("nu", "input", "continuous", U_VEL, "measured body velocity [u v w p q r], m/s and rad/s, body frame b at CO", [0.0] * 6, DOF, **input_bounds(U_VEL)),
+        Var("setpoint_position", "input", "continuous", "m", "desired position of CO, m, NED (setpoint_source = 0)", [0.0] * 3, NED, **input_bounds("m")),
+        Var("setpoint_attitude", "input", "continuous", "rad", "desired ZYX Euler angles roll, pitch, yaw, rad (setpoint_source = 0)", [0.0] * 3, RPY, **input_bounds("rad")),
+        Var("tau_ff", "input", "continuous", U_WRENCH, "measured wrench of the arm on the vehicle at CO [X Y Z K M N] (force-torque sensor at the mount: coupling.tau_manipulator), N and N.m, body frame b (feedforward_mode = 1)", [0.0] * 6, GEN, **input_bounds(U_WRENCH)),
+        Var("arm_q", "input", "continuous", "rad", "measured joint angles of the arm, rad (feedforward_mode = 2)", [0.0] * 6, JOINTS, **input_bounds("rad")),
+        Var("arm_qd", "input", "continuous", "rad/s", "measured joint rates of the arm, rad/s (feedforward_mode = 2)", [0.0] * 6, JOINTS, **input_bounds("rad/s")),
+        Var("arm_qdd", "input", "continuous", "rad/s2", "joint accelerations of the arm (commanded), rad/s2 (feedforward_mode = 2)", [0.0] * 6, JOINTS, **input_bounds("rad/s2")),
+        # ---- outputs (held between samples; zero before the first sample, no direct feedthrough)
+        Var("tau_cmd", "output", "discrete", U_WRENCH, "commanded generalised force at CO [X Y Z K M N], N and N.m, body frame b", [0.0] * 6, GEN),
+        Var("tau_achieved", "output", "discrete", U_WRENCH, "generalised force of the allocated thrust T f at CO, N and N.m, body frame b", [0.0] * 6, GEN),
+        Var("thruster_force", "output", "discrete", "N", "allocated force of thrusters 1-7 along their axes (Tables 1.3-1.4), N", [0.0] * 7),
+        Var("thruster_saturated", "output", "discrete", "1", "1 where thruster i is at its bound |f_i| = thruster_max_force, else 0", [0.0] * 7),
+        Var("position_error", "output", "discrete", "m", "position error eta~ = measured - reference position of CO at the last sample, m, NED", [0.0] * 3, NED),
+        Var("attitude_error", "output", "discrete", "rad", "Euler-angle error measured - reference (wrapped to [-pi, pi)) at the last sample, rad", [0.0] * 3, RPY),
+        Var("tau_feedforward", "output", "discrete", U_WRENCH, "external wrench the controller cancelled at the last sample (measured, model or observer estimate), N and N.m, body frame b at CO", [0.0] * 6, GEN),
+        Var("reference_pose", "output", "discrete", U_POSE, "reference-model pose eta_d [N E D phi theta psi] at the last sample, m and rad, NED / ZYX Euler", [0.0] * 6, POSE),
+        # ---- controller parameters (defaults: uvms_fmu/physics/control/data/dp.toml, with sources)
+        Var("sample_period", "parameter", "fixed", "s", "sampling period of the controller T_s, s (dp.toml sample_period)", DPD["sample_period"], min=0.0),
+        Var("omega_n", "parameter", "fixed", "rad/s", "closed-loop natural frequency per DOF of the tuning rule, rad/s (dp.toml omega_n)", _l(DPD["omega_n"]), DOF, min=0.0),
+        Var("zeta", "parameter", "fixed", "1", "closed-loop relative damping per DOF of the tuning rule (dp.toml zeta)", _l(DPD["zeta"]), DOF, min=0.0),
+        Var("ki_ratio", "parameter", "fixed", "1", "integral gain of the tuning rule K_i = ki_ratio omega_n K_p (dp.toml ki_ratio)", DPD["ki_ratio"], min=0.0),
+        Var("Kp", "parameter", "fixed", U_KP, "proportional gain per DOF, N/m and N.m/rad; a DOF whose Kp, Kd and Ki are all 0 takes the tuning rule's gains", [0.0] * 6, DOF, min=0.0),
+        Var("Kd", "parameter", "fixed", U_KD, "derivative gain per DOF on the body-velocity error, N.s/m and N.m.s/rad (0, 0, 0: tuning rule)", [0.0] * 6, DOF, min=0.0),
+        Var("Ki", "parameter", "fixed", U_KI, "integral gain per DOF, N/(m.s) and N.m/(rad.s) (0, 0, 0: tuning rule)", [0.0] * 6, DOF, min=0.0),
+        Var("restoring_compensation", "parameter", "fixed", "1", "1: restoring force g_i(eta) of DOF i compensated, 0: not (dp.toml restoring_compensation)", _l(DPD["restoring_compensation"]), DOF, min=0.0, max=1.0),
+        Var("integral_limit_fraction", "parameter", "fixed", "1", "anti-windup clamp |K_i z_i| <= fraction x single-DOF thrust capacity (dp.toml integral_limit_fraction)", DPD["integral_limit_fraction"], min=0.0, max=1.0),
+        Var("conditional_integration", "parameter", "fixed", "1", "stop integrating away from zero while a thruster saturates (dp.toml conditional_integration)", bool(DPD["conditional_integration"]), type="Boolean"),
+        Var("reference_model", "parameter", "fixed", "1", "true: setpoint changes pass the third-order reference model; false: the setpoint is used directly", True, type="Boolean"),
+        Var("reference_omega", "parameter", "fixed", "rad/s", "natural frequency of the reference model per DOF, rad/s (dp.toml reference_omega)", _l(DPD["reference_omega"]), DOF, min=0.0),
+        Var("reference_zeta", "parameter", "fixed", "1", "relative damping of the reference model per DOF (dp.toml reference_zeta)", _l(DPD["reference_zeta"]), DOF, min=0.0),
+        Var("reference_velocity_max", "parameter", "fixed", U_VEL, "velocity limit of the reference model, m/s and rad/s (dp.toml reference_velocity_max)", _l(DPD["reference_velocity_max"]), DOF, min=0.0),
+        Var("reference_acceleration_max", "parameter", "fixed", ("m/s2",) * 3 + ("rad/s2",) * 3, "acceleration limit of the reference model, m/s2 and rad/s2 (dp.toml reference_acceleration_max)", _l(DPD["reference_acceleration_max"]), DOF, min=0.0),
+        Var("feedforward_mode", "parameter", "fixed", "1", "arm-wrench feed-forward: 0 none, 1 measured (input tau_ff, the mount's force-torque sensor), 2 model-based (arm model from arm_q, arm_qd, arm_qdd), 3 disturbance observer", 0, type="Integer", min=0, max=3),
+        Var("observer_gain", "parameter", "fixed", "1/s", "bandwidth K_O of the momentum observer per DOF, 1/s (feedforward_mode = 3; dp.toml observer_gain)", _l(DPD["observer_gain"]), DOF, min=0.0),
+        Var("integral_preload", "parameter", "fixed", U_WRENCH, "wrench the integral term supplies at the first sample (trim start; e.g. minus the arm's static wrench), N and N.m, body frame b at CO", [0.0] * 6, GEN, **input_bounds(U_WRENCH)),
+        Var("setpoint_source", "parameter", "fixed", "1", "0: setpoint from the inputs setpoint_position, setpoint_attitude; 1: the pose measured at the first sample (hold the start position and attitude)", 0, type="Integer", min=0, max=1),
+        Var("setpoint_offset", "parameter", "fixed", U_POSE, "offset added to the setpoint from setpoint_offset_time on [N E D phi theta psi], m and rad (a step manoeuvre)", [0.0] * 6, POSE, **input_bounds(U_POSE)),
+        Var("setpoint_offset_time", "parameter", "fixed", "s", "time from which setpoint_offset is added, s", 0.0, min=0.0),
+        # ---- the controller's model of the plant (same names and defaults as on the vehicle, arm and coupling FMUs)
+        Var("mass", "parameter", "fixed", "kg", "vehicle mass (eq. 7.1), kg", D["mass"], min=0.0),
+        Var("r_g", "parameter", "fixed", "m", "centre of gravity, m, body frame b", D["r_g"], XYZ),
+        Var("inertia_cg", "parameter", "fixed", "kg.m2", "inertia tensor about CG, row-major, kg.m2, body axes (eq. 7.1)", D["inertia_cg"], I33),
+        Var("added_mass", "parameter", "fixed", U_M66, "added mass matrix M_A, 6x6 row-major as added_mass[1..36] (eq. 7.2), body frame b", D["added_mass"]),
+        Var("linear_damping", "parameter", "fixed", ("N.s/m",) * 3 + ("N.m.s/rad",) * 3, "diagonal of D_L (eq. 7.3)", D["linear_damping"], DOF),
+        Var("quadratic_damping", "parameter", "fixed", ("N.s2/m2",) * 3 + ("N.m.s2/rad2",) * 3, "diagonal of D_Q (eq. 7.4), acting on |nu_r| nu_r", D["quadratic_damping"], DOF),
+        Var("volume", "parameter", "fixed", "m3", "displaced volume of the vehicle alone, m3", D["volume"], min=0.0),
+        Var("r_b", "parameter", "fixed", "m", "centre of buoyancy, m, body frame b", D["r_b"], XYZ),
+        Var("rho", "parameter", "fixed", "kg/m3", "water density, kg/m3", D["rho"], min=0.0),
+        Var("g", "parameter", "fixed", "m/s2", "gravitational acceleration, m/s2", D["g"], min=0.0),
+        Var("thruster_max_force", "parameter", "fixed", "N", "bound of each thruster force in the allocation, N", D["thruster_max_force"], min=0.0),
+        Var("mass_air", "parameter", "fixed", "kg", "arm mass in air incl. gripper (Table 1.1), kg (feedforward_mode = 2)", D["mass_air"], min=0.0),
+        Var("mass_water", "parameter", "fixed", "kg", "arm weight in water (Table 1.1), kg (feedforward_mode = 2)", D["mass_water"]),
+        Var("gripper_mass", "parameter", "fixed", "kg", "gripper lumped at the end effector, kg (feedforward_mode = 2)", D["gripper_mass"], min=0.0),
+        Var("housing_length", "parameter", "fixed", "m", "housing length of links 1-6 with no DH length, m (feedforward_mode = 2)", D["housing_length"], min=0.0),
+        Var("drag_coefficient", "parameter", "fixed", "1", "cross-flow drag coefficient of the link cylinders (feedforward_mode = 2)", D["drag_coefficient"], min=0.0),
+        Var("drag_enabled", "parameter", "fixed", "1", "Morison drag on the links in the arm model (feedforward_mode = 2)", D["drag_enabled"], type="Boolean"),
+        Var("mount_position", "parameter", "fixed", "m", "origin of arm base frame 0 in the body frame b, m", D["mount_position"], XYZ),
+        Var("mount_rpy", "parameter", "fixed", "rad", "ZYX Euler angles of frame 0 relative to b (R_b0), rad", D["mount_rpy"], RPY),
+    )
+
+    def setup(self):
+        v = self.v
+        ps = parameter_set(self, PARAMS)
+        overrides = {key: (bool(v[name]) if key == "conditional_integration" else np.asarray(v[name], float))
+                     for name, key in DP_CONTROL_PARAMS.items()}
+        try:
+            dp = ctl.load_dp_parameters(overrides=overrides)
+        except ParameterError as exc:
+            name = exc.key.split(".", 1)[1]
+            raise ValueError(f"parameter '{name}' = {np.round(np.asarray(v[name]), 6).tolist()}: {exc.reason}") from None
+        self.model = VehicleModel.from_parameters(ps)
+        c = np.asarray(v.restoring_compensation, float)
+        if np.any((c != 0) & (c != 1)):
+            raise ValueError(f"parameter 'restoring_compensation' = {c.tolist()}: must be 0 or 1 per DOF")
+        rule = ctl.tune_vehicle(self.model, dp["omega_n"].value, dp["zeta"].value, dp["ki_ratio"].value, c)
+        given = np.vstack([v.Kp, v.Kd, v.Ki])
+        use_rule = ~given.any(axis=0)
+        gains = ctl.PIDGains(*(np.where(use_rule, r, g) for r, g in zip((rule.Kp, rule.Kd, rule.Ki), given)))
+        self.cfg = ctl.build_config(self.model, dp, gains=gains, use_reference_model=bool(v.reference_model))
+        self.mode = FF_MODES[int(v.feedforward_mode)]
+        self.observer_gain = np.asarray(v.observer_gain, float).copy()
+        self.arm = ArmModel.from_parameters(ps) if self.mode == "model" else None
+        self.mount = MountModel.from_parameters(ps) if self.mode == "model" else None
+        self.g = float(v.g)
+        self.state = None      # DPState, created at the first sample
+        self.obs = None        # ObserverState (feedforward_mode = 3)
+        self.hold = None       # pose held (setpoint_source = 1)
+        self.t_last = None     # time of the last sample
+
+    def _setpoint(self, t, eta):
+        v = self.v
+        if int(v.setpoint_source) == 1:
+            if self.hold is None:
+                self.hold = eta.copy()
+            sp = self.hold.copy()
+        else:
+            sp = np.concatenate([v.setpoint_position, v.setpoint_attitude])
+        if t >= v.setpoint_offset_time - self.cfg.time_tolerance * self.cfg.sample_period:
+            sp = sp + v.setpoint_offset
+        return sp
+
+    def _feedforward(self, t, eta, quat):
+        v = self.v
+        if self.mode == "none":
+            return None
+        if self.mode == "measured":
+            return v.tau_ff.copy()
+        if self.mode == "model":
+            return model_wrench(self.arm, self.mount, v.arm_q, v.arm_qd, v.arm_qdd, quat, v.nu, self.g)
+        tau_thr = self.cfg.T_thr @ self.state.f  # the thrust commanded over the last interval
+        if self.obs is None:
+            self.obs = ctl.observer_init(self.model, quat, v.nu, tau_thr, self.observer_gain)
+        else:
+            self.obs = ctl.observer_step(self.model, self.obs, quat, v.nu, tau_thr, t - self.t_last, self.observer_gain)
+        return self.obs.d_hat.copy()
+
+    def step(self, t, h):
+        cfg = self.cfg
+        if h > cfg.sample_period * (1.0 + cfg.time_tolerance):
+            raise ValueError(f"macro step {h} s is longer than parameter 'sample_period' = {cfg.sample_period} s")
+        v = self.v
+        eta = np.concatenate([v.position_ned, v.euler])
+        if self.state is None:
+            z0 = ctl.preload_integral(cfg, eta, v.integral_preload) if v.integral_preload.any() else None
+            self.state = ctl.dp_init(cfg, eta, t0=t, z0=z0)
+        if t < self.state.t_next - cfg.time_tolerance * cfg.sample_period:
+            return  # between samples: outputs held
+        quat = euler_to_quat(*eta[3:])
+        tau_ff = self._feedforward(t, eta, quat)
+        sp = self._setpoint(t, eta)
+        self.state = ctl.dp_update(cfg, self.state, t, eta, v.nu, sp, tau_ff)
+        self.t_last = t
+        s = self.state
+        v.tau_cmd, v.tau_achieved, v.thruster_force = s.tau_cmd, s.tau_achieved, s.f
+        v.thruster_saturated = s.saturated.astype(float)
+        v.position_error, v.attitude_error = s.error[:3], s.error[3:]
+        v.tau_feedforward = np.zeros(6) if tau_ff is None else tau_ff
+        v.reference_pose = s.ref.eta_d
+
+    # ---- state for fmi2GetFMUstate / fmi2SetFMUstate: named float arrays (None = not yet set)
+    def hidden_state(self):
+        s, o = self.state, self.obs
+        out = {"t_last": None if self.t_last is None else np.array([self.t_last]), "hold": self.hold}
+        out.update({k: None for k in ("t_next", "z", "eta_d", "eta_d_dot", "eta_d_ddot", "tau_cmd", "f", "tau_achieved", "saturated", "error")})
+        if s is not None:
+            out.update(t_next=np.array([s.t_next]), z=s.z, eta_d=s.ref.eta_d, eta_d_dot=s.ref.eta_d_dot, eta_d_ddot=s.ref.eta_d_ddot,
+                       tau_cmd=s.tau_cmd, f=s.f, tau_achieved=s.tau_achieved, saturated=s.saturated.astype(float), error=s.error)
+        out.update({f"obs_{k}": (None if o is None else getattr(o, k)) for k in ("p0", "integral", "phi", "d_hat")})
+        return out
+
+    def restore_hidden_state(self, d):
+        self.t_last = None if d["t_last"] is None else float(d["t_last"][0])
+        self.hold = d["hold"]
+        if d["t_next"] is None:
+            self.state = None
+        else:
+            self.state = ctl.DPState(float(d["t_next"][0]), d["z"], ctl.ReferenceState(d["eta_d"], d["eta_d_dot"], d["eta_d_ddot"]),
+                                     d["tau_cmd"], d["f"], d["tau_achieved"], d["saturated"] > 0.5, d["error"])
+        self.obs = None if d["obs_p0"] is None else ctl.ObserverState(d["obs_p0"], d["obs_integral"], d["obs_phi"], d["obs_d_hat"])
