@@ -1,0 +1,230 @@
+"""The DP controller FMU (fmus/dp/DPController.py, issue 10; docs/station_keeping.md): alone in
+FMPy against direct calls of the physics layer, validation, state rollback, a rejected
+parameter, the four-FMU system in closed loop, and its SSP in libcosim and ecos.
+
+Measured 2026-12-14 on the project's 2-core machine (Debian 12, CPython 3.11, FMPy 0.3):
+
+* ``fmpy.simulate_fmu`` vs the numpy layer (uvms_fmu.physics.control), 2 s at 10 ms with a
+  50 ms sampling period and sinusoidal inputs: identical to the last bit in every output
+  (asserted 1e-12 relative to the largest value, N and m).
+* 8.3.2 (downwards, moving) under DP for 20 s at 10 ms, Gauss-Seidel: no feed-forward
+  0.151 m, 4.02 deg (max norm of the position / Euler-angle error), measured feed-forward
+  below 1e-6 m and 0.0033 deg (the ideal sensor read in the same communication point);
+  bounds: 0.3 m and 8 deg without, 0.01 m and 0.1 deg with feed-forward (about 2x). The
+  2 deg target of issue 10 item 7 is missed without feed-forward (docs/station_keeping.md).
+* The four-FMU SSP in libcosim and ecos vs the master's 'jacobi-delayed' ordering, 10 s of
+  8.3.2 with measured feed-forward: 3.5e-12 N in the thruster forces, 1e-12 in m and rad
+  (asserted 1e-9 in m, rad, N), with the FMUs built from commit ad3bef6.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+from uvms_fmu.app import scenario
+from uvms_fmu.app.system import SSD_NAME_DP, fmu_paths
+from uvms_fmu.physics import control as ctl
+from uvms_fmu.physics.params import load_parameters
+from uvms_fmu.physics.vehicle import VehicleModel
+
+H = 0.01     # s, macro step
+TS = 0.05    # s, the dp.toml default sampling period
+NED, RPY = ("north", "east", "down"), ("roll", "pitch", "yaw")
+DOF, GEN = ("u", "v", "w", "p", "q", "r"), ("X", "Y", "Z", "K", "M", "N")
+
+
+@pytest.fixture(scope="module")
+def dp_fmu(uvms_fmus):
+    return fmu_paths(uvms_fmus, "uvms_dp")["dp"]
+
+
+def _signals(t):
+    """Smooth test inputs (m, rad, m/s, rad/s, N, N m) of the order of a DP run."""
+    w = 2 * np.pi * 0.3
+    pos = np.column_stack([0.2 * np.sin(w * t), 0.1 * np.cos(w * t) - 0.1, 0.3 * np.sin(0.5 * w * t)])
+    eul = np.column_stack([0.02 * np.sin(w * t), 0.04 * np.sin(0.7 * w * t), 0.1 * np.sin(0.4 * w * t)])
+    nu = np.column_stack([0.1 * np.cos(w * t + k) for k in range(6)])
+    ff = np.column_stack([50 * np.sin(w * t + k) for k in range(6)])
+    return pos, eul, nu, ff
+
+
+def test_validates_and_carries_units(dp_fmu):
+    assert validate_fmu(str(dp_fmu)) == []
+    md = read_model_description(str(dp_fmu))
+    for v in md.modelVariables:
+        assert v.description, v.name
+        if v.type == "Real":
+            assert v.unit, v.name
+    names = {v.name for v in md.modelVariables}
+    assert {"thruster_force[7]", "thruster_saturated[1]", "tau_cmd.N", "feedforward_mode", "sample_period"} <= names
+
+
+def test_alone_in_fmpy_equals_the_physics(dp_fmu):
+    """simulate_fmu with an input table vs the numpy layer called as the adapter calls it."""
+    T = 2.0
+    t = np.round(np.arange(0.0, T + H / 2, H), 12)
+    pos, eul, nu, ff = _signals(t)
+    cols = ([(f"position_ned.{c}", pos[:, i]) for i, c in enumerate(NED)] + [(f"euler.{c}", eul[:, i]) for i, c in enumerate(RPY)]
+            + [(f"nu.{c}", nu[:, i]) for i, c in enumerate(DOF)] + [(f"tau_ff.{c}", ff[:, i]) for i, c in enumerate(GEN)])
+    inp = np.zeros(len(t), dtype=[("time", float)] + [(n, float) for n, _ in cols])
+    inp["time"] = t
+    for n, x in cols:
+        inp[n] = x
+    outs = [f"thruster_force[{i}]" for i in range(1, 8)] + [f"tau_cmd.{c}" for c in GEN] + [f"position_error.{c}" for c in NED]
+    res = simulate_fmu(str(dp_fmu), start_time=0.0, stop_time=T, output_interval=H, input=inp, output=outs,
+                       start_values={"feedforward_mode": 1, "setpoint_position.north": 0.1})
+    # direct calls
+    model = VehicleModel.from_parameters(load_parameters())
+    dp = ctl.load_dp_parameters()
+    cfg = ctl.build_config(model, dp, gains=ctl.tune_vehicle(model, dp["omega_n"].value, dp["zeta"].value, dp["ki_ratio"].value,
+                                                             dp["restoring_compensation"].value))
+    sp = np.array([0.1, 0, 0, 0, 0, 0])
+    state = None
+    rows = [np.zeros(16)]
+    for k in range(len(t) - 1):
+        eta = np.concatenate([pos[k], eul[k]])
+        if state is None:
+            state = ctl.dp_init(cfg, eta, t0=t[k])
+        state = ctl.dp_update(cfg, state, t[k], eta, nu[k], sp, ff[k])
+        rows.append(np.concatenate([state.f, state.tau_cmd, state.error[:3]]))
+    ref = np.array(rows)
+    got = np.column_stack([res[n] for n in outs])
+    assert got.shape == ref.shape
+    scale = np.abs(ref).max(axis=0) + 1e-300
+    assert np.all(np.abs(got - ref).max(axis=0) <= 1e-12 * scale), np.abs(got - ref).max(axis=0)
+    assert np.abs(ref[:, :7]).max() > 10.0   # not trivial
+
+
+def test_state_rollback_is_bit_for_bit(dp_fmu):
+    """getFMUstate after 30 steps, 40 steps, setFMUstate, the same 40 steps: identical outputs
+    (the hidden controller and observer state included); serialised state too."""
+    from tests.test_fmus import Fmu
+
+    fmu = Fmu(dp_fmu, {"feedforward_mode": 3, "integral_preload": [10, 0, 50, 0, 5, 0]})
+    t = np.arange(0, 80) * H
+    pos, eul, nu, ff = _signals(t)
+
+    def run(k0, k1):
+        out = []
+        for k in range(k0, k1):
+            fmu.set("position_ned", pos[k]); fmu.set("euler", eul[k]); fmu.set("nu", nu[k]); fmu.set("tau_ff", ff[k])
+            fmu.step(t[k], H)
+            out.append(np.concatenate([fmu.get("thruster_force"), fmu.get("tau_feedforward"), fmu.get("tau_cmd")]))
+        return np.array(out)
+
+    try:
+        run(0, 30)
+        s = fmu.f.getFMUstate()
+        blob = fmu.f.serializeFMUstate(s)
+        a = run(30, 70)
+        fmu.f.setFMUstate(s)
+        b = run(30, 70)
+        fmu.f.setFMUstate(fmu.f.deSerializeFMUstate(blob))
+        c = run(30, 70)
+        assert np.array_equal(a, b) and np.array_equal(a, c)
+        assert np.abs(a[:, 7:13]).max() > 1.0   # the observer estimates something
+        fmu.f.freeFMUstate(s)
+    finally:
+        fmu.close()
+
+
+@pytest.mark.parametrize("name, value, text", [
+    ("zeta.u", 0.0, "parameter 'zeta'"),
+    ("sample_period", 0.0, "parameter 'sample_period'"),
+    ("restoring_compensation.p", 0.5, "restoring_compensation"),
+])
+def test_bad_parameter_is_fmi2error(uvms_fmus, name, value, text):
+    """Rejected at fmi2ExitInitializationMode with fmi2Error (3) naming the parameter; the
+    instance can still be terminated, reset and initialised with its defaults."""
+    from tests.test_robustness import result, run_clean
+
+    path = str(fmu_paths(uvms_fmus, "uvms_dp")["dp"])
+    r = run_clean("""
+        i = Inst(sys.argv[1])
+        i.fmu.setupExperiment(startTime=0.0)
+        i.fmu.enterInitializationMode()
+        s_set, _ = i.st('setReal', [i.vr[sys.argv[2]]], [float(sys.argv[3])])
+        s_exit, _ = i.st('exitInitializationMode')
+        out.update(set=s_set, exit=s_exit, msgs=[m for _, m in i.msgs])
+        out['terminate'] = i.st('terminate')[0]
+        out['reset'] = i.st('reset')[0]
+        out['again'] = i.init()
+        out['step'] = i.st('doStep', 0.0, 0.01)[0]
+        i.fmu.terminate(); i.fmu.freeInstance()
+        print(json.dumps(out))
+    """, path, name, repr(value))
+    res = result(r)
+    assert (res["set"], res["exit"]) == (0, 3), res
+    assert any(text in m for m in res["msgs"]), res["msgs"]
+    assert res["terminate"] == 0 and res["reset"] == 0 and res["again"] == 0 and res["step"] == 0
+
+
+def test_macro_step_longer_than_the_sampling_period_is_refused(dp_fmu):
+    from tests.test_fmus import Fmu
+    from fmpy.fmi1 import FMICallException
+
+    fmu = Fmu(dp_fmu, {"sample_period": 0.02})
+    try:
+        with pytest.raises(FMICallException):
+            fmu.step(0.0, 0.05)
+    finally:
+        fmu.f.terminate(); fmu.f.freeInstance()
+
+
+# ------------------------------------------------------------------------------------------
+def _max_errors(res):
+    pos = np.column_stack([res[f"vehicle.position_ned.{c}"] for c in NED])
+    ang = np.column_stack([res[f"vehicle.euler.{c}"] for c in RPY])
+    return float(np.linalg.norm(pos, axis=1).max()), float(np.degrees(np.linalg.norm(ang, axis=1).max()))
+
+
+@pytest.mark.parametrize("variant, pos_bound, ang_bound", [("none", 0.3, 8.0), ("measured", 0.01, 0.1)])
+def test_closed_loop_station_keeping_8_3_2(uvms_fmus, variant, pos_bound, ang_bound):
+    """8.3.2 under DP, 20 s (the arm moves for the first 10 s): the start pose is held within
+    the bounds (module docstring for the measured values); open loop the same case sinks and
+    pitches by far more (tests/test_scenarios.py: > 10 m in 60 s, > 0.03 rad)."""
+    scn = scenario.load_scenario(f"dp/8.3.2_downwards_moving_dp_{variant}.toml")
+    res = scenario.run(scn, system=uvms_fmus / SSD_NAME_DP, stop_time=20.0, progress=False)
+    p, a = _max_errors(res)
+    assert p < pos_bound and a < ang_bound, (p, a)
+    f = np.column_stack([res[f"dp.thruster_force[{i}]"] for i in range(1, 8)])
+    assert 50.0 < np.abs(f).max() < 1000.0   # N: the thrusters work, below the 1000 N bound
+
+
+# ------------------------------------------------------------------------------------------
+def _engines_missing():
+    try:
+        import libcosimpy  # noqa: F401
+        from uvms_fmu.cosim import engines
+        engines._preload_tbb()
+        import ecospy  # noqa: F401
+    except Exception as e:  # pragma: no cover
+        return f"{type(e).__name__}: {e}"
+    return None
+
+
+@pytest.mark.skipif(_engines_missing() is not None, reason="libcosimpy/ecospy not installed")
+def test_four_fmu_ssp_in_libcosim_and_ecos_equals_jacobi_delayed(uvms_fmus, tmp_path):
+    from uvms_fmu.app.engine_runs import _typed_parameters
+    from uvms_fmu.app.system import system_spec
+    from uvms_fmu.cosim import engines
+    from uvms_fmu.cosim.ssp import write_ssp_archive
+
+    T = 10.0
+    scn = scenario.load_scenario("dp/8.3.2_downwards_moving_dp_measured.toml")
+    paths = fmu_paths(uvms_fmus, "uvms_dp")
+    spec = system_spec(uvms_fmus, system="uvms_dp")
+    spec.parameters = _typed_parameters(scenario.fmu_parameters(scn, spec), paths)
+    spec.stop_time = T
+    ssp = write_ssp_archive(spec, paths, tmp_path / "dp.ssp")
+    V = ([f"vehicle.position_ned.{c}" for c in NED] + [f"vehicle.euler.{c}" for c in RPY]
+         + [f"dp.thruster_force[{i}]" for i in range(1, 8)])
+    jd = scenario.run(scn, system=uvms_fmus / SSD_NAME_DP, ordering="jacobi-delayed", stop_time=T, progress=False, record=V)
+    for run in (engines.run_libcosim, engines.run_ecos):
+        r = run(ssp, T, scn.step, V)
+        assert len(r["time"]) == len(jd["time"]) == 1001
+        d = max(float(np.abs(np.asarray(r[q]) - np.asarray(jd[q])).max()) for q in V)
+        assert d < 1e-9, (run.__name__, d)
+    assert np.abs(np.asarray(jd["dp.thruster_force[1]"])).max() > 10.0
