@@ -585,6 +585,8 @@ class TestCleanExit:
         for line in src.splitlines():
             if line.strip().startswith("stop_time"):
                 line = "stop_time = 1.0"
+            if line.strip().startswith("system"):
+                line = f'system = "{uvms_fmus / "SystemStructure.ssd"}"'
             lines.append(line)
         scn.write_text("\n".join(lines) + "\n")
         env = dict(os.environ)

@@ -16,14 +16,27 @@ import pytest
 from uvms_fmu.app import scenario
 from uvms_fmu.app.system import SSD_NAME
 
-SCENARIOS = [p.name for p in scenario.list_scenarios()]
+#: every scenario file (a new file adds cases here rather than breaking a count)
+ALL = [p.name for p in scenario.list_scenarios()]
+#: the open-loop thesis cases: the three-FMU system of ch. 8, which the monolithic reference
+#: models (closed-loop scenarios have their own tests, tests/test_dp_fmu.py)
+SCENARIOS = [n for n in ALL if scenario.load_scenario(n).system.name == SSD_NAME
+             and scenario.load_scenario(n).thesis_section]
 TOL_DELAYED = {"roll": 3e-4, "pitch": 3e-4, "yaw": 5e-3, "pos": 0.02}  # rad, m
 TOL_DEFAULT = {"roll": 1e-5, "pitch": 1e-5, "yaw": 3e-5, "pos": 1e-3}  # rad, m
 
 
-def test_five_thesis_scenarios_exist():
+def test_the_five_thesis_scenarios_exist():
     secs = sorted(scenario.load_scenario(p).thesis_section for p in SCENARIOS)
     assert secs == ["8.1", "8.2.1", "8.2.2", "8.3.1", "8.3.2"]
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_every_scenario_file_loads(name):
+    """Each file in scenarios/ is a valid scenario (the loader rejects unknown keys and keys that
+    would not reach the FMUs)."""
+    scn = scenario.load_scenario(name)
+    assert scn.stop_time > 0 and scn.step > 0 and scn.system.name.endswith(".ssd")
 
 
 def _errors(res, ref):

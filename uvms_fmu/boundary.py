@@ -69,6 +69,22 @@ U_KI = ("N/m.s",) * 3 + ("N.m/rad.s",) * 3
 U_POSE = ("m",) * 3 + ("rad",) * 3
 
 
+#: physics keys applied to the co-simulation as constant FMU inputs (not parameters):
+#: key -> the (instance, input variable) pairs that receive its value
+CONSTANT_INPUTS = {
+    "environment.current_ned": (("vehicle", "current_ned"), ("coupling", "current_ned")),
+}
+
+
+def scenario_settable_keys() -> tuple[str, ...]:
+    """The physics keys a scenario's ``[parameters]`` may set: those that reach the FMUs, as an
+    FMU parameter (the maps above) or as a constant input (:data:`CONSTANT_INPUTS`). The rest
+    of the schema (the DH geometry, the thruster layout, drag points, joint limits, reach and
+    stow checks) is built into the models and the scenario loader refuses it."""
+    keys = {k for m in (VEHICLE_PARAMS, ARM_PARAMS, MOUNT_PARAMS) for k in m.values()}
+    return tuple(sorted(keys | set(CONSTANT_INPUTS)))
+
+
 def _limits() -> dict[str, float]:
     from uvms_fmu.physics.params import DATA_DIR, read_toml
 

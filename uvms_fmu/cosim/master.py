@@ -504,6 +504,8 @@ class Master:
         for c in self.comp_list:
             self._call(c, "fmi2EnterInitializationMode", start_time,
                        c.fmu.enterInitializationMode)
+
+    def _exit_initialization(self, start_time: float) -> None:
         for c in self.comp_list:
             self._call(c, "fmi2ExitInitializationMode", start_time,
                        c.fmu.exitInitializationMode)
@@ -621,6 +623,9 @@ class Master:
         # calculated outputs in initialisation mode (FMI 2.0 section 3.2.3), and libcosim and
         # ecos propagate them there before the first step
         self.init_ops = [op for c in self.comp_list for op in gets_all(c)] + full_plan
+        one_pass = [op for c in self.comp_list for op in gets_all(c)] + \
+            [op for c in self.comp_list for op in set_all(c, vals)]
+        self.init_mode_ops = one_pass + one_pass
 
         # Gauss-Seidel: batches affected by each component's step
         affected: dict[str, list] = {}
@@ -832,6 +837,12 @@ class Master:
             self._instantiate(start_time, stop_time)
             self._prepare_ops()
             phase = "initialize"
+            # in initialisation mode: the calculated outputs (FMI 2.0 section 3.2.3) propagated
+            # to the connected inputs, twice (vehicle -> coupling -> arm -> coupling -> vehicle),
+            # so that every FMU starts from its neighbours' initial values rather than from its
+            # own start values (as libcosim and ecos do)
+            self._exec(self.init_mode_ops, t, step, 1)
+            self._exit_initialization(start_time)
             self._exec(self.init_ops, t, step, 1)
             buf[0, 0] = start_time
             np.take(self.vals, col_idx, out=buf[0, 1:], mode="clip")

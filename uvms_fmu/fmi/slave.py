@@ -465,8 +465,8 @@ class TableSlave(Fmi2Slave):
 
     @_fmi_call()
     def exit_initialization_mode(self) -> None:
-        if not self._set_up:
-            self._run_setup()
+        self._run_setup()   # with the final parameters and inputs (a get in initialisation
+        # mode may have built the model from earlier values)
         self._check_outputs("fmi2ExitInitializationMode")
         self._initialized = True
 
