@@ -47,7 +47,7 @@ import numpy as np
 from fmpy import read_model_description
 
 from uvms_fmu.errors import ParameterError, ResourceLimitError, ScenarioError, SystemFileError
-from uvms_fmu.boundary import ARM_PARAMS, DP_PARAMS, MOUNT_PARAMS, VEHICLE_PARAMS
+from uvms_fmu.boundary import ARM_PARAMS, CONSTANT_INPUTS, DP_PARAMS, MOUNT_PARAMS, VEHICLE_PARAMS, scenario_settable_keys
 from uvms_fmu.physics.params import ParameterSet, check_joint_range, load_parameters
 from uvms_fmu.physics.trajectory import PROFILES, JointTrajectory
 from uvms_fmu.cosim.master import ORDERINGS
@@ -71,7 +71,7 @@ COUPLINGS = {
 }
 DEFAULT_COUPLING = "interface-inertia+extrapolation"
 SCENARIO_KEYS = ("name", "system", "thesis_section", "parameter_set", "stop_time", "step",
-                 "ordering", "coupling")
+                 "ordering", "coupling", "current_ned")
 TRAJECTORY_KEYS = ("q_start_deg", "q_end_deg", "t_start", "duration", "profile")
 #: a run of more macro steps is refused before it starts: at the measured ~0.65 ms of wall
 #: time per step of the three UVMS FMUs (2-core machine, 2026-12-14) that is about 18 hours;
@@ -186,6 +186,16 @@ def load_scenario(path: str | Path) -> Scenario:
     params = raw.get("parameters", {})
     if not isinstance(params, dict):
         raise ScenarioError(path, "[parameters]", "must be a table")
+    settable = scenario_settable_keys()
+    for k in params:
+        if k not in settable:
+            close = difflib.get_close_matches(k, settable, n=1)
+            hint = f"did you mean {close[0]!r}? " if close else ""
+            raise ScenarioError(path, f"[parameters] {k}", f"does not reach the FMUs (built into the models); {hint}a scenario may set: {', '.join(settable)}")
+    if "current_ned" in s:   # [scenario] current_ned: shorthand for [parameters] environment.current_ned
+        if "environment.current_ned" in params:
+            raise ScenarioError(path, "[scenario] current_ned", "given twice: also [parameters] environment.current_ned")
+        params = {**params, "environment.current_ned": s["current_ned"]}
     try:
         ps = load_parameters(pset, overrides=params)
     except ParameterError as exc:
@@ -353,6 +363,10 @@ def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str
     for inst, mapping in {**FMU_PARAM_MAPS, **optional}.items():
         for var, key in mapping.items():
             put(inst, var, ps[key])
+    for key, targets in CONSTANT_INPUTS.items():   # e.g. the ocean current, to both FMUs
+        if np.any(np.asarray(ps[key]) != 0):         # zero is every FMU's start value
+            for inst, var in targets:
+                put(inst, var, ps[key])
     tr = scn.trajectory
     put("arm", "mode", 0)
     put("arm", "q_start", tr.q_start)
