@@ -160,7 +160,7 @@ def _run_one(path, args) -> dict:
     if args.record:
         record = list(scenario.SUMMARY_RECORD) + [p for ps in args.record for p in ps]
     else:
-        record = list(scenario.RECORD)
+        record = None   # scenario.RECORD, and scenario.RECORD_DP when the system has the DP controller
     coupling = args.coupling or scn.coupling
     ordering = "jacobi" if scenario.COUPLINGS[coupling][2] else (args.ordering or scn.ordering)
     every = f", every {args.record_every} steps" if args.record_every > 1 else ""

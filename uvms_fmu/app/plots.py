@@ -17,7 +17,8 @@ def response_figure(res, title: str, path: Path, ref=None) -> Path:
     import matplotlib.pyplot as plt
 
     t = res["time"]
-    fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
+    dp = "dp.thruster_force[1]" in (res.dtype.names or ())   # the four-FMU system: two more panels
+    fig, axes = plt.subplots(5 if dp else 3, 1, figsize=(8, 15 if dp else 9), sharex=True)
     ax = axes[0]
     for c, lab in zip(("north", "east", "down"), ("x (surge, north)", "y (sway, east)", "z (heave, down)")):
         line, = ax.plot(t, res[f"vehicle.position_ned.{c}"], label=lab)
@@ -42,6 +43,8 @@ def response_figure(res, title: str, path: Path, ref=None) -> Path:
     ax.set_xlabel("time [s]")
     ax.set_title("(c) joint angles")
     ax.legend(loc="best", fontsize=8, ncol=2)
+    if dp:
+        _dp_panels(res, t, axes[3], axes[4])
     for a in axes:
         a.grid(True, alpha=0.3)
     note = " (dashed: monolithic reference)" if ref is not None else ""
@@ -52,3 +55,25 @@ def response_figure(res, title: str, path: Path, ref=None) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _dp_panels(res, t, ax_f, ax_w) -> None:
+    """(d) the seven thruster forces the DP controller allocates (saturated stretches marked),
+    (e) the arm's wrench on the vehicle at CO (coupling.tau_manipulator), forces and moments."""
+    for i in range(1, 8):
+        f = res[f"dp.thruster_force[{i}]"]
+        line, = ax_f.plot(t, f, lw=1, label=f"thruster {i}")
+        sat = f"dp.thruster_saturated[{i}]"
+        if sat in res.dtype.names and np.any(res[sat] > 0.5):
+            ax_f.plot(t[res[sat] > 0.5], f[res[sat] > 0.5], ".", ms=2, color=line.get_color())
+    ax_f.set_ylabel("thrust [N]")
+    ax_f.set_title("(d) thruster forces (DP allocation; dots: saturated)")
+    ax_f.legend(loc="best", fontsize=7, ncol=4)
+    for c in ("X", "Y", "Z", "K", "M", "N"):
+        q = f"coupling.tau_manipulator.{c}"
+        if q in res.dtype.names:
+            ax_w.plot(t, res[q], lw=1, ls="-" if c in "XYZ" else "--", label=c + (" [N]" if c in "XYZ" else " [N m]"))
+    ax_w.set_ylabel("arm wrench at CO")
+    ax_w.set_xlabel("time [s]")
+    ax_w.set_title("(e) wrench of the arm on the vehicle, body frame (coupling.tau_manipulator)")
+    ax_w.legend(loc="best", fontsize=7, ncol=3)
