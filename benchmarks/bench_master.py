@@ -20,7 +20,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 
 from toy_fmus.build_toys import build_toys, two_mass_system
 from uvms_fmu.cosim.master import IterationOptions, Master
@@ -36,7 +35,7 @@ def raw_per_fmu_step(spec, n_steps: int, h: float) -> float:
 
     inputs = {"mass1": ["F"], "mass2": ["F"], "spring": ["x1", "v1", "x2", "v2"]}
     outputs = {"mass1": ["x", "v"], "mass2": ["x", "v"], "spring": ["F", "F2"]}
-    fmus, dirs, ops = [], [], []
+    fmus, ops = [], []
     for name, path in spec.components.items():
         md = read_model_description(path)
         d = extract(path, unzipdir=tempfile.mkdtemp())

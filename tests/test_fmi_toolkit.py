@@ -28,7 +28,7 @@ from toy_fmus.build_toys import K, C, cached_toys, two_mass_system
 from uvms_fmu.errors import InterfaceError, SystemFileError
 from uvms_fmu.fmi.interface import Var, markdown_table, unit_exponents
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.cosim.ssp import SystemSpec, read_ssd, write_ssd, write_ssp_archive, write_ssp_folder
+from uvms_fmu.cosim.ssp import read_ssd, write_ssd, write_ssp_archive, write_ssp_folder
 
 REPO = Path(__file__).resolve().parents[1]
 _ABANDONED: list = []   # instances left after fmi2Fatal (kept alive with their callbacks)

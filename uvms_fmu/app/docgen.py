@@ -62,6 +62,17 @@ def full_tables() -> str:
     return "\n".join(out)
 
 
+VBEGIN, VEND = "<!-- BEGIN GENERATED VARIABLES (uvms docs) -->", "<!-- END GENERATED VARIABLES -->"
+
+
+def fmu_readmes(repo: Path = REPO) -> dict[Path, str]:
+    """``fmus/<folder>/README.md`` -> its generated variable table (every FMU of FMUS)."""
+    out = {}
+    for inst, (src, mid) in FMUS.items():
+        out[repo / "fmus" / Path(src).parent / "README.md"] = markdown_table(slave_class(inst).VARIABLES)
+    return out
+
+
 def _replace(path: Path, begin: str, end: str, body: str) -> bool:
     text = path.read_text(encoding="utf-8")
     a, b = text.index(begin) + len(begin), text.index(end)
@@ -82,6 +93,9 @@ def update_all(repo: Path = REPO) -> list[str]:
         changed.append("docs/fmus.md")
     if paramdoc.update_file(repo / "docs" / "parameters.md"):
         changed.append("docs/parameters.md")
+    for path, body in fmu_readmes(repo).items():
+        if path.exists() and _replace(path, VBEGIN, VEND, body):
+            changed.append(str(path.relative_to(repo)))
     return changed
 
 
@@ -99,4 +113,8 @@ def stale(repo: Path = REPO) -> list[str]:
     a, b = t.index(paramdoc.BEGIN) + len(paramdoc.BEGIN), t.index(paramdoc.END)
     if t[a:b] != "\n" + paramdoc.markdown():
         out.append("docs/parameters.md")
+    for path, body in fmu_readmes(repo).items():
+        text = path.read_text(encoding="utf-8") if path.exists() else ""
+        if VBEGIN not in text or text[text.index(VBEGIN) + len(VBEGIN):text.index(VEND)] != "\n" + body:
+            out.append(str(path.relative_to(repo)))
     return out

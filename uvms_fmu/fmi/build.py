@@ -51,11 +51,10 @@ import re
 import shutil
 import subprocess
 import sys
-import sysconfig
 import tempfile
 import zipfile
 from pathlib import Path
-from typing import Iterable, Optional, Sequence
+from typing import Optional, Sequence
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 

@@ -2,22 +2,11 @@
 missing host library."""
 from __future__ import annotations
 
-import csv
-import ctypes
-import hashlib
-import importlib.util
-import json
 import os
-import shutil
-import site
-import subprocess
-import sys
-import sysconfig
-import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Optional, Sequence
+from typing import Iterable, Mapping
 
 import numpy as np
 

@@ -2,26 +2,19 @@
 from __future__ import annotations
 
 import csv
-import ctypes
 import hashlib
 import importlib.util
-import json
 import os
 import shutil
-import site
 import subprocess
-import sys
-import sysconfig
 import tempfile
-import xml.etree.ElementTree as ET
-import zipfile
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Optional, Sequence
+from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
 from uvms_fmu.cosim.engines.common import _n_steps, _split, ssp_parameter_sets
-from uvms_fmu.cosim.engines.hostenv import _preload_tbb, find_tbb_dir, host_environ
+from uvms_fmu.cosim.engines.hostenv import _preload_tbb, host_environ
 
 # ------------------------------------------------------------------------------------------
 # ecos (in-process)

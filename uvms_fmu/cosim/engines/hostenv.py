@@ -2,24 +2,15 @@
 PYTHONPATH, libtbb for ecos)."""
 from __future__ import annotations
 
-import csv
 import ctypes
-import hashlib
 import importlib.util
-import json
 import os
-import shutil
 import site
-import subprocess
 import sys
 import sysconfig
-import tempfile
-import xml.etree.ElementTree as ET
-import zipfile
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Optional, Sequence
+from typing import Mapping, Optional
 
-import numpy as np
 
 from uvms_fmu.cosim.engines.common import HostEnvironmentError
 
