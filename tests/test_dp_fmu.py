@@ -13,8 +13,8 @@ Measured 2026-12-14 on the project's 2-core machine (Debian 12, CPython 3.11, FM
   bounds: 0.3 m and 8 deg without, 0.01 m and 0.1 deg with feed-forward (about 2x). The
   2 deg target of issue 10 item 7 is missed without feed-forward (docs/station_keeping.md).
 * The four-FMU SSP in libcosim and ecos vs the master's 'jacobi-delayed' ordering, 10 s of
-  8.3.2 with measured feed-forward: 3.5e-12 N in the thruster forces, 1e-12 in m and rad
-  (asserted 1e-9 in m, rad, N), with the FMUs built from commit ad3bef6.
+  8.3.2: 6e-12 (m, rad, N) without and with model-based feed-forward (asserted 1e-9); with the
+  measured feed-forward 2.7e-5 N, from the initial value of the sensor (ENGINE_TOL_DP).
 """
 from __future__ import annotations
 
@@ -205,15 +205,25 @@ def _engines_missing():
     return None
 
 
+#: variant -> bound (m, rad, N) of |engine - master jacobi-delayed| over 10 s of 8.3.2. Measured
+#: 2026-12-14: none 6.0e-12, model 5.5e-12; measured 2.7e-5 N (first sample): the t = 0 value of
+#: coupling.tau_manipulator, which the controller reads as its sensor, lies on an algebraic loop
+#: at initialisation (tau_manipulator depends on the vehicle's nu_dot through the arm's locked
+#: inertia, nu_dot on tau_manipulator_free); libcosim and ecos propagate the initial outputs once,
+#: the master twice (uvms_fmu.cosim.master), so the sensor reads -650.41590 vs -650.41595 N m.
+ENGINE_TOL_DP = {"none": 1e-9, "model": 1e-9, "measured": 1e-4}
+
+
 @pytest.mark.skipif(_engines_missing() is not None, reason="libcosimpy/ecospy not installed")
-def test_four_fmu_ssp_in_libcosim_and_ecos_equals_jacobi_delayed(uvms_fmus, tmp_path):
+@pytest.mark.parametrize("variant", list(ENGINE_TOL_DP))
+def test_four_fmu_ssp_in_libcosim_and_ecos_equals_jacobi_delayed(uvms_fmus, tmp_path, variant):
     from uvms_fmu.app.engine_runs import _typed_parameters
     from uvms_fmu.app.system import system_spec
     from uvms_fmu.cosim import engines
     from uvms_fmu.cosim.ssp import write_ssp_archive
 
     T = 10.0
-    scn = scenario.load_scenario("dp/8.3.2_downwards_moving_dp_measured.toml")
+    scn = scenario.load_scenario(f"dp/8.3.2_downwards_moving_dp_{variant}.toml")
     paths = fmu_paths(uvms_fmus, "uvms_dp")
     spec = system_spec(uvms_fmus, system="uvms_dp")
     spec.parameters = _typed_parameters(scenario.fmu_parameters(scn, spec), paths)
@@ -226,5 +236,5 @@ def test_four_fmu_ssp_in_libcosim_and_ecos_equals_jacobi_delayed(uvms_fmus, tmp_
         r = run(ssp, T, scn.step, V)
         assert len(r["time"]) == len(jd["time"]) == 1001
         d = max(float(np.abs(np.asarray(r[q]) - np.asarray(jd[q])).max()) for q in V)
-        assert d < 1e-9, (run.__name__, d)
+        assert d < ENGINE_TOL_DP[variant], (run.__name__, d)
     assert np.abs(np.asarray(jd["dp.thruster_force[1]"])).max() > 10.0
