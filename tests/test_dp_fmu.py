@@ -238,3 +238,42 @@ def test_four_fmu_ssp_in_libcosim_and_ecos_equals_jacobi_delayed(uvms_fmus, tmp_
         d = max(float(np.abs(np.asarray(r[q]) - np.asarray(jd[q])).max()) for q in V)
         assert d < ENGINE_TOL_DP[variant], (run.__name__, d)
     assert np.abs(np.asarray(jd["dp.thruster_force[1]"])).max() > 10.0
+
+
+# ------------------------------------------------------------------------------------------
+def test_vehicle_thruster_lag_equals_the_physics(uvms_fmus):
+    """Vehicle FMU with thruster_time_constant 0.2 s and rate limit 2500 N/s (dp.toml): a
+    thrust step of 800 N on thruster 5 against the vehicle model integrated with the mean over
+    each step of the exact lag (physics/control/thruster_dynamics.py); 1e-12 relative. With both
+    parameters 0 (default) the input acts at once (bit-identical to the FMU without them)."""
+    from tests.test_fmus import Fmu
+    from uvms_fmu.physics import vehicle as veh
+    from uvms_fmu.physics.rotations import euler_to_quat
+
+    model = VehicleModel.from_parameters(load_parameters())
+    dp = ctl.load_dp_parameters()
+    Tf, r = dp["thruster_time_constant"].value, dp["thruster_rate_limit"].value
+    cmd = np.zeros(7)
+    cmd[4] = 800.0
+    path = fmu_paths(uvms_fmus)["vehicle"]
+    lag = Fmu(path, {"thruster_time_constant": Tf, "thruster_rate_limit": r}, instance="lag")
+    direct = Fmu(path, instance="direct")
+    x = np.concatenate([np.zeros(3), euler_to_quat(0, 0, 0), np.zeros(6)])
+    f = np.zeros(7)
+    got, ref, nolag = [], [], []
+    try:
+        for k in range(60):
+            for fm in (lag, direct):
+                fm.set("thruster_force", cmd)
+                fm.step(k * H, H)
+            f_end = ctl.thruster_step(f, cmd, H, Tf, r)
+            tau = veh.thrust(model, 0.5 * (f + f_end))
+            x, *_ = veh.manipulator_coupled_step(model, x, H, 1, tau, np.zeros(6), np.zeros(3), interface=False,
+                                                 extrapolation=0, w_prev=None)
+            f = f_end
+            got.append(lag.get("nu")); ref.append(x[7:13].copy()); nolag.append(direct.get("nu"))
+    finally:
+        lag.close(); direct.close()
+    got, ref, nolag = map(np.array, (got, ref, nolag))
+    assert np.abs(got - ref).max() <= 1e-12 * np.abs(ref).max()
+    assert np.abs(nolag - got).max() > 0.1 * np.abs(nolag).max()   # the lag matters over 0.6 s

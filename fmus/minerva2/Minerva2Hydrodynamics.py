@@ -3,6 +3,7 @@
 import numpy as np
 
 from uvms_fmu.physics import vehicle as veh
+from uvms_fmu.physics.control.thruster_dynamics import thruster_step
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
 from uvms_fmu.boundary import DOF, GEN, NED, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, XYZ, VEHICLE_PARAMS, defaults, input_bounds, parameter_set
@@ -51,6 +52,8 @@ class Minerva2Hydrodynamics(TableSlave):
         Var("coupling", "parameter", "fixed", "1", "manipulator coupling: 0 delayed wrench (tau_manipulator), 1 interface inertia (interface_inertia + tau_manipulator_free)", 0, type="Integer", min=0, max=1),
         Var("extrapolation", "parameter", "fixed", "1", "manipulator wrench over each step: 0 held constant, 1 linear, extrapolated from its last two exchanged values, 2 linear with the rate the arm provides (tau_manipulator_free_rate, coupling = 1 only), 3 linear from the value of the previous communication point to the current input (iterated coupling, where the input is the end-of-step value)", 0, type="Integer", min=0, max=3),
         Var("n_substeps", "parameter", "fixed", "1", "RK4 sub-steps per communication step", 1, type="Integer", min=1),
+        Var("thruster_time_constant", "parameter", "fixed", "s", "first-order lag of each thruster's force behind thruster_force, s (0: none, the force follows its input; the DP scenarios' assumption: uvms_fmu/physics/control/data/dp.toml thruster_time_constant)", 0.0, min=0.0),
+        Var("thruster_rate_limit", "parameter", "fixed", "N/s", "rate limit of each thruster's force, N/s (0: none; dp.toml thruster_rate_limit)", 0.0, min=0.0),
     )
 
     def setup(self):
@@ -64,16 +67,19 @@ class Minerva2Hydrodynamics(TableSlave):
             raise ValueError("parameter 'extrapolation' = 2 (arm-provided rate) needs 'coupling' = 1 (interface inertia)")
         self.w_prev = None  # manipulator wrench exchanged at the previous communication point
         self.M_prev = None  # interface inertia exchanged at the previous communication point
+        # thruster dynamics (physics/control/thruster_dynamics.py): the delivered forces, from zero;
+        # off (None) with both parameters 0, then the input acts directly as before
+        self.f_act = np.zeros(7) if (v.thruster_time_constant > 0 or v.thruster_rate_limit > 0) else None
         M_inv = veh.interface_mass_inverse(self.model, v.interface_inertia.reshape(6, 6)) if self.interface else None
-        self._write_outputs(self._tau(), M_inv)
+        self._write_outputs(self._tau(self.f_act), M_inv)
 
     def _wrench(self):
         return self.v.tau_manipulator_free if self.interface else self.v.tau_manipulator
 
-    def _tau(self):
+    def _tau(self, f=None):
         v = self.v
         tau = self._wrench() + v.tau_control
-        f = v.thruster_force
+        f = v.thruster_force if f is None else f
         return tau + veh.thrust(self.model, f) if f.any() else tau
 
     def _write_outputs(self, tau, M_inv):
@@ -86,15 +92,19 @@ class Minerva2Hydrodynamics(TableSlave):
 
     def step(self, t, h):
         v = self.v
+        f = None
+        if self.f_act is not None:  # lagged, rate-limited thrust; its mean over the step (trapezoid) acts
+            f_end = thruster_step(self.f_act, v.thruster_force, h, v.thruster_time_constant, v.thruster_rate_limit or np.inf)
+            f, self.f_act = 0.5 * (self.f_act + f_end), f_end
         self.x, tau_end, M_inv, self.w_prev, self.M_prev = veh.manipulator_coupled_step(
-            self.model, self.x, h, self.n_sub, self._tau(), self._wrench(), v.current_ned,
+            self.model, self.x, h, self.n_sub, self._tau(f), self._wrench(), v.current_ned,
             interface=self.interface, extrapolation=self.extrapolation, w_prev=self.w_prev,
             M_b=v.interface_inertia.reshape(6, 6) if self.interface else None, M_prev=self.M_prev,
             w_rate=v.tau_manipulator_free_rate if self.extrapolation == 2 else None)
         self._write_outputs(tau_end, M_inv)
 
     def hidden_state(self):
-        return {"x": self.x, "w_prev": self.w_prev, "M_prev": self.M_prev}
+        return {"x": self.x, "w_prev": self.w_prev, "M_prev": self.M_prev, "f_act": self.f_act}
 
     def restore_hidden_state(self, s):
-        self.x, self.w_prev, self.M_prev = s["x"], s["w_prev"], s["M_prev"]
+        self.x, self.w_prev, self.M_prev, self.f_act = s["x"], s["w_prev"], s["M_prev"], s["f_act"]
