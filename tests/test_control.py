@@ -455,3 +455,27 @@ def test_dp_parameters_validated(tmp_path):
         ctl.load_dp_parameters(p)
     with pytest.raises(ParameterError, match="omega_n"):
         ctl.load_dp_parameters(overrides={"omega_n": [1.0, 2.0]})
+
+
+# ------------------------------------------------------------------------------------------ feed-forward
+@pytest.mark.parametrize("euler", [(0.0, 0.0, 0.0), (0.1, -0.2, 0.7)])
+def test_model_feedforward_at_rest_is_the_arms_wet_weight(euler):
+    """Vehicle and arm at rest (drag off, no current): the predicted arm wrench at CO is the arm's
+    weight in water, ``sum_i (m_i - rho V_i) g`` (Table 1.1: orion7r.mass_water), along the NED
+    down axis seen in b: ``R_nb^T [0 0 W_wet]``; exact to rounding (1e-9 N). Any q (here the
+    8.3.2 start, eq. 8.5) gives the same force (its moment depends on q)."""
+    from uvms_fmu.physics.control.feedforward import model_wrench
+    from uvms_fmu.physics.manipulator import ArmModel
+    from uvms_fmu.physics.mount import MountModel
+    from uvms_fmu.physics.rotations import euler_to_quat, euler_to_rot
+
+    ps = load_parameters()
+    arm = ArmModel.from_parameters(ps)
+    mount = MountModel.from_parameters(ps)
+    g = ps["environment.g"]
+    q = np.radians([0, -60, 60, 0, -90, 0])
+    tau = model_wrench(arm, mount, q, np.zeros(6), np.zeros(6), euler_to_quat(*euler), np.zeros(6), g)
+    W_wet = g * float(np.sum(arm.wet_mass))
+    expected = euler_to_rot(*euler).T @ np.array([0.0, 0.0, W_wet])
+    np.testing.assert_allclose(tau[:3], expected, rtol=0, atol=1e-9)
+    assert abs(W_wet - ps["orion7r.mass_water"] * g) < 1e-9 * W_wet
