@@ -11,9 +11,14 @@ angles, arm joint torques (uvms_fmu.app.engine_runs.SCENARIO_VARIABLES).
 Figures measured 2026-12-13 on the project's 2-core machine (Debian 12, CPython 3.11.7,
 libcosimpy 0.0.6 / libcosim 0.11.2, ecospy 0.7.2). Bounds are about twice the measured value.
 
-* libcosim = ecos = the project's master in 'jacobi-delayed' (the engines' semantics,
-  initialisation included: outputs read after fmi2ExitInitializationMode are copied as they
-  are) to the 1e-12 level in torques (N.m) and 1e-13 in m and rad: asserted 1e-9 in every unit.
+* libcosim = the project's master in 'jacobi-delayed' (the engines' exchange; initialisation
+  'resolved': the FMUs' calculated outputs propagated in initialisation mode, as libcosim does)
+  to the 1e-12 level in torques (N.m) and 1e-13 in m and rad: asserted 1e-9 in every unit.
+* ecos = the same in the vehicle state (measured 2026-12-14: 6.2e-15 m, 1.4e-15 rad over 60 s)
+  and in the arm torques from t = 0.02 s on (1.1e-11 N.m); at t = 0.01 s ecos reports the arm's
+  torques from before its first exchange (14.4 N.m off in 8.3.2's shoulder), a reporting
+  difference only: the vehicle, which receives the exchanged wrench, agrees to round-off.
+  Torques are therefore compared from sample 2 where ecos is involved.
 * ecos keeps time as an accumulated float (t_1000 = 9.999999999999831 s, not 10 s); the arm
   FMU snaps such times onto its trajectory breakpoints, so the end of the motion falls on the
   same step as in libcosim and the master.
@@ -41,7 +46,9 @@ V = engine_runs.SCENARIO_VARIABLES
 POS = [q for q in V if ".position_ned." in q]
 ANG = [q for q in V if ".euler." in q]
 TAU = [q for q in V if ".tau." in q]
-SCENARIOS = [p.stem for p in scenario.list_scenarios()]
+#: the open-loop thesis scenarios (three-FMU system); closed-loop ones: tests/test_dp_fmu.py
+SCENARIOS = [p.stem for p in scenario.list_scenarios()
+             if scenario.load_scenario(p).system.name == SSD_NAME and scenario.load_scenario(p).thesis_section]
 ENGINE_TOL = 1e-9              # m, rad, N.m; measured <= 4.8e-12
 FOLDER_STOP = 20.0             # s, folder-form runs (compared with the first 20 s of the archive's)
 
@@ -70,8 +77,12 @@ if _MISSING:  # pragma: no cover
 pytestmark = pytest.mark.skipif(_MISSING is not None, reason=f"engine not installed: {_MISSING}")
 
 
-def maxdiff(a, b, names, n=None):
-    return max(float(np.abs(np.asarray(a[q])[:n] - np.asarray(b[q])[:n]).max()) for q in names)
+def maxdiff(a, b, names, n=None, start=0):
+    return max(float(np.abs(np.asarray(a[q])[start:n] - np.asarray(b[q])[start:n]).max()) for q in names)
+
+
+#: first sample compared per group where ecos is involved (see the module docstring)
+ECOS_START = {"pos": 0, "ang": 0, "tau": 2}
 
 
 @pytest.fixture(scope="module")
@@ -132,15 +143,15 @@ def test_ecos_equals_master_jacobi_delayed(runs, name):
     ec, jd = r["ecos"], r["jd"]
     assert len(ec["time"]) == 6001
     np.testing.assert_allclose(ec["time"], jd["time"], rtol=0, atol=1e-11)   # float drift
-    for group in (POS, ANG, TAU):
-        assert maxdiff(ec, jd, group) < ENGINE_TOL, group
+    for group, key in ((POS, "pos"), (ANG, "ang"), (TAU, "tau")):
+        assert maxdiff(ec, jd, group, start=ECOS_START[key]) < ENGINE_TOL, group
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_libcosim_equals_ecos(runs, name):
     r = runs[name]
-    for group in (POS, ANG, TAU):
-        assert maxdiff(r["libcosim"], r["ecos"], group) < ENGINE_TOL, group
+    for group, key in ((POS, "pos"), (ANG, "ang"), (TAU, "tau")):
+        assert maxdiff(r["libcosim"], r["ecos"], group, start=ECOS_START[key]) < ENGINE_TOL, group
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
@@ -198,7 +209,8 @@ def test_ecos_cli_non_python_host_matches_the_master(runs, tmp_path):
     cli = engines.read_ecos_csv(tmp_path / "trim.csv", V)
     np.testing.assert_allclose(cli["time"], r["jd"]["time"], rtol=0, atol=1e-9)
     for q in V:
-        assert np.abs(cli[q] - r["jd"][q]).max() <= 5e-7 + 1e-9, q
+        k = ECOS_START["tau"] if ".tau." in q else 0
+        assert np.abs(cli[q][k:] - r["jd"][q][k:]).max() <= 5e-7 + 1e-9, q
         assert np.abs(cli[q] - r["ecos"][q]).max() <= 5e-7 + 1e-9, q
     # and the engine helper gives the same CSV
     again = engines.run_ecos_cli(r["archive"], 2.0, r["scn"].step, tmp_path / "short.csv")
@@ -219,4 +231,5 @@ def test_uvms_engines_command_writes_the_engine_csv(uvms_fmus, tmp_path):
     jd = scenario.run(scenario.load_scenario(name + ".toml"), system=uvms_fmus / SSD_NAME,
                       ordering="jacobi-delayed", stop_time=1.0, progress=False)
     for q in V:
-        assert np.abs(data[q] - jd[q]).max() < ENGINE_TOL, q
+        k = ECOS_START["tau"] if ".tau." in q else 0
+        assert np.abs(data[q][k:] - jd[q][k:]).max() < ENGINE_TOL, q

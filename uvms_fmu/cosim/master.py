@@ -76,12 +76,18 @@ from uvms_fmu.errors import (CoSimulationError, InitializationError, IterationNo
                      ResourceLimitError, RunInterrupted, SystemDefinitionError)
 from uvms_fmu.cosim.ssp import SystemSpec, read_ssd
 
-__all__ = ["simulate", "Master", "IterationOptions", "to_csv", "ORDERINGS"]
+__all__ = ["simulate", "Master", "IterationOptions", "to_csv", "ORDERINGS", "INITIALIZATIONS"]
 
 log = logging.getLogger(__name__)
 
 Ordering = Literal["gauss-seidel", "jacobi", "jacobi-delayed"]
 ORDERINGS: tuple[str, ...] = ("gauss-seidel", "jacobi", "jacobi-delayed")
+#: how the initial values reach the connected inputs before the first step:
+#: ``'resolved'`` the FMUs' calculated outputs are propagated in initialisation mode (two passes)
+#: and the feedthrough outputs resolved at t_0 (libcosim's initialisation); ``'as-read'`` the
+#: outputs read after fmi2ExitInitializationMode are copied as they are, with no exchange in
+#: initialisation mode and no resolution (ecos's)
+INITIALIZATIONS: tuple[str, ...] = ("resolved", "as-read")
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 
 
@@ -245,6 +251,7 @@ class Master:
         base_dir: Optional[Union[str, Path]] = None,
         logging_on: bool = True,
         record_connections: bool = True,
+        initialization: str = "resolved",
     ):
         if not isinstance(system, SystemSpec):
             system = read_ssd(system)
@@ -253,8 +260,11 @@ class Master:
         if iterate is not None and ordering != "jacobi":
             raise ValueError(f"iterate needs ordering='jacobi' (the iterated step is a "
                              f"repeated Jacobi step), got ordering={ordering!r}")
+        if initialization not in INITIALIZATIONS:
+            raise ValueError(f"initialization {initialization!r} not one of {INITIALIZATIONS}")
         self.system = system
         self.ordering = ordering
+        self.initialization = initialization
         self.iterate = iterate
         self.logging_on = logging_on
         base = Path(base_dir) if base_dir is not None else (
@@ -622,10 +632,13 @@ class Master:
         # every ordering resolves the feedthrough outputs at t_0: the FMUs compute their
         # calculated outputs in initialisation mode (FMI 2.0 section 3.2.3), and libcosim and
         # ecos propagate them there before the first step
-        self.init_ops = [op for c in self.comp_list for op in gets_all(c)] + full_plan
-        one_pass = [op for c in self.comp_list for op in gets_all(c)] + \
-            [op for c in self.comp_list for op in set_all(c, vals)]
-        self.init_mode_ops = one_pass + one_pass
+        self.init_ops = [op for c in self.comp_list for op in gets_all(c)]
+        self.init_mode_ops = []
+        if self.initialization == "resolved":
+            self.init_ops += full_plan
+            one_pass = [op for c in self.comp_list for op in gets_all(c)] + \
+                [op for c in self.comp_list for op in set_all(c, vals)]
+            self.init_mode_ops = one_pass + one_pass
 
         # Gauss-Seidel: batches affected by each component's step
         affected: dict[str, list] = {}
@@ -1015,6 +1028,7 @@ def simulate(
     sink: Any = None,
     record_every: int = 1,
     interrupt: Optional[Callable[[], Optional[str]]] = None,
+    initialization: str = "resolved",
 ) -> Any:
     """Build a :class:`Master` and run it once (arguments as there and in :meth:`Master.run`).
 
@@ -1022,7 +1036,7 @@ def simulate(
     """
     m = Master(system, ordering=ordering, order=order, record=record, iterate=iterate,
                parameter_overrides=parameter_overrides, base_dir=base_dir,
-               record_connections=record_connections)
+               record_connections=record_connections, initialization=initialization)
     return m.run(stop_time, step, start_time=start_time, progress=progress,
                  output_csv=output_csv, sink=sink, record_every=record_every,
                  interrupt=interrupt)

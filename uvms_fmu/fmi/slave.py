@@ -637,9 +637,10 @@ class TableSlave(Fmi2Slave):
             raise FmiError(f"fmi2SetReal at t = {self.time:.9g} s: "
                            f"{self._bound_message(int(idx[k]), float(a[k]))}; value not applied")
         self._real[idx] = a
-        if not self._initialized and lay.settable_init[idx].any() and \
-                not lay.settable_run[idx].all():
-            self._set_up = False          # a parameter changed in initialisation mode
+        if not self._initialized:
+            # initialisation mode: the calculated outputs follow the parameters and inputs set
+            # so far (FMI 2.0 section 3.2.3), so the model is rebuilt before the next read
+            self._set_up = False
         self._dirty = self._has_compute
 
     def _get_other(self, vrs: list[int], what: str, conv: type) -> list:
