@@ -229,6 +229,11 @@ EXPORT void uvms_fmi_report(int status, const char* message) {
 /* 1 when this library is the guard (the Python side checks before using the channel) */
 EXPORT int uvms_fmi_guard_version(void) { return 1; }
 
+/* 1 while this copy of the library is serving an FMI call on this thread: the Python side
+ * checks it when its instance is created (inside fmi2Instantiate), so that it reports to the
+ * copy the host loaded, not to another copy of the same file */
+EXPORT int uvms_fmi_guard_serving(void) { return t_current != NULL; }
+
 #define ENTER(c, fname, allowed)                                                               \
     Guard* g = (Guard*)(c);                                                                    \
     if (!g) return fmi2Error;                                                                  \

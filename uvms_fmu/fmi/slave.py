@@ -156,15 +156,6 @@ def _platform_dir() -> str:
     return "linux" + bits
 
 
-def _dlclose(handle: int) -> None:
-    try:
-        import _ctypes
-
-        (_ctypes.dlclose if hasattr(_ctypes, "dlclose") else _ctypes.FreeLibrary)(handle)
-    except (OSError, AttributeError):
-        pass
-
-
 def _guard_channel(resources: Optional[str], model_identifier: str) -> Optional[Callable]:
     """``uvms_fmi_report(status, message)`` of this FMU's guard library, or ``None``."""
     if not resources:
@@ -177,13 +168,12 @@ def _guard_channel(resources: Optional[str], model_identifier: str) -> Optional[
         dll = ctypes.CDLL(str(lib))
         if not hasattr(dll, "uvms_fmi_guard_version") or dll.uvms_fmi_guard_version() < 1:
             return None
+        if not hasattr(dll, "uvms_fmi_guard_serving") or not dll.uvms_fmi_guard_serving():
+            return None   # not the copy the host loaded (e.g. the file was replaced)
         report = dll.uvms_fmi_report
         report.argtypes = (ctypes.c_int, ctypes.c_char_p)
         report.restype = None
-        # drop this process's extra reference to the library: the host keeps it loaded while
-        # the instance lives, and must be able to unload it (and with it pythonfmu's wrapper)
-        # when it frees the FMU
-        _dlclose(dll._handle)
+        # the handle is kept (it holds the library while this instance may report to it)
         return report
     except (OSError, AttributeError):
         return None
