@@ -58,9 +58,12 @@ DEFAULT_SYSTEM = REPO / "fmus" / "SystemStructure.ssd"
 FMU_PARAM_MAPS = {"vehicle": VEHICLE_PARAMS, "arm": ARM_PARAMS, "coupling": MOUNT_PARAMS}
 #: components a system may have besides the three: the DP controller (docs/station_keeping.md);
 #: the parameter set reaches them when the system has them
-OPTIONAL_PARAM_MAPS = {"dp": DP_PARAMS}
+OPTIONAL_PARAM_MAPS = {"dp": DP_PARAMS, "armctl": ARM_PARAMS}
 #: ``[scenario] system`` may name a system of uvms_fmu.app.system.SYSTEMS instead of a file
-SYSTEM_FILES = {"uvms": "SystemStructure.ssd", "uvms_dp": "SystemStructureDP.ssd"}
+SYSTEM_FILES = {"uvms": "SystemStructure.ssd", "uvms_dp": "SystemStructureDP.ssd", "uvms_armctl": "SystemStructureArmCtl.ssd"}
+#: components stepped after the three (stateless, direct feedthrough: they read the arm's state of
+#: the communication point), in this order, when the system has them (docs/interventions.md)
+TRAILING_COMPONENTS = ("armctl",)
 #: coupling variant -> (vehicle.coupling, vehicle.extrapolation, iterated); docs/coupling.md
 COUPLINGS = {
     "delayed": (0, 0, False),
@@ -377,6 +380,12 @@ def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str
     c, e, _ = COUPLINGS[coupling or scn.coupling]
     put("vehicle", "coupling", c)
     put("vehicle", "extrapolation", e)
+    if "armctl" in paths:   # the joint torque controller follows the scenario's trajectory
+        put("armctl", "q_start", tr.q_start)
+        put("armctl", "q_end", tr.q_end)
+        put("armctl", "t_start", float(tr.t_start))
+        put("armctl", "duration", float(tr.duration) if tr.duration > 0 else 1.0)
+        put("armctl", "profile", PROFILES.index(tr.profile))
     for k, v in scn.fmu_parameters.items():
         inst, var = k.split(".", 1)
         if inst not in paths:
@@ -426,6 +435,12 @@ RECORD_DP = (
 )
 
 
+#: recorded besides RECORD when the system has these components (issue 11, docs/interventions.md)
+RECORD_OPTIONAL = {
+    "armctl": [f"armctl.{v}.{c}" for v in ("q_ref", "tau", "saturated") for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")],
+}
+
+
 #: columns the summary table and the response plot need; always recorded by the command line
 SUMMARY_RECORD = RECORD[:12]
 
@@ -455,7 +470,7 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
     h = step if step is not None else scn.step
     check_step(T, h, scn.path, "stop_time" if stop_time is not None else "[scenario] stop_time",
                "step" if step is not None else "[scenario] step")
-    if system.resolve() == DEFAULT_SYSTEM.resolve() or system.resolve() == (DEFAULT_SYSTEM.parent / SYSTEM_FILES["uvms_dp"]).resolve():
+    if system.resolve() in {(DEFAULT_SYSTEM.parent / f).resolve() for f in SYSTEM_FILES.values()}:
         ensure_built(FMU_DIR)
     extract = None
     if system.is_file() and zipfile.is_zipfile(system):
@@ -482,12 +497,14 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
                 step=h,
                 ordering=ordering or scn.ordering,
                 iterate=iterate,
-                record=(RECORD + (RECORD_DP if "dp" in spec.components else [])) if record is None else record,
+                record=(RECORD + (RECORD_DP if "dp" in spec.components else [])
+                        + [r for c, rr in RECORD_OPTIONAL.items() if c in spec.components for r in rr]) if record is None else record,
                 record_connections=record_connections,
                 progress=progress,
                 parameter_overrides=params,
                 output_csv=output_csv,
-                order=(["dp"] if "dp" in spec.components else []) + ["vehicle", "coupling", "arm"],
+                order=(["dp"] if "dp" in spec.components else []) + ["vehicle", "coupling", "arm"]
+                + [c for c in TRAILING_COMPONENTS if c in spec.components],
                 sink=sink,
                 record_every=record_every,
                 interrupt=interrupt,

@@ -80,11 +80,29 @@ WIRING_DP = WIRING + [
 SSD_NAME_DP = "SystemStructureDP.ssd"
 SSP_ARCHIVE_DP = "uvms_dp.ssp"
 SSP_FOLDER_DP = "ssp_dp"
+#: the five-FMU system of issue 11 (docs/interventions.md): the DP system plus the joint torque
+#: controller ``armctl`` (fmus/armctl); the arm runs in torque mode (``arm.mode`` = 2) under it
+FMUS_ARMCTL = {**FMUS_DP, "armctl": ("armctl/ArmController.py", "ArmController")}
+WIRING_ARMCTL = WIRING_DP + [
+    ("arm", "q", "armctl", "q"),
+    ("arm", "qd", "armctl", "qd"),
+    ("coupling", "base_twist", "armctl", "base_twist"),
+    ("coupling", "base_acceleration", "armctl", "base_acceleration"),
+    ("coupling", "gravity_base", "armctl", "gravity_base"),
+    ("coupling", "water_velocity_base", "armctl", "water_velocity_base"),
+    ("armctl", "tau", "arm", "tau_in"),
+]
+SSD_NAME_ARMCTL = "SystemStructureArmCtl.ssd"
+SSP_ARCHIVE_ARMCTL = "uvms_armctl.ssp"
+SSP_FOLDER_ARMCTL = "ssp_armctl"
 #: system name -> (FMUs, wiring, SSD file, SSP archive, SSP folder, SSP system name)
 SYSTEMS = {
     "uvms": (FMUS, WIRING, SSD_NAME, SSP_ARCHIVE, SSP_FOLDER, "UVMS_Minerva2_Orion7R"),
     "uvms_dp": (FMUS_DP, WIRING_DP, SSD_NAME_DP, SSP_ARCHIVE_DP, SSP_FOLDER_DP, "UVMS_Minerva2_Orion7R_DP"),
+    "uvms_armctl": (FMUS_ARMCTL, WIRING_ARMCTL, SSD_NAME_ARMCTL, SSP_ARCHIVE_ARMCTL, SSP_FOLDER_ARMCTL, "UVMS_Minerva2_Orion7R_ArmCtl"),
 }
+#: every FMU of every system (what build_all builds)
+ALL_FMUS = {inst: src for fmus in SYSTEMS.values() for inst, src in fmus[0].items()}
 
 
 def fmu_paths(fmu_dir: Path = FMU_DIR, system: str = "uvms") -> dict[str, Path]:
@@ -129,7 +147,7 @@ def build_all(fmu_dir: Path = FMU_DIR, source_dir: Path = FMU_DIR, verbose: bool
 
     fmu_dir, source_dir = Path(fmu_dir), Path(source_dir)
     out = {}
-    for inst, (src, _) in FMUS_DP.items():
+    for inst, (src, _) in ALL_FMUS.items():
         script = source_dir / src
         out[inst] = build_fmu(script, fmu_dir, REPO / "uvms_fmu", FMU_BUNDLE)
         if verbose:
@@ -147,9 +165,9 @@ def build_all(fmu_dir: Path = FMU_DIR, source_dir: Path = FMU_DIR, verbose: bool
 
 def ensure_built(fmu_dir: Path = FMU_DIR) -> None:
     """Build the FMUs if any is missing or older than its sources or the physics package."""
-    paths = fmu_paths(fmu_dir, "uvms_dp")
+    paths = {inst: Path(fmu_dir) / f"{mid}.fmu" for inst, (_, mid) in ALL_FMUS.items()}
     newest_src = max(p.stat().st_mtime for p in list((REPO / "uvms_fmu").rglob("*.py")) + list((REPO / "uvms_fmu" / "physics").rglob("*.toml")) + list(FMU_DIR.glob("*/*.py")) + list((REPO / "uvms_fmu" / "fmi").glob("*.c")))
     if all(p.exists() and p.stat().st_mtime >= newest_src for p in paths.values()) and (Path(fmu_dir) / SSD_NAME).exists() \
-            and (Path(fmu_dir) / SSD_NAME_DP).exists():
+            and all((Path(fmu_dir) / sys_[2]).exists() for sys_ in SYSTEMS.values()):
         return
     build_all(fmu_dir)

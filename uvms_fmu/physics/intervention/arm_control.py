@@ -131,3 +131,43 @@ def pd_gravity(
     if g0 is not None:
         tau = tau + gravity_buoyancy_torque(model, q, g0)
     return saturate(tau, gains.tau_max)
+
+
+def control_torque(
+    model: ArmModel,
+    gains: ArmGains,
+    q: np.ndarray,
+    qd: np.ndarray,
+    q_ref: np.ndarray,
+    qd_ref: np.ndarray,
+    qdd_ref: np.ndarray,
+    V0: np.ndarray | None = None,
+    A0: np.ndarray | None = None,
+    g0: np.ndarray | None = None,
+    v_w0: np.ndarray | None = None,
+    F_ee: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One control law by ``gains.kind`` (the arm controller FMU, fmus/armctl):
+
+    * ``computed-torque``: :func:`computed_torque` with every argument;
+    * ``pd``: ``K_p (q_ref - q) + K_d (qd_ref - qd) + ID(q, 0, 0; g0, F_ee)``, the PD of
+      :func:`pd_gravity` whose compensation also holds the known end-effector wrench ``F_ee``
+      (6,) statically (``J^T``-like term of eq. 4.35 through the recursion); with ``F_ee`` None
+      it equals :func:`pd_gravity` (the base motion and the water velocity are not used).
+
+    Returns ``(tau, saturated)`` (6,) N m and (6,) bool."""
+    if gains.kind == "computed-torque":
+        return computed_torque(model, gains, q, qd, q_ref, qd_ref, qdd_ref, V0, A0, g0, v_w0, F_ee)
+    if F_ee is None:
+        return pd_gravity(model, gains, q, qd, q_ref, qd_ref, g0)
+    tau = gains.kp * (q_ref - q) + gains.kd * (qd_ref - qd)
+    tau = tau + inverse_dynamics(model, q, np.zeros(6), np.zeros(6), g0=g0, F_ee=F_ee)[0]
+    return saturate(tau, gains.tau_max)
+
+
+def command_window(t: float, t_on: float, t_off: float, ramp: float = 0.0) -> float:
+    """Scale in [0, 1] of a commanded wrench switched on at ``t_on`` and off at ``t_off`` (s),
+    with linear ramps of ``ramp`` s (0: steps; on for ``t_on <= t < t_off``)."""
+    if ramp <= 0.0:
+        return 1.0 if t_on <= t < t_off else 0.0
+    return float(min(1.0, max(0.0, (t - t_on) / ramp), max(0.0, (t_off - t) / ramp)))
