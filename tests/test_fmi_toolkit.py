@@ -233,6 +233,7 @@ class _Instance:
         self.cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self.cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(ctypes.byref(self.cb))
+        _ABANDONED.append(self.cb)   # FMPy's proxy keeps the last logger process-wide: never free it
         self.fmu.instantiate(callbacks=self.cb, loggingOn=True)
         self.fmu.setupExperiment(startTime=0.0)
 

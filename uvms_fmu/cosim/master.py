@@ -134,6 +134,8 @@ class _Fail(Exception):
 _c_double_p = ctypes.POINTER(ctypes.c_double)
 #: FMU objects (and their callbacks) of instances abandoned after fmi2Fatal
 _ABANDONED: list = []
+#: every logger callback structure registered with FMPy's logger proxy (see _logger_callbacks)
+_KEPT_CALLBACKS: list = []
 
 
 class _Comp:
@@ -471,6 +473,10 @@ class Master:
             addLoggerProxy(ctypes.byref(cb))
         except Exception as e:  # pragma: no cover - formatting proxy is optional
             log.warning("FMPy logger proxy unavailable (%s); FMU messages are unformatted", e)
+        # FMPy's proxy keeps the last registered logger in one process-wide slot, which every
+        # FMU using FMPy's default callbacks also calls: a logger freed with its Master would
+        # leave that slot dangling (a crash at the next FMU message), so it is kept for good
+        _KEPT_CALLBACKS.append(cb)
         return cb
 
     def _instantiate(self, start_time: float, stop_time: float) -> None:
