@@ -9,6 +9,7 @@ from uvms_fmu.fmi.slave import TableSlave
 from uvms_fmu.boundary import JOINTS, TW, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, WR, XYZ, ARM_PARAMS, defaults, input_bounds, parameter_set
 from uvms_fmu.physics.params import check_joint_range
 from uvms_fmu.physics.trajectory import PROFILES, JointTrajectory, snap_to_breakpoint
+from uvms_fmu.physics.intervention import contact as ct
 
 PARAMS = ARM_PARAMS
 D = defaults(PARAMS)
@@ -31,6 +32,9 @@ class Orion7RDynamics(TableSlave):
         Var("qd_in", "input", "continuous", "rad/s", "joint rates (mode 1), rad/s", [0.0] * 6, JOINTS, **input_bounds("rad/s")),
         Var("qdd_in", "input", "continuous", "rad/s2", "joint accelerations (mode 1), rad/s2", [0.0] * 6, JOINTS, **input_bounds("rad/s2")),
         Var("tau_in", "input", "continuous", "N.m", "joint torques (mode 2 'torque'), N.m", [0.0] * 6, JOINTS, **input_bounds("N.m")),
+        # contact computed inside the arm (issue 11, docs/interventions.md): planes in frame 0 from the environment FMU; all inactive by default
+        Var("contact_surfaces", "input", "continuous", ("m", "m", "m", "1", "1", "1", "1") * 2, "contact planes from the environment FMU (env.contact_surfaces), per surface point x y z (m), unit normal x y z, active flag (1 on), frame 0; while a surface is active its contact wrench is added to wrench_ee at every RK4 sub-step", [0.0] * 14, tuple(f"s{i}_{c}" for i in (1, 2) for c in ("px", "py", "pz", "nx", "ny", "nz", "active")), min=-1e4, max=1e4),
+        Var("contact_law", "input", "continuous", ("N/m", "1", "s/m", "1", "m/s", "N.s/m", "m", "1"), "contact law from the environment FMU (env.contact_law): stiffness, exponent, damping, friction coefficient, friction velocity, viscous friction, tool offset, model (0 Hunt-Crossley, 1 spring-damper)", [1e5, 1.0, 0.0, 0.0, 0.005, 0.0, 0.0, 0.0], ("stiffness", "exponent", "damping", "mu", "v_slip", "viscous", "tool_offset", "model"), min=(1e-12, 1e-12, 0.0, 0.0, 1e-12, 0.0, -10.0, 0.0), max=(1e12, 10.0, 1e6, 10.0, 1e3, 1e9, 10.0, 1.0)),
         # ---- outputs (at the end of each step, from the inputs held over it)
         Var("q", "output", "continuous", "rad", "joint angles q_i (DH theta_i minus offset, Table 4.1), rad", [0.0] * 6, JOINTS, init_depends=("mode", "q_start", "q_end", "t_start", "duration", "profile", "q_in")),
         Var("qd", "output", "continuous", "rad/s", "joint rates, rad/s", [0.0] * 6, JOINTS, init_depends=("mode", "q_start", "q_end", "t_start", "duration", "profile", "qd_0", "qd_in")),
@@ -41,6 +45,9 @@ class Orion7RDynamics(TableSlave):
         Var("wrench_base_free_rate", "output", "continuous", U_WRENCH_RATE, "slope of wrench_base_free over the coming step: from its last three values, the slope whose linear wrench has the impulse of their quadratic, (11 F_k - 16 F_k-1 + 5 F_k-2)/6h (two values one step after a kink); right after a kink of the trajectory (or at the start), a forward difference along the trajectory; N/s and N.m/s, frame 0", [0.0] * 6, WR, init_depends=("*",)),
         Var("locked_inertia", "output", "continuous", U_M66, "6x6 spatial inertia of the arm with locked joints about frame 0's origin, frame 0, row-major as locked_inertia[1..36] (thesis eq. 6.23, base block)", [0.0] * 36, init_depends=("*",)),
         Var("ee_position", "output", "continuous", "m", "end-effector (frame 6 origin) position, m, frame 0 (eq. 4.6)", [0.0] * 3, XYZ, init_depends=("mode", "q_start", "q_end", "t_start", "duration", "profile", "q_in")),
+        Var("ee_velocity", "output", "continuous", U_VEL, "absolute velocity of the end effector (frame 6 origin) and its angular velocity, base motion included, m/s and rad/s, frame 0", [0.0] * 6, TW, init_depends=("*",)),
+        Var("ee_z_axis", "output", "continuous", "1", "approach axis z_6 of the end effector (tool direction), unit vector, frame 0", [0.0, 0.0, 1.0], XYZ, init_depends=("*",)),
+        Var("contact_wrench", "output", "continuous", U_WRENCH, "contact wrench of the active contact_surfaces on the end effector at the output state (included in the dynamics besides wrench_ee), N and N.m, frame 0", [0.0] * 6, WR, init_depends=("*",)),
         Var("ee_euler_zyz", "output", "continuous", "rad", "end-effector Z-Y-Z Euler angles alpha, beta, gamma (eq. 4.8-4.10), rad, relative to frame 0", [0.0] * 3, ("alpha", "beta", "gamma"), init_depends=("mode", "q_start", "q_end", "t_start", "duration", "profile", "q_in")),
         # ---- parameters
         Var("mode", "parameter", "fixed", "1", "0: trajectory from parameters (thesis), 1: q, qd, qdd from inputs, 2: torque-driven", 0, type="Integer", min=0, max=2),
@@ -83,8 +90,22 @@ class Orion7RDynamics(TableSlave):
         if self.mode == "inputs":
             return v.q_in.copy(), v.qd_in.copy(), v.qdd_in.copy()
         q, qd = self.y[:6], self.y[6:]
-        qdd = arm.forward_dynamics(self.model, q, qd, v.tau_in, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, v.wrench_ee)
+        qdd = arm.forward_dynamics(self.model, q, qd, v.tau_in, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, self._ee_wrench(q, qd))
         return q.copy(), qd.copy(), qdd
+
+    def _contact(self):
+        """(active planes in frame 0, ContactParameters, tool offset), or None when none is active."""
+        v = self.v
+        if not v.contact_surfaces[6::7].any():
+            return None
+        cp, off = ct.unpack_law(v.contact_law)
+        return ct.unpack_surfaces(v.contact_surfaces), cp, off
+
+    def _ee_wrench(self, q, qd, kin=None):
+        c = self._contact()
+        if c is None:
+            return self.v.wrench_ee
+        return self.v.wrench_ee + ct.contact_wrench_at(self.model, q, qd, self.v.base_twist, *c, kin=kin)
 
     def _outputs(self, t):
         v = self.v
@@ -92,14 +113,15 @@ class Orion7RDynamics(TableSlave):
         q, qd, qdd = self._joint_motion(t)
         kin = arm.forward_kinematics(self.model, q)
         V0, A0 = v.base_twist, v.base_acceleration
-        tau, F0, M0 = arm.inverse_dynamics_and_locked_inertia(self.model, q, qd, qdd, V0, A0, v.gravity_base, v.water_velocity_base, v.wrench_ee, kin)
+        F_ee = self._ee_wrench(q, qd, kin)
+        tau, F0, M0 = arm.inverse_dynamics_and_locked_inertia(self.model, q, qd, qdd, V0, A0, v.gravity_base, v.water_velocity_base, F_ee, kin)
         F_free, A0_free = arm.free_wrench(F0, M0, V0, A0)
         v.q, v.qd, v.qdd, v.tau, v.wrench_base = q, qd, qdd, tau, F0
         v.wrench_base_free = F_free
         v.locked_inertia = M0.ravel()
         kink = arm.crossed_breakpoint(None if self.prev is None else self.prev[0], t, self.traj.breakpoints)
         if self.mode == "trajectory" and kink:
-            rate = arm.trajectory_wrench_rate(self.model, self.traj, t, F_free, V0, A0_free, v.gravity_base, v.water_velocity_base, v.wrench_ee)
+            rate = arm.trajectory_wrench_rate(self.model, self.traj, t, F_free, V0, A0_free, v.gravity_base, v.water_velocity_base, F_ee)
         else:
             rate = arm.wrench_rate_three_point(t, F_free, self.prev, self.prev2)
         v.wrench_base_free_rate = rate
@@ -107,11 +129,18 @@ class Orion7RDynamics(TableSlave):
         self.prev = (t, F_free)
         v.ee_position = kin.o[6]
         v.ee_euler_zyz = arm.zyz_euler(kin.R[6])
+        v.ee_velocity = ct.end_effector_twist(self.model, q, qd, V0, kin)
+        v.ee_z_axis = kin.R[6][:, 2]
+        v.contact_wrench = F_ee - v.wrench_ee if F_ee is not v.wrench_ee else np.zeros(6)
 
     def step(self, t, h):
         if self.mode == "torque":
             v = self.v
-            self.y = arm.integrate_torque_mode(self.model, self.y, h, int(v.n_substeps), v.tau_in, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, v.wrench_ee)
+            c = self._contact()
+            if c is None:
+                self.y = arm.integrate_torque_mode(self.model, self.y, h, int(v.n_substeps), v.tau_in, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, v.wrench_ee)
+            else:
+                self.y = ct.integrate_torque_mode_contact(self.model, self.y, h, int(v.n_substeps), v.tau_in, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, v.wrench_ee, *c)
         self._outputs(t + h)
 
     def hidden_state(self):

@@ -58,12 +58,13 @@ DEFAULT_SYSTEM = REPO / "fmus" / "SystemStructure.ssd"
 FMU_PARAM_MAPS = {"vehicle": VEHICLE_PARAMS, "arm": ARM_PARAMS, "coupling": MOUNT_PARAMS}
 #: components a system may have besides the three: the DP controller (docs/station_keeping.md);
 #: the parameter set reaches them when the system has them
-OPTIONAL_PARAM_MAPS = {"dp": DP_PARAMS, "armctl": ARM_PARAMS}
+OPTIONAL_PARAM_MAPS = {"dp": DP_PARAMS, "armctl": ARM_PARAMS, "env": MOUNT_PARAMS}
 #: ``[scenario] system`` may name a system of uvms_fmu.app.system.SYSTEMS instead of a file
-SYSTEM_FILES = {"uvms": "SystemStructure.ssd", "uvms_dp": "SystemStructureDP.ssd", "uvms_armctl": "SystemStructureArmCtl.ssd"}
+SYSTEM_FILES = {"uvms": "SystemStructure.ssd", "uvms_dp": "SystemStructureDP.ssd", "uvms_armctl": "SystemStructureArmCtl.ssd",
+                "uvms_contact": "SystemStructureContact.ssd"}
 #: components stepped after the three (stateless, direct feedthrough: they read the arm's state of
 #: the communication point), in this order, when the system has them (docs/interventions.md)
-TRAILING_COMPONENTS = ("armctl",)
+TRAILING_COMPONENTS = ("armctl", "env")
 #: coupling variant -> (vehicle.coupling, vehicle.extrapolation, iterated); docs/coupling.md
 COUPLINGS = {
     "delayed": (0, 0, False),
@@ -438,6 +439,9 @@ RECORD_DP = (
 #: recorded besides RECORD when the system has these components (issue 11, docs/interventions.md)
 RECORD_OPTIONAL = {
     "armctl": [f"armctl.{v}.{c}" for v in ("q_ref", "tau", "saturated") for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")],
+    "env": ([f"env.{v}.{c}" for v in ("penetration", "normal_force") for c in ("seabed", "panel")]
+            + [f"env.{v}.{c}" for v in ("contact_force_ned", "tip_ned") for c in ("north", "east", "down")]
+            + [f"arm.contact_wrench.{c}" for c in ("fx", "fy", "fz", "mx", "my", "mz")]),
 }
 
 

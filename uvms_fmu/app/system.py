@@ -95,11 +95,29 @@ WIRING_ARMCTL = WIRING_DP + [
 SSD_NAME_ARMCTL = "SystemStructureArmCtl.ssd"
 SSP_ARCHIVE_ARMCTL = "uvms_armctl.ssp"
 SSP_FOLDER_ARMCTL = "ssp_armctl"
+#: the six-FMU contact system of issue 11: uvms_armctl plus the environment ``env``
+#: (fmus/environment: seabed and panel); the contact acts on the arm's end effector, computed in
+#: the environment FMU (wrench_ee) or, by default, in the arm's sub-steps from the planes it passes
+FMUS_CONTACT = {**FMUS_ARMCTL, "env": ("environment/ContactEnvironment.py", "ContactEnvironment")}
+WIRING_CONTACT = WIRING_ARMCTL + [
+    ("vehicle", "position_ned", "env", "position_ned"),
+    ("vehicle", "quaternion", "env", "quaternion"),
+    ("arm", "ee_position", "env", "ee_position"),
+    ("arm", "ee_velocity", "env", "ee_velocity"),
+    ("arm", "ee_z_axis", "env", "ee_z_axis"),
+    ("env", "wrench_ee", "arm", "wrench_ee"),
+    ("env", "contact_surfaces", "arm", "contact_surfaces"),
+    ("env", "contact_law", "arm", "contact_law"),
+]
+SSD_NAME_CONTACT = "SystemStructureContact.ssd"
+SSP_ARCHIVE_CONTACT = "uvms_contact.ssp"
+SSP_FOLDER_CONTACT = "ssp_contact"
 #: system name -> (FMUs, wiring, SSD file, SSP archive, SSP folder, SSP system name)
 SYSTEMS = {
     "uvms": (FMUS, WIRING, SSD_NAME, SSP_ARCHIVE, SSP_FOLDER, "UVMS_Minerva2_Orion7R"),
     "uvms_dp": (FMUS_DP, WIRING_DP, SSD_NAME_DP, SSP_ARCHIVE_DP, SSP_FOLDER_DP, "UVMS_Minerva2_Orion7R_DP"),
     "uvms_armctl": (FMUS_ARMCTL, WIRING_ARMCTL, SSD_NAME_ARMCTL, SSP_ARCHIVE_ARMCTL, SSP_FOLDER_ARMCTL, "UVMS_Minerva2_Orion7R_ArmCtl"),
+    "uvms_contact": (FMUS_CONTACT, WIRING_CONTACT, SSD_NAME_CONTACT, SSP_ARCHIVE_CONTACT, SSP_FOLDER_CONTACT, "UVMS_Minerva2_Orion7R_Contact"),
 }
 #: every FMU of every system (what build_all builds)
 ALL_FMUS = {inst: src for fmus in SYSTEMS.values() for inst, src in fmus[0].items()}

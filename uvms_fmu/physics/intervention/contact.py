@@ -28,7 +28,8 @@ import numpy as np
 from uvms_fmu.physics.rotations import cross3
 
 from uvms_fmu.errors import ParameterError
-from uvms_fmu.physics.manipulator import ArmModel, forward_kinematics, jacobian
+from uvms_fmu.physics.integration import rk4
+from uvms_fmu.physics.manipulator import ArmModel, forward_dynamics, forward_kinematics, jacobian
 
 MODELS = ("hunt-crossley", "spring-damper")
 
@@ -182,3 +183,81 @@ def end_effector_state(
     v0 = V0[:3] + cross3(V0[3:], o6) + J[:3] @ qd
     w0 = V0[3:] + J[3:] @ qd
     return p + R @ o6, R @ kin.R[6], R @ v0, R @ w0
+
+
+# -------------------------------------------------------------------------------- FMU interface
+#: per surface in the exchanged array: point (3,) m, unit normal (3,), active flag (1 = on)
+SURFACE_FIELDS = 7
+#: the contact law as an exchanged array: stiffness, exponent, damping, mu, v_slip, viscous,
+#: tool_offset, model index (0 Hunt-Crossley, 1 spring-damper)
+LAW_FIELDS = 8
+
+
+def end_effector_twist(model: ArmModel, q: np.ndarray, qd: np.ndarray, V0: np.ndarray, kin=None) -> np.ndarray:
+    """Absolute twist ``[v; w]`` (6,) of the end effector (frame-6 origin), frame-0 coordinates,
+    on the base moving with ``V0`` (6,): ``v = v_0 + w_0 x o_6 + J_v qd``, ``w = w_0 + J_w qd``
+    (Table 4.2 geometric Jacobian)."""
+    kin = forward_kinematics(model, q) if kin is None else kin
+    J = jacobian(model, q, kin)
+    V0 = np.asarray(V0, float)
+    return np.concatenate([V0[:3] + cross3(V0[3:], kin.o[6]) + J[:3] @ qd, V0[3:] + J[3:] @ qd])
+
+
+def base_pose_ned(p_nb: np.ndarray, R_nb: np.ndarray, mount_r: np.ndarray, R_b0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Frame 0 in NED: origin ``p_nb + R_nb r`` (3,) m and rotation ``R_n0 = R_nb R_b0`` (3,3),
+    from the vehicle's CO position ``p_nb`` and attitude ``R_nb`` and the mount (``r``, ``R_b0``)."""
+    return np.asarray(p_nb, float) + R_nb @ mount_r, R_nb @ R_b0
+
+
+def surfaces_in_base(surfaces, active, p_n0: np.ndarray, R_n0: np.ndarray) -> np.ndarray:
+    """The NED planes ``surfaces`` expressed in frame 0 (point ``R_n0^T (c - p_n0)``, normal
+    ``R_n0^T n``) with their ``active`` flags, packed as (k * SURFACE_FIELDS,) for the arm FMU's
+    ``contact_surfaces`` input."""
+    out = []
+    for s, a in zip(surfaces, active):
+        out += [R_n0.T @ (s.point - p_n0), R_n0.T @ s.normal, [1.0 if a else 0.0]]
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def unpack_surfaces(arr: np.ndarray) -> list[Plane]:
+    """The active planes of a packed ``contact_surfaces`` array (:func:`surfaces_in_base`)."""
+    a = np.asarray(arr, float).reshape(-1, SURFACE_FIELDS)
+    return [Plane(r[:3], r[3:6], f"surface{i + 1}") for i, r in enumerate(a) if r[6] > 0.5]
+
+
+def pack_law(cp: ContactParameters, tool_offset: float) -> np.ndarray:
+    """The contact law as the (LAW_FIELDS,) array of the arm FMU's ``contact_law`` input."""
+    return np.array([cp.stiffness, cp.exponent, cp.damping, cp.mu, cp.v_slip, cp.viscous, tool_offset, MODELS.index(cp.model)], float)
+
+
+def unpack_law(arr: np.ndarray) -> tuple[ContactParameters, float]:
+    """Inverse of :func:`pack_law`: ``(ContactParameters, tool_offset)``."""
+    a = np.asarray(arr, float)
+    return ContactParameters(a[0], a[1], a[2], a[3], a[4], a[5], MODELS[int(round(a[7]))]), float(a[6])
+
+
+def contact_wrench_at(model: ArmModel, q, qd, V0, planes, cp: ContactParameters, tool_offset: float, kin=None) -> np.ndarray:
+    """Contact wrench (6,) on the end effector, frame 0 (:func:`end_effector_contact_wrench` with
+    ``w`` = frame 0, the planes in frame 0 and the absolute ee twist of :func:`end_effector_twist`)."""
+    if not planes:
+        return np.zeros(6)
+    kin = forward_kinematics(model, q) if kin is None else kin
+    tw = end_effector_twist(model, q, qd, V0, kin)
+    return end_effector_contact_wrench(planes, cp, kin.o[6], kin.R[6], tw[:3], tw[3:], None, tool_offset)[0]
+
+
+def integrate_torque_mode_contact(model: ArmModel, y: np.ndarray, h: float, n_sub: int, tau: np.ndarray,
+                                  V0, A0, g0, v_w0, F_ext, planes, cp: ContactParameters, tool_offset: float) -> np.ndarray:
+    """:func:`uvms_fmu.physics.manipulator.integrate_torque_mode` with the contact evaluated at
+    every RK4 stage: the end-effector wrench is ``F_ext + contact_wrench_at(q, qd)`` (the planes
+    in frame 0 and the base motion held over ``h``). The contact then shares the arm's sub-step
+    (``h / n_sub``) instead of being held over the macro step (docs/interventions.md)."""
+    def f(s, yy):
+        q, qd = yy[:6], yy[6:]
+        F = F_ext + contact_wrench_at(model, q, qd, V0, planes, cp, tool_offset)
+        return np.concatenate([qd, forward_dynamics(model, q, qd, tau, V0, A0, g0, v_w0, F)])
+
+    dt = h / n_sub
+    for _ in range(n_sub):
+        y = rk4(f, y, dt)
+    return y
