@@ -315,6 +315,16 @@ def _cmd_study(args) -> int:
     return 0
 
 
+def _cmd_animate(args) -> int:
+    from uvms_fmu.app.animate import animate
+
+    out = Path(args.out) if args.out else Path(args.results).parent / "anim.gif"
+    panel = (args.panel[:3], args.panel[3:]) if args.panel else None
+    path, n = animate(args.results, out, fps=args.fps, seabed=args.seabed, panel=panel, dpi=args.dpi)
+    print(f"wrote {path} ({n} frames)")
+    return 0
+
+
 def _cmd_report(args) -> int:
     from uvms_fmu.app.report import generate
 
@@ -402,6 +412,15 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("--stop-time", type=_positive_float("--stop-time"), help="stop time in s (default: the scenario's)")
     en.add_argument("--folder", action="store_true", help="run the folder form of the SSP instead of the .ssp archive")
     en.set_defaults(fn=_cmd_engines)
+
+    an = sub.add_parser("animate", help="3D animation (GIF or MP4) of a results file: the vehicle box with its thrusters, the arm's links, the contact surfaces, the time")
+    an.add_argument("results", help="results file (CSV or npz) of `uvms run`, e.g. results/int_push_panel/results.csv")
+    an.add_argument("--out", help="output file, .gif (PillowWriter) or .mp4 (FFMpegWriter); default: anim.gif next to the results")
+    an.add_argument("--fps", type=_positive_float("--fps"), help="frames per second of simulated time (default: intervention.toml animation_fps)")
+    an.add_argument("--seabed", type=float, help="seabed depth, m NED (drawn; default: intervention.toml's when the file has env.* columns)")
+    an.add_argument("--panel", type=float, nargs=6, metavar=("N", "E", "D", "NN", "NE", "ND"), help="panel point (m) and normal, NED")
+    an.add_argument("--dpi", type=int, default=60, help="resolution of the frames (default 60)")
+    an.set_defaults(fn=_cmd_animate)
     return p
 
 

@@ -69,6 +69,8 @@ SCHEMA: dict[str, tuple[tuple[int, ...], Any]] = {
     "seabed_depth": ((), _any),
     "panel_point": ((3,), _any),
     "panel_normal": ((3,), _unit),
+    "animation_box_margin": ((), _nonneg),
+    "animation_fps": ((), _pos),
 }
 
 
