@@ -102,7 +102,8 @@ def test_state_rollback_is_bit_for_bit(dp_fmu):
     (the hidden controller and observer state included); serialised state too."""
     from tests.test_fmus import Fmu
 
-    fmu = Fmu(dp_fmu, {"feedforward_mode": 3, "integral_preload": [10, 0, 50, 0, 5, 0]})
+    fmu = Fmu(dp_fmu, {"feedforward_mode": 3, "integral_preload": [10, 0, 50, 0, 5, 0],
+                       "position_noise": [0.01, 0.01, 0.02], "attitude_noise": [0.001] * 3, "noise_seed": 7})
     t = np.arange(0, 80) * H
     pos, eul, nu, ff = _signals(t)
 
@@ -277,3 +278,34 @@ def test_vehicle_thruster_lag_equals_the_physics(uvms_fmus):
     got, ref, nolag = map(np.array, (got, ref, nolag))
     assert np.abs(got - ref).max() <= 1e-12 * np.abs(ref).max()
     assert np.abs(nolag - got).max() > 0.1 * np.abs(nolag).max()   # the lag matters over 0.6 s
+
+
+def test_sensor_noise_and_delay(dp_fmu):
+    """Pose noise: with zero inputs and setpoint, the position and attitude errors of sample k >= 1
+    are the noise of physics/control/sensors.noise(seed, 2k, sigma) exactly; force-torque sensor
+    delay 0.1 s = 2 samples of 50 ms: the feed-forward used at sample k is the (noisy) input of
+    sample k - 2 (the first input before)."""
+    from tests.test_fmus import Fmu
+    from uvms_fmu.physics.control.sensors import noise
+
+    sig = np.array([0.01, 0.02, 0.03, 0.001, 0.002, 0.003])
+    sig_ff = np.array([1.0, 2.0, 3.0, 0.1, 0.2, 0.3])
+    fmu = Fmu(dp_fmu, {"feedforward_mode": 1, "position_noise": sig[:3], "attitude_noise": sig[3:], "tau_ff_noise": sig_ff,
+                       "tau_ff_delay": 0.1, "noise_seed": 11, "reference_model": False})
+    try:
+        ffs, errs, used = [], [], []
+        for k in range(40):                       # 40 macro steps of 10 ms = 8 samples
+            ff = np.full(6, 10.0 * k)
+            fmu.set("tau_ff", ff)
+            fmu.step(k * H, H)
+            if k % 5 == 0:                        # a sample was taken in this step
+                ffs.append(ff); used.append(fmu.get("tau_feedforward"))
+                errs.append(np.concatenate([fmu.get("position_error"), fmu.get("attitude_error")]))
+    finally:
+        fmu.close()
+    np.testing.assert_array_equal(errs[0], np.zeros(6))   # bumpless start: reference = first reading
+    for j, e in enumerate(errs[1:], 1):                    # then the setpoint (no reference model)
+        np.testing.assert_allclose(e, noise(11, 2 * j, sig), rtol=0, atol=1e-15)   # angle wrapping rounds
+    meas = [f + noise(11, 2 * j + 1, sig_ff) for j, f in enumerate(ffs)]
+    for j, u in enumerate(used):
+        np.testing.assert_array_equal(u, meas[max(j - 2, 0)])

@@ -18,6 +18,7 @@ import numpy as np
 
 from uvms_fmu.physics import control as ctl
 from uvms_fmu.physics.control.feedforward import model_wrench
+from uvms_fmu.physics.control.sensors import delay_line, delay_samples, noise
 from uvms_fmu.physics.manipulator import ArmModel
 from uvms_fmu.physics.mount import MountModel
 from uvms_fmu.physics.rotations import euler_to_quat
@@ -86,6 +87,11 @@ class DPController(TableSlave):
         Var("feedforward_mode", "parameter", "fixed", "1", "arm-wrench feed-forward: 0 none, 1 measured (input tau_ff, the mount's force-torque sensor), 2 model-based (arm model from arm_q, arm_qd, arm_qdd), 3 disturbance observer", 0, type="Integer", min=0, max=3),
         Var("observer_gain", "parameter", "fixed", "1/s", "bandwidth K_O of the momentum observer per DOF, 1/s (feedforward_mode = 3; dp.toml observer_gain)", _l(DPD["observer_gain"]), DOF, min=0.0),
         Var("integral_preload", "parameter", "fixed", U_WRENCH, "wrench the integral term supplies at the first sample (trim start; e.g. minus the arm's static wrench), N and N.m, body frame b at CO", [0.0] * 6, GEN, **input_bounds(U_WRENCH)),
+        Var("position_noise", "parameter", "fixed", "m", "standard deviation of white noise on the measured position per axis, m, NED (0: none; physics/control/sensors.py)", [0.0] * 3, NED, min=0.0),
+        Var("attitude_noise", "parameter", "fixed", "rad", "standard deviation of white noise on the measured Euler angles, rad (0: none)", [0.0] * 3, RPY, min=0.0),
+        Var("tau_ff_noise", "parameter", "fixed", U_WRENCH, "standard deviation of white noise on the force-torque sensor tau_ff, N and N.m (feedforward_mode = 1; 0: none)", [0.0] * 6, GEN, min=0.0),
+        Var("tau_ff_delay", "parameter", "fixed", "s", "delay of the force-torque sensor, s, rounded to whole sampling periods (feedforward_mode = 1; 0: none)", 0.0, min=0.0),
+        Var("noise_seed", "parameter", "fixed", "1", "seed of the measurement noise (sample k draws from numpy default_rng([seed, 2k]) for the pose, [seed, 2k + 1] for tau_ff)", 0, type="Integer", min=0),
         Var("setpoint_source", "parameter", "fixed", "1", "0: setpoint from the inputs setpoint_position, setpoint_attitude; 1: the pose measured at the first sample (hold the start position and attitude)", 0, type="Integer", min=0, max=1),
         Var("setpoint_offset", "parameter", "fixed", U_POSE, "offset added to the setpoint from setpoint_offset_time on [N E D phi theta psi], m and rad (a step manoeuvre)", [0.0] * 6, POSE, **input_bounds(U_POSE)),
         Var("setpoint_offset_time", "parameter", "fixed", "s", "time from which setpoint_offset is added, s", 0.0, min=0.0),
@@ -139,6 +145,10 @@ class DPController(TableSlave):
         self.obs = None        # ObserverState (feedforward_mode = 3)
         self.hold = None       # pose held (setpoint_source = 1)
         self.t_last = None     # time of the last sample
+        self.k = 0             # samples taken (index of the noise draws)
+        self.ff_line = None    # delay line of the force-torque sensor
+        self.ff_delay = delay_samples(float(v.tau_ff_delay), self.cfg.sample_period)
+        self.pose_sigma = np.concatenate([v.position_noise, v.attitude_noise])
 
     def _setpoint(self, t, eta):
         v = self.v
@@ -157,7 +167,9 @@ class DPController(TableSlave):
         if self.mode == "none":
             return None
         if self.mode == "measured":
-            return v.tau_ff.copy()
+            meas = v.tau_ff + noise(v.noise_seed, 2 * self.k + 1, v.tau_ff_noise)
+            out, self.ff_line = delay_line(self.ff_line, meas, self.ff_delay)
+            return out
         if self.mode == "model":
             return model_wrench(self.arm, self.mount, v.arm_q, v.arm_qd, v.arm_qdd, quat, v.nu, self.g)
         tau_thr = self.cfg.T_thr @ self.state.f  # the thrust commanded over the last interval
@@ -172,17 +184,18 @@ class DPController(TableSlave):
         if h > cfg.sample_period * (1.0 + cfg.time_tolerance):
             raise ValueError(f"macro step {h} s is longer than parameter 'sample_period' = {cfg.sample_period} s")
         v = self.v
-        eta = np.concatenate([v.position_ned, v.euler])
+        if self.state is not None and t < self.state.t_next - cfg.time_tolerance * cfg.sample_period:
+            return  # between samples: outputs held
+        eta = np.concatenate([v.position_ned, v.euler]) + noise(v.noise_seed, 2 * self.k, self.pose_sigma)
         if self.state is None:
             z0 = ctl.preload_integral(cfg, eta, v.integral_preload) if v.integral_preload.any() else None
             self.state = ctl.dp_init(cfg, eta, t0=t, z0=z0)
-        if t < self.state.t_next - cfg.time_tolerance * cfg.sample_period:
-            return  # between samples: outputs held
         quat = euler_to_quat(*eta[3:])
         tau_ff = self._feedforward(t, eta, quat)
         sp = self._setpoint(t, eta)
         self.state = ctl.dp_update(cfg, self.state, t, eta, v.nu, sp, tau_ff)
         self.t_last = t
+        self.k += 1
         s = self.state
         v.tau_cmd, v.tau_achieved, v.thruster_force = s.tau_cmd, s.tau_achieved, s.f
         v.thruster_saturated = s.saturated.astype(float)
@@ -193,7 +206,8 @@ class DPController(TableSlave):
     # ---- state for fmi2GetFMUstate / fmi2SetFMUstate: named float arrays (None = not yet set)
     def hidden_state(self):
         s, o = self.state, self.obs
-        out = {"t_last": None if self.t_last is None else np.array([self.t_last]), "hold": self.hold}
+        out = {"t_last": None if self.t_last is None else np.array([self.t_last]), "hold": self.hold,
+               "k": np.array([float(self.k)]), "ff_line": self.ff_line}
         out.update({k: None for k in ("t_next", "z", "eta_d", "eta_d_dot", "eta_d_ddot", "tau_cmd", "f", "tau_achieved", "saturated", "error")})
         if s is not None:
             out.update(t_next=np.array([s.t_next]), z=s.z, eta_d=s.ref.eta_d, eta_d_dot=s.ref.eta_d_dot, eta_d_ddot=s.ref.eta_d_ddot,
@@ -204,6 +218,7 @@ class DPController(TableSlave):
     def restore_hidden_state(self, d):
         self.t_last = None if d["t_last"] is None else float(d["t_last"][0])
         self.hold = d["hold"]
+        self.k, self.ff_line = int(d["k"][0]), d["ff_line"]
         if d["t_next"] is None:
             self.state = None
         else:
