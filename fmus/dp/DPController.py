@@ -92,6 +92,7 @@ class DPController(TableSlave):
         Var("tau_ff_noise", "parameter", "fixed", U_WRENCH, "standard deviation of white noise on the force-torque sensor tau_ff, N and N.m (feedforward_mode = 1; 0: none)", [0.0] * 6, GEN, min=0.0),
         Var("tau_ff_delay", "parameter", "fixed", "s", "delay of the force-torque sensor, s, rounded to whole sampling periods (feedforward_mode = 1; 0: none)", 0.0, min=0.0),
         Var("noise_seed", "parameter", "fixed", "1", "seed of the measurement noise (sample k draws from numpy default_rng([seed, 2k]) for the pose, [seed, 2k + 1] for tau_ff)", 0, type="Integer", min=0),
+        Var("trim_start", "parameter", "fixed", "1", "trim start: the arm's static wrench at its first measured configuration (arm model, physics/control/feedforward.py) preloads the integral (feedforward_mode = 0, added to integral_preload) or the observer's estimate (feedforward_mode = 3); modes 1 and 2 cancel it by their feed-forward", False, type="Boolean"),
         Var("setpoint_source", "parameter", "fixed", "1", "0: setpoint from the inputs setpoint_position, setpoint_attitude; 1: the pose measured at the first sample (hold the start position and attitude)", 0, type="Integer", min=0, max=1),
         Var("setpoint_offset", "parameter", "fixed", U_POSE, "offset added to the setpoint from setpoint_offset_time on [N E D phi theta psi], m and rad (a step manoeuvre)", [0.0] * 6, POSE, **input_bounds(U_POSE)),
         Var("setpoint_offset_time", "parameter", "fixed", "s", "time from which setpoint_offset is added, s", 0.0, min=0.0),
@@ -138,13 +139,15 @@ class DPController(TableSlave):
         self.cfg = ctl.build_config(self.model, dp, gains=gains, use_reference_model=bool(v.reference_model))
         self.mode = FF_MODES[int(v.feedforward_mode)]
         self.observer_gain = np.asarray(v.observer_gain, float).copy()
-        self.arm = ArmModel.from_parameters(ps) if self.mode == "model" else None
-        self.mount = MountModel.from_parameters(ps) if self.mode == "model" else None
+        arm_needed = self.mode == "model" or bool(v.trim_start)
+        self.arm = ArmModel.from_parameters(ps) if arm_needed else None
+        self.mount = MountModel.from_parameters(ps) if arm_needed else None
         self.g = float(v.g)
         self.state = None      # DPState, created at the first sample
         self.obs = None        # ObserverState (feedforward_mode = 3)
         self.hold = None       # pose held (setpoint_source = 1)
         self.t_last = None     # time of the last sample
+        self.d_hat0 = None     # observer preload (trim_start, feedforward_mode = 3)
         self.k = 0             # samples taken (index of the noise draws)
         self.ff_line = None    # delay line of the force-torque sensor
         self.ff_delay = delay_samples(float(v.tau_ff_delay), self.cfg.sample_period)
@@ -174,7 +177,7 @@ class DPController(TableSlave):
             return model_wrench(self.arm, self.mount, v.arm_q, v.arm_qd, v.arm_qdd, quat, v.nu, self.g)
         tau_thr = self.cfg.T_thr @ self.state.f  # the thrust commanded over the last interval
         if self.obs is None:
-            self.obs = ctl.observer_init(self.model, quat, v.nu, tau_thr, self.observer_gain)
+            self.obs = ctl.observer_init(self.model, quat, v.nu, tau_thr, self.observer_gain, d_hat0=self.d_hat0)
         else:
             self.obs = ctl.observer_step(self.model, self.obs, quat, v.nu, tau_thr, t - self.t_last, self.observer_gain)
         return self.obs.d_hat.copy()
@@ -188,7 +191,15 @@ class DPController(TableSlave):
             return  # between samples: outputs held
         eta = np.concatenate([v.position_ned, v.euler]) + noise(v.noise_seed, 2 * self.k, self.pose_sigma)
         if self.state is None:
-            z0 = ctl.preload_integral(cfg, eta, v.integral_preload) if v.integral_preload.any() else None
+            hold = v.integral_preload.copy()
+            self.d_hat0 = None
+            if v.trim_start and self.mode in ("none", "observer"):
+                static = model_wrench(self.arm, self.mount, v.arm_q, np.zeros(6), np.zeros(6), euler_to_quat(*eta[3:]), np.zeros(6), self.g)
+                if self.mode == "none":
+                    hold = hold - static   # the integral holds the vehicle against the arm's weight and moment
+                else:
+                    self.d_hat0 = static
+            z0 = ctl.preload_integral(cfg, eta, hold) if hold.any() else None
             self.state = ctl.dp_init(cfg, eta, t0=t, z0=z0)
         quat = euler_to_quat(*eta[3:])
         tau_ff = self._feedforward(t, eta, quat)
