@@ -147,9 +147,9 @@ static void load_inner(void) {
     }
     memcpy(path, info.dli_fname, stem);
     snprintf(path + stem, sizeof path - stem, ".pythonfmu%s", ext ? ext : "");
-    /* closed when this library is unloaded (unload_inner): pythonfmu's wrapper finalises an
-     * interpreter it started (non-Python hosts) when it is unloaded, which must happen while
-     * the host process is still intact, not at its exit */
+    /* never closed: a dlclose from this library's destructor runs inside the loader's exit
+     * sequence (_dl_fini) and corrupted the heap at exit; pythonfmu's wrapper is unloaded with
+     * the process */
     void* h = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!h) {
         snprintf(g_inner_error, sizeof g_inner_error, "cannot load %s: %s", path, dlerror());
@@ -187,11 +187,6 @@ static void load_inner(void) {
         return;
     }
     g_inner.handle = h;
-}
-
-__attribute__((destructor)) static void unload_inner(void) {
-    if (g_inner.handle) dlclose(g_inner.handle);
-    g_inner.handle = NULL;
 }
 
 /* ---- the channel from the Python side --------------------------------------------------------
