@@ -131,6 +131,17 @@ static Inner g_inner;
 static char g_inner_error[8192];
 static pthread_once_t g_inner_once = PTHREAD_ONCE_INIT;
 
+static void close_inner(void) {
+    if (!g_inner.handle) return;
+    /* the first copy of the wrapper a process loads is marked NODELETE by the loader (it binds
+     * libstdc++'s unique symbols) and stays loaded whatever dlclose does: release its PyState
+     * explicitly, so that the exit sequence finds it already reset */
+    void (*fin)(void) = (void (*)(void))dlsym(g_inner.handle, "finalizePythonInterpreter");
+    if (fin) fin();
+    dlclose(g_inner.handle);
+    g_inner.handle = NULL;
+}
+
 static void load_inner(void) {
     Dl_info info;
     char path[4096];
@@ -147,9 +158,6 @@ static void load_inner(void) {
     }
     memcpy(path, info.dli_fname, stem);
     snprintf(path + stem, sizeof path - stem, ".pythonfmu%s", ext ? ext : "");
-    /* never closed: a dlclose from this library's destructor runs inside the loader's exit
-     * sequence (_dl_fini) and corrupted the heap at exit; pythonfmu's wrapper is unloaded with
-     * the process */
     void* h = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!h) {
         snprintf(g_inner_error, sizeof g_inner_error, "cannot load %s: %s", path, dlerror());
@@ -187,6 +195,14 @@ static void load_inner(void) {
         return;
     }
     g_inner.handle = h;
+    /* pythonfmu 0.7.0's wrapper must not reach the process's exit with its PyState alive:
+     * exit() first runs the C++ destructor of its static PyState pointer, then the loader runs
+     * its __attribute__((destructor)), which resets that already destroyed pointer and frees
+     * the control block a second time ("corrupted double-linked list" at exit, found with
+     * valgrind and LD_DEBUG). close_inner resets it first. atexit() from a shared library runs
+     * at exit or when this library is unloaded, whichever comes first, and before the
+     * wrapper's own exit handlers (registered earlier, run later). */
+    atexit(close_inner);
 }
 
 /* ---- the channel from the Python side --------------------------------------------------------
