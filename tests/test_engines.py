@@ -52,11 +52,13 @@ SCENARIOS = [p.stem for p in scenario.list_scenarios()
 ENGINE_TOL = 1e-9              # m, rad, N.m; measured <= 4.8e-12
 FOLDER_STOP = 20.0             # s, folder-form runs (compared with the first 20 s of the archive's)
 
-# (position m, angle rad), max over 60 s, measured 2026-12-13; bound = 2x. 'gs' is the master's
-# default Gauss-Seidel ordering with the scenarios' coupling (interface inertia + extrapolation)
-JD_VS_GS = {"8.1_stowed": (4.58e-3, 1.16e-3), "8.2.1_extended_still": (7.31e-3, 1.86e-3),
-            "8.2.2_extended_moving": (5.27e-2, 1.36e-2), "8.3.1_downwards_still": (6.85e-3, 1.66e-3),
-            "8.3.2_downwards_moving": (5.32e-3, 1.72e-3)}
+# (position m, angle rad), max over 60 s, measured 2026-12-14 (after the FMUs computed their
+# calculated outputs in initialisation mode; 2026-12-13: 4.58e-3 .. 5.27e-2 m); bound = 2x. 'gs' is
+# the master's default Gauss-Seidel ordering with the scenarios' coupling (interface inertia +
+# extrapolation)
+JD_VS_GS = {"8.1_stowed": (3.35e-3, 4.31e-4), "8.2.1_extended_still": (5.46e-3, 6.68e-4),
+            "8.2.2_extended_moving": (5.43e-2, 1.43e-2), "8.3.1_downwards_still": (5.28e-3, 7.26e-4),
+            "8.3.2_downwards_moving": (3.74e-3, 6.53e-4)}
 JD_VS_REF = JD_VS_GS  # the default run is within 1e-5 rad of the reference (tests/test_scenarios.py)
 
 
