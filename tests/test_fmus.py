@@ -1,5 +1,7 @@
 """The three UVMS FMUs through FMPy's FMI calls: validation, units, outputs against direct calls
 of the physics core (same inputs; tolerances a few ulps unless stated), state rollback, errors."""
+import atexit
+import shutil
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import replace
@@ -25,6 +27,7 @@ class Fmu:
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.types = {v.name: v.type for v in self.md.modelVariables}
         self.unzip = extract(str(path))
+        atexit.register(shutil.rmtree, self.unzip, True)   # FMPy's extract() leaves it behind
         self.f = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip, modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance)
         self.f.instantiate(loggingOn=True)
         self.f.setupExperiment(startTime=0.0)

@@ -28,7 +28,7 @@ IDS = {inst: mid for inst, (_, mid) in FMUS.items()}
 
 #: prepended to every subprocess script: raw FMI calls through FMPy with a capturing logger
 HARNESS = r'''
-import json, math, sys, ctypes
+import atexit, json, math, shutil, sys, ctypes
 assert "uvms_fmu" not in sys.modules
 from fmpy import read_model_description, extract, calloc, free
 from fmpy.fmi1 import FMICallException
@@ -45,6 +45,7 @@ class Inst:
         self.var = {v.name: v for v in self.md.modelVariables}
         self.msgs = []
         self.dir = extract(path)
+        atexit.register(shutil.rmtree, self.dir, True)   # FMPy's extract() leaves it behind
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
         def logger(env, inst, status, cat, msg):
