@@ -75,4 +75,4 @@ class MountCoupling(TableSlave):
         self._last = [b"", b""]  # recompute after a rollback
 
     def step(self, t, h):
-        self.compute_outputs()
+        pass  # stateless: the base recomputes the outputs at t + h (compute_outputs)

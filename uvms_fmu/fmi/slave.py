@@ -293,6 +293,8 @@ class _Layout:
                                    dtype=np.intp)
         self.param_idx = np.array([i for i in range(self.n_real) if caus[i] == "parameter"],
                                   dtype=np.intp)
+        self.output_mask = np.zeros(n, dtype=bool)
+        self.output_mask[self.output_idx] = True
         self.is_real = np.zeros(n, dtype=bool)
         self.is_real[: self.n_real] = True
         self.type_of = [s.var.type for s in self.scalars]
@@ -589,11 +591,12 @@ class TableSlave(Fmi2Slave):
     def get_real(self, vrs: list[int]) -> list[float]:
         try:
             idx = self._vrs(vrs, True, "fmi2GetReal")
-            if (self._dirty or not self._set_up) and self._has_outputs(idx):
-                self._outputs_now()
-                if self._has_compute:
-                    out = idx[self._lay_output_mask[idx]]
-                    self._check_outputs("fmi2GetReal", out)
+            if self._dirty or not self._set_up:
+                is_out = self._lay.output_mask[idx]
+                if is_out.any():
+                    self._outputs_now()
+                    if self._has_compute:
+                        self._check_outputs("fmi2GetReal", idx[is_out])
             return self._real[idx].tolist()
         except Exception as e:  # noqa: BLE001 - the FMI boundary
             if self._report is None:
@@ -601,19 +604,6 @@ class TableSlave(Fmi2Slave):
             self._fail(str(e) if isinstance(e, FmiError) else
                        f"fmi2GetReal: internal error {type(e).__name__}: {e}")
             return [0.0] * len(vrs)
-
-    def _has_outputs(self, idx: np.ndarray) -> bool:
-        return bool(self._lay_output_mask[idx].any())
-
-    @property
-    def _lay_output_mask(self) -> np.ndarray:
-        lay = self._lay
-        m = getattr(lay, "output_mask", None)
-        if m is None:
-            m = np.zeros(lay.n, dtype=bool)
-            m[lay.output_idx] = True
-            lay.output_mask = m
-        return m
 
     @_fmi_call()
     def set_real(self, vrs: list[int], values: list[float]) -> None:

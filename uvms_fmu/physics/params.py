@@ -139,9 +139,14 @@ class ParameterSet:
         return replace(self, entries=entries)
 
 
-def _check(key: str, raw: Any, origin: str) -> Any:
-    file, name = key.split(".", 1)
-    shape, rule = SCHEMA[file][name]
+def check_value(key: str, raw: Any, origin: str, shape: tuple[int, ...], rule: Callable) -> Any:
+    """One entry of a data file validated: ``raw`` of ``shape`` (``()`` a scalar), finite, and
+    passing ``rule`` (a function raising ``ValueError`` with a reason; :func:`boolean` for a
+    true/false entry). Returns a float, a numpy array or a bool.
+
+    Raises:
+        ParameterError: naming ``key`` and ``origin`` (the file or 'override').
+    """
     if rule is _bool:
         if not isinstance(raw, (bool, np.bool_)) and raw not in (0, 1):
             raise ParameterError(key, origin, f"must be true or false, got {raw!r}")
@@ -159,6 +164,11 @@ def _check(key: str, raw: Any, origin: str) -> Any:
     except ValueError as exc:
         raise ParameterError(key, origin, str(exc)) from None
     return float(arr) if shape == () else arr
+
+
+def _check(key: str, raw: Any, origin: str) -> Any:
+    file, name = key.split(".", 1)
+    return check_value(key, raw, origin, *SCHEMA[file][name])
 
 
 _TOML_CACHE: dict[str, tuple[Any, dict[str, Any]]] = {}
@@ -196,21 +206,29 @@ def read_entry(path: Path, key: str, table: Any) -> tuple[Any, str, str]:
     return table["value"], table["unit"], table["source"]
 
 
-def load_file(file: str, path: Path | None = None) -> dict[str, Entry]:
-    """Read and validate one data file (``file`` in :data:`FILES`)."""
-    path = path or DATA_DIR / f"{file}.toml"
+def load_table(path: Path, prefix: str, schema: Mapping[str, tuple[tuple[int, ...], Callable]]) -> dict[str, Entry]:
+    """Read and validate a data file against ``schema`` (``{name: (shape, rule)}``): every
+    name present with value, unit and source, no unknown name. Returns ``{name: Entry}``;
+    errors name ``"<prefix>.<name>"`` and the file. Used for every data file of the package
+    (the physics files, ``control/data/dp.toml``, ``intervention/data/intervention.toml``)."""
     raw = read_toml(path)
     out: dict[str, Entry] = {}
-    for name in SCHEMA[file]:
-        key = f"{file}.{name}"
+    for name, (shape, rule) in schema.items():
+        key = f"{prefix}.{name}"
         if name not in raw:
             raise ParameterError(key, str(path), "missing")
         value, unit, source = read_entry(path, key, raw[name])
-        out[key] = Entry(_check(key, value, str(path)), unit, source, str(path))
-    extra = set(raw) - set(SCHEMA[file])
+        out[name] = Entry(check_value(key, value, str(path), shape, rule), unit, source, str(path))
+    extra = set(raw) - set(schema)
     if extra:
-        raise ParameterError(f"{file}.{sorted(extra)[0]}", str(path), "unknown parameter")
+        raise ParameterError(f"{prefix}.{sorted(extra)[0]}", str(path), "unknown parameter")
     return out
+
+
+def load_file(file: str, path: Path | None = None) -> dict[str, Entry]:
+    """Read and validate one data file (``file`` in :data:`FILES`)."""
+    path = path or DATA_DIR / f"{file}.toml"
+    return {f"{file}.{name}": e for name, e in load_table(path, file, SCHEMA[file]).items()}
 
 
 def load_parameters(
@@ -255,3 +273,8 @@ def check_joint_range(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, where
                 "joint range, Table 1.2 (orion7r.joint_lower_deg/joint_upper_deg)",
                 f"joint {i + 1} angle {math.degrees(qi):.3f} deg is outside [{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg",
             )
+
+
+#: validation rules for data-file schemas (``{name: (shape, rule)}``), shared by every loader
+positive, nonnegative, any_value, boolean = _positive, _nonnegative, _any, _bool
+

@@ -13,23 +13,12 @@ from typing import Any, Mapping
 import numpy as np
 
 from uvms_fmu.errors import ParameterError
-from uvms_fmu.physics.params import Entry, read_toml, read_entry
+from uvms_fmu.physics.params import Entry, any_value, check_value, load_table, nonnegative, positive
 
 INTERVENTION_FILE = Path(__file__).resolve().parent / "data" / "intervention.toml"
 
 
-def _pos(a):
-    if np.any(a <= 0):
-        raise ValueError(f"must be > 0, got {a.tolist()}")
-
-
-def _nonneg(a):
-    if np.any(a < 0):
-        raise ValueError(f"must be >= 0, got {a.tolist()}")
-
-
-def _any(a):
-    return None
+_pos, _nonneg, _any = positive, nonnegative, any_value
 
 
 def _unit(a):
@@ -99,34 +88,11 @@ class InterventionParameters:
 
 
 def _check(key: str, raw: Any, origin: str) -> Any:
-    shape, rule = SCHEMA[key]
-    try:
-        arr = np.asarray(raw, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(f"intervention.{key}", origin, f"must be numeric with shape {shape}, got {raw!r}") from None
-    if arr.shape != shape:
-        raise ParameterError(f"intervention.{key}", origin, f"must have shape {shape}, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ParameterError(f"intervention.{key}", origin, f"must be finite, got {arr.tolist()}")
-    try:
-        rule(arr)
-    except ValueError as exc:
-        raise ParameterError(f"intervention.{key}", origin, str(exc)) from None
-    return float(arr) if shape == () else arr
+    return check_value(f"intervention.{key}", raw, origin, *SCHEMA[key])
 
 
 def load_intervention(path: Path | str | None = None, overrides: Mapping[str, Any] | None = None) -> InterventionParameters:
     """Read and validate ``intervention.toml`` (default: the package's data file)."""
     path = Path(path) if path else INTERVENTION_FILE
-    raw = read_toml(path)
-    entries: dict[str, Entry] = {}
-    for name in SCHEMA:
-        if name not in raw:
-            raise ParameterError(f"intervention.{name}", str(path), "missing")
-        value, unit, source = read_entry(path, f"intervention.{name}", raw[name])
-        entries[name] = Entry(_check(name, value, str(path)), unit, source, str(path))
-    extra = set(raw) - set(SCHEMA)
-    if extra:
-        raise ParameterError(f"intervention.{sorted(extra)[0]}", str(path), "unknown parameter")
-    ps = InterventionParameters(entries)
+    ps = InterventionParameters(load_table(path, "intervention", SCHEMA))
     return ps.with_overrides(overrides) if overrides else ps
