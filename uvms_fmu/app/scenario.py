@@ -13,6 +13,9 @@ A scenario file::
     ordering = "gauss-seidel"             # master ordering (uvms_fmu.cosim.master.ORDERINGS)
     coupling = "interface-inertia+extrapolation"  # or "delayed", "interface-inertia",
                                           # "delayed+extrapolation", "iterated" (docs/coupling.md)
+    start = "rest"                        # or "trim": the vehicle starts at the static attitude
+                                          # equilibrium of the arm's start configuration
+                                          # (uvms_fmu/physics/trim.py, docs/station_keeping.md)
 
     [trajectory]                          # prescribed joint motion (arm FMU mode 0)
     q_start_deg = [0, -60, 60, 0, -90, 0] # eq. 8.5
@@ -75,7 +78,9 @@ COUPLINGS = {
 }
 DEFAULT_COUPLING = "interface-inertia+extrapolation"
 SCENARIO_KEYS = ("name", "system", "thesis_section", "parameter_set", "stop_time", "step",
-                 "ordering", "coupling", "current_ned")
+                 "ordering", "coupling", "current_ned", "start")
+#: ``[scenario] start``: "rest" (level, at rest: the thesis cases) or "trim" (:func:`initial_attitude`)
+STARTS = ("rest", "trim")
 TRAJECTORY_KEYS = ("q_start_deg", "q_end_deg", "t_start", "duration", "profile")
 #: a run of more macro steps is refused before it starts: at the measured ~0.65 ms of wall
 #: time per step of the three UVMS FMUs (2-core machine, 2026-12-14) that is about 18 hours;
@@ -127,6 +132,7 @@ class Scenario:
     system: Path
     parameters: dict[str, Any] = field(default_factory=dict)
     fmu_parameters: dict[str, Any] = field(default_factory=dict)
+    start: str = "rest"
 
     @property
     def slug(self) -> str:
@@ -187,6 +193,9 @@ def load_scenario(path: str | Path) -> Scenario:
     if coupling not in COUPLINGS:
         raise ScenarioError(path, "[scenario] coupling", f"{coupling!r} is not one of {', '.join(COUPLINGS)}")
     pset = _get(s, "parameter_set", str, path, "scenario", "default")
+    start = _get(s, "start", str, path, "scenario", "rest")
+    if start not in STARTS:
+        raise ScenarioError(path, "[scenario] start", f"{start!r} is not one of {', '.join(STARTS)}")
     params = raw.get("parameters", {})
     if not isinstance(params, dict):
         raise ScenarioError(path, "[parameters]", "must be a table")
@@ -239,6 +248,8 @@ def load_scenario(path: str | Path) -> Scenario:
     for k in fmu_params:
         if k.split(".", 1)[0] not in {**FMU_PARAM_MAPS, **OPTIONAL_PARAM_MAPS} or "." not in k:
             raise ScenarioError(path, f"[fmu_parameters] {k}", "must be 'vehicle.<var>', 'arm.<var>', 'coupling.<var>' or 'dp.<var>'")
+        if start == "trim" and k == "vehicle.euler_0":
+            raise ScenarioError(path, f"[fmu_parameters] {k}", "given twice: start = \"trim\" sets the initial attitude")
     system = _get(s, "system", str, path, "scenario", str(DEFAULT_SYSTEM))
     system = Path(DEFAULT_SYSTEM.parent / SYSTEM_FILES[system] if system in SYSTEM_FILES else system)
     if not system.is_absolute():
@@ -258,6 +269,7 @@ def load_scenario(path: str | Path) -> Scenario:
         trajectory=JointTrajectory(qs[0], qs[1], t_start, duration, profile),
         parameters=params,
         fmu_parameters=fmu_params,
+        start=start,
     )
 
 
@@ -339,6 +351,27 @@ def expand_record(spec, patterns, system_file, option: str = "--record") -> list
     return list(dict.fromkeys(out))
 
 
+def initial_attitude(scn: Scenario) -> np.ndarray:
+    """Initial ZYX Euler angles (3,) rad of the vehicle: zero for ``start = "rest"``; for
+    ``start = "trim"`` the static attitude equilibrium at rest of the arm's start configuration
+    (:func:`uvms_fmu.physics.trim.solve_trim`, yaw 0). The FMUs (``vehicle.euler_0``) and the
+    monolithic reference (:func:`reference`) start from it."""
+    if scn.start == "rest":
+        return np.zeros(3)
+    from uvms_fmu.physics.manipulator import ArmModel
+    from uvms_fmu.physics.mount import MountModel
+    from uvms_fmu.physics.trim import solve_trim
+    from uvms_fmu.physics.vehicle import VehicleModel
+
+    ps = scn.parameter_set_obj()
+    try:
+        trim = solve_trim(VehicleModel.from_parameters(ps), ArmModel.from_parameters(ps), MountModel.from_parameters(ps),
+                          scn.trajectory.q_start, ps["environment.g"])
+    except ValueError as exc:
+        raise ScenarioError(scn.path, "[scenario] start", f"\"trim\": {exc}") from None
+    return trim.euler
+
+
 def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str, Any]:
     """``{"instance.scalar": value}`` for the master: the parameter set mapped onto the FMUs'
     parameters, the trajectory onto the arm's, then the scenario's raw FMU parameters."""
@@ -381,6 +414,10 @@ def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str
     c, e, _ = COUPLINGS[coupling or scn.coupling]
     put("vehicle", "coupling", c)
     put("vehicle", "extrapolation", e)
+    if scn.start == "trim":   # the vehicle at its trim attitude; under DP the integral preloaded to match
+        put("vehicle", "euler_0", initial_attitude(scn))
+        if "dp" in paths:
+            put("dp", "trim_start", True)
     if "armctl" in paths:   # the joint torque controller follows the scenario's trajectory
         put("armctl", "q_start", tr.q_start)
         put("armctl", "q_end", tr.q_end)
@@ -527,11 +564,14 @@ def reference(scn: Scenario, t_eval: np.ndarray | None = None, stop_time: float 
     """The monolithic reference (``uvms_fmu.app.reference``) of the same scenario."""
     from uvms_fmu.app.reference import MonolithicUVMS, UVMSModel
 
+    from uvms_fmu.physics.vehicle import initial_state
+
     model = UVMSModel.from_parameters(scn.parameter_set_obj())
     T = stop_time or scn.stop_time
     if t_eval is None:
         t_eval = np.linspace(0.0, T, int(round(T / scn.step)) + 1)
-    return MonolithicUVMS(model, scn.trajectory).simulate(T, t_eval=t_eval)
+    x0 = None if scn.start == "rest" else initial_state(euler=initial_attitude(scn))   # rest: unchanged
+    return MonolithicUVMS(model, scn.trajectory).simulate(T, x0=x0, t_eval=t_eval)
 
 
 def summary_row(name: str, res) -> dict[str, float]:
