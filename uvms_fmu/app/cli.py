@@ -325,6 +325,25 @@ def _cmd_animate(args) -> int:
     return 0
 
 
+def _cmd_station_keeping(args) -> int:
+    from uvms_fmu.app import station_keeping as sk
+    from uvms_fmu.app.scenario import SCENARIO_DIR, list_scenarios
+
+    out = Path(args.out) if args.out else None
+    if out is not None and out.suffix not in (".md", ".csv"):
+        raise OutputPathError(f"--out {args.out}: must end in .md (Markdown table) or .csv")
+    if out is not None and out.is_dir():
+        raise OutputPathError(f"--out {args.out}: is a folder (--out names the table file)")
+    paths = [Path(s) for s in args.scenarios] or list_scenarios(SCENARIO_DIR / "dp")
+    rows = sk.run_table(paths, stop_time=args.stop_time, progress=not args.quiet)
+    table = sk.markdown_table(rows)
+    print(table, end="")
+    if out is not None:
+        out.write_text(table if out.suffix == ".md" else sk.csv_table(rows), encoding="utf-8")
+        print(f"wrote {out}")
+    return 0
+
+
 def _cmd_report(args) -> int:
     from uvms_fmu.app.report import generate
 
@@ -393,6 +412,16 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--workers", type=_positive_int, default=2, help="parallel processes (default 2)")
     st.add_argument("--coupling", nargs="+", help="redo only these coupling variants and merge them into the existing study.csv")
     st.set_defaults(fn=_cmd_study)
+
+    sk = sub.add_parser("station-keeping", help="run DP scenarios through the FMUs and print the station-keeping comparison table (docs/station_keeping.md)",
+                        description="Run each DP scenario (default: every file of scenarios/dp/) with the project's master and print the table of "
+                                    "docs/station_keeping.md: position, depth and attitude errors against the controller's reference, peak thrust, "
+                                    "time with a thruster at its bound, mechanical work and thrust effort (uvms_fmu/app/station_keeping.py).")
+    sk.add_argument("scenarios", nargs="*", metavar="SCENARIO", help="DP scenario files, e.g. scenarios/dp/8.3.2_downwards_moving_dp_none.toml (default: scenarios/dp/*.toml)")
+    sk.add_argument("--out", metavar="FILE", help="also write the table to FILE: .md (Markdown, as printed) or .csv (every figure at full precision)")
+    sk.add_argument("--stop-time", type=_positive_float("--stop-time"), help="stop time in s of every run (default: each scenario's)")
+    sk.add_argument("--quiet", action="store_true", help="no progress bar")
+    sk.set_defaults(fn=_cmd_station_keeping)
 
     rp = sub.add_parser("report", help="regenerate the validation report against the thesis (docs/validation.md and docs/figures/)")
     rp.add_argument("--docs", default=str(Path(__file__).resolve().parents[2] / "docs"), help="docs folder (default: the repository's docs/)")

@@ -74,8 +74,69 @@ def run_metrics(scn, system=None, **kw) -> tuple[dict, np.ndarray]:
     """Run a DP scenario with the project's master and return ``(metrics, result)``."""
     from uvms_fmu.app import scenario as sc
 
-    res = sc.run(scn, system=system, progress=False, record=RECORD_SK + list(sc.RECORD), **kw)
+    kw.setdefault("progress", False)
+    res = sc.run(scn, system=system, record=RECORD_SK + list(sc.RECORD), **kw)
     return metrics(res), res
 
 
-__all__ = ["RECORD_SK", "metrics", "run_metrics"]
+# ------------------------------------------------------------------ the comparison table
+#: below this (m, deg, J) a figure is printed as 0: with the ideal sensor read in the same
+#: communication point the arm's wrench is cancelled to round-off in the still cases
+ZERO = 1e-9
+
+
+def _g(x: float) -> str:
+    """3 significant digits, 0 below :data:`ZERO`."""
+    return "0" if abs(x) < ZERO else f"{x:.3g}"
+
+
+#: (header, formatter of a metrics dict) of the table in docs/station_keeping.md
+COLUMNS = (
+    ("max / RMS position error (m)", lambda m: f"{_g(m['max_position_error_m'])} / {_g(m['rms_position_error_m'])}"),
+    ("max depth error (m)", lambda m: _g(m["max_depth_error_m"])),
+    ("max / RMS attitude error (deg)", lambda m: f"{_g(m['max_attitude_error_deg'])} / {_g(m['rms_attitude_error_deg'])}"),
+    ("max roll / pitch / yaw error (deg)", lambda m: " / ".join(_g(m[f"max_{a}_error_deg"]) for a in RPY)),
+    ("peak thrust (N)", lambda m: f"{m['peak_thrust_N']:.0f}"),
+    ("time saturated / longest (s)", lambda m: f"{m['time_saturated_s']:.2f} / {m['longest_saturated_s']:.2f}"),
+    ("mechanical work (J)", lambda m: "0" if m["energy_J"] < 0.5 else f"{m['energy_J']:.0f}"),
+    ("thrust effort (kN s)", lambda m: f"{m['thrust_effort_Ns'] / 1000:.1f}"),
+)
+#: CSV columns: the scenario, then every scalar of :func:`metrics` at full precision
+CSV_KEYS = ("max_position_error_m", "rms_position_error_m", "max_depth_error_m", "max_attitude_error_deg", "rms_attitude_error_deg",
+            "max_roll_error_deg", "max_pitch_error_deg", "max_yaw_error_deg", "peak_thrust_N", "time_saturated_s",
+            "longest_saturated_s", "energy_J", "thrust_effort_Ns")
+
+
+def markdown_table(rows: list[tuple[str, dict]]) -> str:
+    """The Markdown table of docs/station_keeping.md from ``[(scenario, metrics), ...]``."""
+    lines = ["| scenario | " + " | ".join(h for h, _ in COLUMNS) + " |", "|---" * (len(COLUMNS) + 1) + "|"]
+    lines += [f"| {name} | " + " | ".join(f(m) for _, f in COLUMNS) + " |" for name, m in rows]
+    return "\n".join(lines) + "\n"
+
+
+def csv_table(rows: list[tuple[str, dict]]) -> str:
+    """CSV of ``[(scenario, metrics), ...]``: scenario and :data:`CSV_KEYS` (repr precision)."""
+    out = ["scenario," + ",".join(CSV_KEYS)]
+    out += [name + "," + ",".join(repr(float(m[k])) for k in CSV_KEYS) for name, m in rows]
+    return "\n".join(out) + "\n"
+
+
+def run_table(scenarios, stop_time: float | None = None, progress: bool = True, system=None) -> list[tuple[str, dict]]:
+    """Run each DP scenario (paths or :class:`uvms_fmu.app.scenario.Scenario`) through the FMUs
+    with :func:`run_metrics` (``stop_time`` s replaces the scenarios'), a tqdm bar over the runs;
+    returns ``[(scenario slug, metrics), ...]`` in the given order."""
+    from tqdm import tqdm
+
+    from uvms_fmu.app import scenario as sc
+
+    scns = [s if isinstance(s, sc.Scenario) else sc.load_scenario(s) for s in scenarios]
+    rows = []
+    with tqdm(scns, desc="station keeping", unit="run", disable=not progress, dynamic_ncols=True) as bar:
+        for scn in bar:
+            bar.set_postfix_str(scn.slug)
+            m, _ = run_metrics(scn, system=system, stop_time=stop_time)
+            rows.append((scn.slug, m))
+    return rows
+
+
+__all__ = ["RECORD_SK", "metrics", "run_metrics", "COLUMNS", "markdown_table", "csv_table", "run_table"]

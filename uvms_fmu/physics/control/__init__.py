@@ -8,6 +8,7 @@ from uvms_fmu.physics.control.dp import DPConfig, DPState, allocate_wrench, buil
 from uvms_fmu.physics.control.observer import ObserverState, observer_init, observer_step
 from uvms_fmu.physics.control.reference_model import ReferenceModelConfig, ReferenceState, reference_init, reference_step, wrap_angle
 from uvms_fmu.physics.control.thruster_dynamics import thruster_step
-from uvms_fmu.physics.control.tuning import PIDGains, bandwidth, closed_loop, linearised_plant, restoring_stiffness, step_metrics, step_response, tune, tune_vehicle
+from uvms_fmu.physics.control.tuning import (PIDGains, bandwidth, closed_loop, linearised_plant, loop_margins, restoring_stiffness, step_metrics,
+                                             step_response, tune, tune_vehicle)
 
 __all__ = [n for n in dir() if not n.startswith("_")]

@@ -165,9 +165,44 @@ def step_metrics(num: np.ndarray, den: np.ndarray, band: float = 0.02) -> dict:
     return {"settling_time": ts, "overshoot": max(0.0, y_pk / y_inf - 1.0), "peak_time": t_pk, "final_value": y_inf}
 
 
+def loop_margins(m: float, d: float, k: float, Kp: float, Kd: float, Ki: float, lag: float = 0.0) -> dict:
+    """Crossover and margins of the open loop of one DOF, ``L(s) = (K_p + K_d s + K_i / s) /
+    (m s^2 + d s + k)``, times a first-order thruster lag ``1 / (lag s + 1)`` (s; 0: none).
+
+    Returns ``omega_c`` rad/s (the highest frequency with ``|L(j omega)| = 1``, by bisection on a
+    log grid to 1e-12 relative), ``phase_margin`` rad (``pi + arg L(j omega_c)``) and
+    ``delay_margin`` s (``phase_margin / omega_c``: the pure delay that makes the loop marginally
+    stable). A sampled controller with zero-order hold delays by ``T_s / 2``, one more macro step
+    ``h`` in a Jacobi master, so the loop stays stable while ``T_s / 2 (+ h) < delay_margin``
+    (docs/station_keeping.md)."""
+    def L(w):
+        s = 1j * w
+        return (Kp + Kd * s + Ki / s) / ((m * s + d) * s + k) / (lag * s + 1.0)
+
+    w = np.logspace(-4, 4, 4001)
+    mag = np.abs(L(w))
+    above = np.nonzero(mag >= 1.0)[0]
+    if len(above) == 0 or above[-1] == len(w) - 1:
+        raise ValueError("no gain crossover between 1e-4 and 1e4 rad/s")
+    lo, hi = w[above[-1]], w[above[-1] + 1]
+    for _ in range(200):
+        mid = math.sqrt(lo * hi)
+        if abs(L(mid)) >= 1.0:
+            lo = mid
+        else:
+            hi = mid
+        if hi / lo - 1.0 < 1e-12:
+            break
+    wc = math.sqrt(lo * hi)
+    pm = math.pi + float(np.angle(L(wc)))
+    pm = (pm + math.pi) % (2 * math.pi) - math.pi
+    return {"omega_c": wc, "phase_margin": pm, "delay_margin": pm / wc}
+
+
 def bandwidth(omega_n: float, zeta: float) -> float:
     """Control bandwidth ``omega_b`` (rad/s) of the PD pair (module docstring)."""
     return omega_n * math.sqrt(1.0 - 2.0 * zeta**2 + math.sqrt(4.0 * zeta**4 - 4.0 * zeta**2 + 2.0))
 
 
-__all__ = ["PIDGains", "tune", "tune_vehicle", "linearised_plant", "restoring_stiffness", "closed_loop", "step_response", "step_metrics", "bandwidth"]
+__all__ = ["PIDGains", "tune", "tune_vehicle", "linearised_plant", "restoring_stiffness", "closed_loop", "step_response", "step_metrics",
+           "loop_margins", "bandwidth"]
