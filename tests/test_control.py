@@ -332,6 +332,28 @@ def test_step_matches_characteristic_polynomial(vm, dp, dof, step, comp):
     assert np.max(np.abs(y - step * ctl.step_response(num, den, t))) < 0.01 * step
 
 
+def test_loop_margins(vm, dp):
+    """tuning.loop_margins: |L(j omega_c)| = 1 (1e-9), the phase margin equals pi + arg L there,
+    the delay margin makes 1 + L e^(-j omega tau) vanish at omega_c (analytic, 1e-9); on a dense
+    grid no frequency above omega_c has |L| >= 1. The 2026-12-14 figures of the pitch loop with
+    the old omega_n = 1.5 rad/s (docs/station_keeping.md, before the retune): 2.40 rad/s, 70.1 deg."""
+    m, d, k = ctl.linearised_plant(vm)
+    for wn, wc_doc, pm_doc in ((1.5, 2.40, 70.1), (dp["omega_n"].value[4], None, None)):
+        g = ctl.tune(m, d, k, np.full(6, wn), dp["zeta"].value, dp["ki_ratio"].value)
+        for lag in (0.0, 0.2):
+            r = ctl.loop_margins(m[4], d[4], k[4], g.Kp[4], g.Kd[4], g.Ki[4], lag)
+            s = 1j * r["omega_c"]
+            L = (g.Kp[4] + g.Kd[4] * s + g.Ki[4] / s) / ((m[4] * s + d[4]) * s + k[4]) / (lag * s + 1)
+            assert abs(abs(L) - 1) < 1e-9
+            assert abs(1 + L * np.exp(-s * r["delay_margin"])) < 1e-9
+            w = np.linspace(r["omega_c"] * 1.001, 100 * r["omega_c"], 20000)
+            sw = 1j * w
+            Lw = (g.Kp[4] + g.Kd[4] * sw + g.Ki[4] / sw) / ((m[4] * sw + d[4]) * sw + k[4]) / (lag * sw + 1)
+            assert np.all(np.abs(Lw) < 1)
+            if wc_doc is not None and lag == 0.0:
+                assert round(r["omega_c"], 2) == wc_doc and round(math.degrees(r["phase_margin"]), 1) == pm_doc
+
+
 # ------------------------------------------------------------------------------ observer
 def test_momentum_observer_converges_to_constant_disturbance(vm, dp):
     """Free vehicle (uvms_fmu.physics.vehicle.integrate, RK4) under a constant thrust and a constant
