@@ -97,7 +97,8 @@ def test_trim_start_holds_attitude_fmus_and_reference(uvms_fmus, name):
     of tests/test_scenarios.py (3 s)."""
     from tests.test_scenarios import TOL_DEFAULT, _errors
 
-    scn = dataclasses.replace(scenario.load_scenario(f"{name}.toml"), start="trim")
+    scn = scenario.load_scenario(f"trim/{name}_trim.toml")   # scenarios/trim/: the thesis case with start = "trim"
+    assert scn.start == "trim" and np.array_equal(scn.trajectory.q_start, scenario.load_scenario(f"{name}.toml").trajectory.q_start)
     e0 = scenario.initial_attitude(scn)
     rec = list(scenario.RECORD) + [f"vehicle.nu.{c}" for c in ("p", "q", "r")] + [f"vehicle.nu_dot.{c}" for c in ("p", "q", "r")]
     res = scenario.run(scn, system=uvms_fmus / SSD_NAME, stop_time=3.0, progress=False, record=rec)
@@ -126,7 +127,8 @@ def test_trim_start_under_dp_needs_no_attitude_thrust(uvms_fmus):
     moment balancing the arm's at the trimmed attitude, the thrust supplies only the 373 N of the
     arm's weight in water: commanded roll and pitch moments below 1e-6 N m (analytic: at the trim
     c g(eta) - tau_arm,static has no moment)."""
-    scn = dataclasses.replace(scenario.load_scenario("dp/8.2.1_extended_still_dp_none.toml"), start="trim")
+    scn = scenario.load_scenario("dp/8.2.1_extended_still_dp_none_vtrim.toml")
+    assert scn.start == "trim" and "dp.trim_start" not in scn.fmu_parameters   # set by start = "trim"
     res = scenario.run(scn, system=uvms_fmus / SSD_NAME_DP, stop_time=5.0, progress=False)
     e0 = scenario.initial_attitude(scn)
     pos = np.column_stack([res[f"vehicle.position_ned.{c}"] for c in ("north", "east", "down")])

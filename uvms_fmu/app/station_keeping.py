@@ -121,10 +121,11 @@ def csv_table(rows: list[tuple[str, dict]]) -> str:
     return "\n".join(out) + "\n"
 
 
-def run_table(scenarios, stop_time: float | None = None, progress: bool = True, system=None) -> list[tuple[str, dict]]:
+def run_table(scenarios, stop_time: float | None = None, progress: bool = True, system=None, keep=()) -> list[tuple[str, dict]]:
     """Run each DP scenario (paths or :class:`uvms_fmu.app.scenario.Scenario`) through the FMUs
     with :func:`run_metrics` (``stop_time`` s replaces the scenarios'), a tqdm bar over the runs;
-    returns ``[(scenario slug, metrics), ...]`` in the given order."""
+    returns ``[(scenario slug, metrics), ...]`` in the given order. The results of the slugs in
+    ``keep`` are returned too, as ``metrics["result"]`` (for :func:`write_figures`)."""
     from tqdm import tqdm
 
     from uvms_fmu.app import scenario as sc
@@ -134,9 +135,75 @@ def run_table(scenarios, stop_time: float | None = None, progress: bool = True, 
     with tqdm(scns, desc="station keeping", unit="run", disable=not progress, dynamic_ncols=True) as bar:
         for scn in bar:
             bar.set_postfix_str(scn.slug)
-            m, _ = run_metrics(scn, system=system, stop_time=stop_time)
+            m, res = run_metrics(scn, system=system, stop_time=stop_time)
+            if scn.slug in keep:
+                m["result"] = res
             rows.append((scn.slug, m))
     return rows
 
 
-__all__ = ["RECORD_SK", "metrics", "run_metrics", "COLUMNS", "markdown_table", "csv_table", "run_table"]
+#: the figures of docs/station_keeping.md: file name -> the scenarios they draw
+FIGURES = {
+    "dp_8.2.2_variants.png": tuple(f"8.2.2_extended_moving_dp_{v}" for v in ("none", "measured", "model", "observer")),
+    "dp_manoeuvre.png": ("manoeuvre_surge_heading_dp_measured",),
+}
+
+
+def write_figures(rows: list[tuple[str, dict]], folder) -> list:
+    """Write each figure of :data:`FIGURES` whose scenarios are all among ``rows`` (run with
+    ``keep``) into ``folder``; returns the paths written."""
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    res = {name: m["result"] for name, m in rows if "result" in m}
+    out = []
+    names = FIGURES["dp_8.2.2_variants.png"]
+    if all(n in res for n in names):
+        fig, axes = plt.subplots(3, 1, figsize=(7.2, 8.0), sharex=True)
+        for n in names:
+            r, lab = res[n], n.rsplit("_", 1)[1]
+            axes[0].plot(r["time"], np.degrees(_wrap(r["vehicle.euler.pitch"] - r["dp.reference_pose.pitch"])), label=lab)
+            axes[1].plot(r["time"], r["vehicle.position_ned.down"] - r["dp.reference_pose.down"], label=lab)
+        for n, c in zip(names[:2], ("C0", "C1")):
+            r = res[n]
+            for i in range(1, 8):
+                axes[2].plot(r["time"], r[f"dp.thruster_force[{i}]"], color=c, lw=0.9, label=n.rsplit("_", 1)[1] if i == 1 else None)
+        axes[0].set_title("8.2.2 extended, moving, under DP: feed-forward variants")
+        for ax, yl in zip(axes, ("pitch error (deg)", "depth error (m)", "thruster forces (N)")):
+            ax.set_ylabel(yl)
+            ax.grid(True)
+            ax.legend(fontsize=7, loc="best")
+        axes[2].set_xlabel("time (s)")
+        fig.tight_layout()
+        out.append(Path(folder) / "dp_8.2.2_variants.png")
+        fig.savefig(out[-1], dpi=100)
+        plt.close(fig)
+    n = FIGURES["dp_manoeuvre.png"][0]
+    if n in res:
+        r = res[n]
+        t = r["time"]
+        fig, axes = plt.subplots(3, 1, figsize=(7.2, 7.2), sharex=True)
+        axes[0].plot(t, r["vehicle.position_ned.north"], label="north")
+        axes[0].plot(t, r["dp.reference_pose.north"], "--", label="reference")
+        axes[1].plot(t, np.degrees(r["vehicle.euler.yaw"]), label="yaw")
+        axes[1].plot(t, np.degrees(r["dp.reference_pose.yaw"]), "--", label="reference")
+        for i in range(1, 8):
+            axes[2].plot(t, r[f"dp.thruster_force[{i}]"], lw=0.9, label=f"f{i}")
+        axes[0].set_title("manoeuvre: 1 m surge + 30 deg heading at t = 5 s while the arm moves (measured feed-forward)", fontsize=9)
+        for ax, yl in zip(axes, ("m", "deg", "N")):
+            ax.set_ylabel(yl)
+            ax.grid(True)
+            ax.legend(fontsize=7, loc="upper left", ncol=4)
+        axes[2].set_xlabel("time (s)")
+        fig.tight_layout()
+        out.append(Path(folder) / "dp_manoeuvre.png")
+        fig.savefig(out[-1], dpi=100)
+        plt.close(fig)
+    return out
+
+
+__all__ = ["RECORD_SK", "metrics", "run_metrics", "COLUMNS", "markdown_table", "csv_table", "run_table", "FIGURES", "write_figures"]
