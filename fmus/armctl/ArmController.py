@@ -11,11 +11,14 @@ import numpy as np
 
 from uvms_fmu.physics.intervention import load_intervention
 from uvms_fmu.physics.intervention import arm_control as ac
+from uvms_fmu.physics.intervention import payload as pl
 from uvms_fmu.physics.intervention.planning import plan_joint_path
+from uvms_fmu.physics.intervention.ik import ik_options, task_waypoints_to_joints
+from uvms_fmu.physics.manipulator import jacobian, manipulability
 from uvms_fmu.physics.manipulator import ArmModel
 from uvms_fmu.physics.params import check_joint_range
 from uvms_fmu.physics.trajectory import PROFILES, JointTrajectory, snap_to_breakpoint
-from uvms_fmu.errors import ParameterError
+from uvms_fmu.errors import ParameterError, ReachError
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
 from uvms_fmu.boundary import JOINTS, TW, U_ACC, U_VEL, U_WRENCH, WR, XYZ, ARM_PARAMS, defaults, input_bounds, parameter_set
@@ -24,11 +27,12 @@ PARAMS = ARM_PARAMS
 D = defaults(PARAMS)
 IP = load_intervention()
 N_WAYPOINTS = 8  # capacity of the waypoint table (parameter n_waypoints <= 8)
-REFERENCES = ("trajectory", "waypoints")  # reference_source: 0, 1
+REFERENCES = ("trajectory", "waypoints", "task")  # reference_source: 0, 1, 2
 WAYPOINT_NAMES = tuple(f"w{k}_{j}" for k in range(1, N_WAYPOINTS + 1) for j in JOINTS)
+TASK_NAMES = tuple(f"p{k}_{c}" for k in range(1, N_WAYPOINTS + 1) for c in ("x", "y", "z", "alpha", "beta", "gamma"))
 ALL_INPUTS = ("q", "qd", "base_twist", "base_acceleration", "gravity_base", "water_velocity_base", "wrench_ee")
 REF_PARAMS = ("reference_source", "q_start", "q_end", "t_start", "duration", "profile", "n_waypoints", "waypoints",
-              "joint_velocity_max", "joint_acceleration_max")
+              "joint_velocity_max", "joint_acceleration_max", "task_waypoints", "dwell")
 
 
 def _l(x):
@@ -57,6 +61,7 @@ class ArmController(TableSlave):
         Var("qd_ref", "output", "continuous", "rad/s", "reference joint rates, rad/s", [0.0] * 6, JOINTS, init_depends=REF_PARAMS),
         Var("qdd_ref", "output", "continuous", "rad/s2", "reference joint accelerations, rad/s2", [0.0] * 6, JOINTS, init_depends=REF_PARAMS),
         Var("tracking_error", "output", "continuous", "rad", "q_ref - q, rad", [0.0] * 6, JOINTS, depends_on=("q",), init_depends=("*",)),
+        Var("manipulability", "output", "continuous", "1", "Yoshikawa manipulability sqrt(det(J J^T)) of the geometric Jacobian (Table 4.2) at the measured q (thesis 4.3.1; m and rad mixed)", 0.0, depends_on=("q",), init_depends=("*",)),
         Var("wrench_ee_model", "output", "continuous", U_WRENCH, "end-effector wrench in the controller's model (commanded contact wrench + measured if use_measured_wrench), N and N.m, frame 0", [0.0] * 6, WR, depends_on=("wrench_ee",), init_depends=("*",)),
         # ---- control law (defaults: uvms_fmu/physics/intervention/data/intervention.toml, with sources)
         Var("controller", "parameter", "fixed", "1", "control law: 0 computed torque on the moving base, 1 PD with gravity and buoyancy compensation", 0, type="Integer", min=0, max=1),
@@ -72,7 +77,7 @@ class ArmController(TableSlave):
         Var("wrench_command_stop", "parameter", "fixed", "s", "time at which wrench_command stops, s", 0.0, min=0.0),
         Var("wrench_command_ramp", "parameter", "fixed", "s", "linear ramp of wrench_command on and off, s (0: a step)", 0.0, min=0.0),
         # ---- reference
-        Var("reference_source", "parameter", "fixed", "1", "0: trajectory q_start -> q_end (the arm FMU's form), 1: smooth plan through the waypoints under the rate and acceleration limits (planning.py)", 0, type="Integer", min=0, max=1),
+        Var("reference_source", "parameter", "fixed", "1", "0: trajectory q_start -> q_end (the arm FMU's form), 1: smooth plan through the waypoints under the rate and acceleration limits (planning.py), 2: as 1 through the joint solutions (IK, thesis 4.1.3, damped least squares) of the task_waypoints", 0, type="Integer", min=0, max=2),
         Var("q_start", "parameter", "fixed", "rad", "trajectory start configuration / first waypoint, rad", np.radians([0, 0, 0, 0, -90, 0]).tolist(), JOINTS),
         Var("q_end", "parameter", "fixed", "rad", "trajectory end configuration, rad (reference_source = 0)", np.radians([0, 0, 0, 0, -90, 0]).tolist(), JOINTS),
         Var("t_start", "parameter", "fixed", "s", "start time of the trajectory or plan, s", 0.0, min=0.0),
@@ -80,6 +85,8 @@ class ArmController(TableSlave):
         Var("profile", "parameter", "fixed", "1", "trajectory profile: 0 hold, 1 constant rate (thesis 8.2.2, 8.3.2), 2 quintic rest-to-rest (reference_source = 0)", 0, type="Integer", min=0, max=2),
         Var("n_waypoints", "parameter", "fixed", "1", f"number of waypoints after q_start used from the table waypoints (0..{N_WAYPOINTS}; reference_source = 1)", 0, type="Integer", min=0, max=N_WAYPOINTS),
         Var("waypoints", "parameter", "fixed", "rad", f"waypoint table, {N_WAYPOINTS} x 6 joint angles row by row, rad (reference_source = 1)", [0.0] * (6 * N_WAYPOINTS), WAYPOINT_NAMES),
+        Var("task_waypoints", "parameter", "fixed", ("m", "m", "m", "rad", "rad", "rad") * N_WAYPOINTS, f"task-space waypoint table (reference_source = 2), {N_WAYPOINTS} rows of end-effector position x y z (m, frame 0) and Z-Y-Z Euler angles alpha beta gamma of R_06 (rad, eq. 4.8-4.10, as arm.ee_euler_zyz); the first n_waypoints rows are used", [0.0] * (6 * N_WAYPOINTS), TASK_NAMES),
+        Var("dwell", "parameter", "fixed", "s", "rest at every intermediate waypoint, s (reference_source 1, 2)", 0.0, min=0.0),
         Var("joint_velocity_max", "parameter", "fixed", "rad/s", "rate limits of the plan, rad/s (intervention.toml joint_velocity_max)", _l(IP["joint_velocity_max"]), JOINTS, min=0.0),
         Var("joint_acceleration_max", "parameter", "fixed", "rad/s2", "acceleration limits of the plan, rad/s2 (intervention.toml joint_acceleration_max)", _l(IP["joint_acceleration_max"]), JOINTS, min=0.0),
         # ---- the controller's model of the arm (same names and defaults as on the arm FMU)
@@ -90,11 +97,25 @@ class ArmController(TableSlave):
         Var("housing_length", "parameter", "fixed", "m", "housing length of links 1-6 with no DH length, m", D["housing_length"], min=0.0),
         Var("drag_coefficient", "parameter", "fixed", "1", "cross-flow drag coefficient of the link cylinders", D["drag_coefficient"], min=0.0),
         Var("rho", "parameter", "fixed", "kg/m3", "water density, kg/m3", D["rho"], min=0.0),
+        # the payload in the controller's model (same names and meaning as on the arm FMU: a scheduled grasp of a known object)
+        Var("payload", "parameter", "fixed", "1", "payload in the model from payload_t_grasp to payload_t_release: 0 none, 1 the 20 kg object of intervention.toml, 2 the rated 68 kg (Table 1.1, steel), 3 payload_mass/volume/inertia", 0, type="Integer", min=0, max=3),
+        Var("payload_mass", "parameter", "fixed", "kg", "payload mass (payload = 3), kg", 0.0, min=0.0),
+        Var("payload_volume", "parameter", "fixed", "m3", "payload displaced volume (payload = 3), m3", 0.0, min=0.0),
+        Var("payload_com", "parameter", "fixed", "m", "payload centre of mass and of buoyancy, frame 6, m (payload 1-3)", [0.0] * 3, XYZ),
+        Var("payload_inertia", "parameter", "fixed", "kg.m2", "payload principal inertia about its centre, frame-6 axes (payload = 3), kg.m2", [0.0] * 3, XYZ, min=0.0),
+        Var("payload_t_grasp", "parameter", "fixed", "s", "time the payload is grasped, s", 0.0),
+        Var("payload_t_release", "parameter", "fixed", "s", "time the payload is released, s (held for t_grasp <= t < t_release)", 1e9),
     )
 
     def setup(self):
         v = self.v
         self.model = ArmModel.from_parameters(parameter_set(self, PARAMS))
+        try:
+            self.payload = pl.payload_from_selector(IP, v.payload, v.payload_mass, v.payload_volume, v.payload_com, v.payload_inertia, v.payload_t_grasp, v.payload_t_release, self.instance_name)
+        except ParameterError as exc:
+            raise ValueError(f"payload parameters: {exc.reason}") from None
+        self.models = (self.model, None if self.payload is None else pl.attach_payload(self.model, self.payload))
+        self.payload_times = () if self.payload is None else (self.payload.t_grasp, self.payload.t_release)
         kind = ac.KINDS[int(v.controller)]
         try:
             rule = ac.tune_gains(self.model, kind, v.omega_n, v.zeta, v.torque_max, v.tuning_configuration)
@@ -113,14 +134,21 @@ class ArmController(TableSlave):
             self.ref = JointTrajectory(np.array(v.q_start), np.array(v.q_end), float(v.t_start), float(v.duration), PROFILES[int(v.profile)])
             self.breakpoints = self.ref.breakpoints
         else:
-            W = np.vstack([v.q_start, np.reshape(v.waypoints, (N_WAYPOINTS, 6))[: int(v.n_waypoints)]])
             try:
+                if self.source == "task":
+                    poses = np.reshape(v.task_waypoints, (N_WAYPOINTS, 6))[: int(v.n_waypoints)]
+                    Q, _ = task_waypoints_to_joints(self.model, poses, np.array(v.q_start), **ik_options(IP))
+                else:
+                    Q = np.reshape(v.waypoints, (N_WAYPOINTS, 6))[: int(v.n_waypoints)]
+                W = np.vstack([v.q_start, Q])
                 check_joint_range(W, self.model.lower, self.model.upper, f"{self.instance_name}.waypoints")
                 if np.any(v.joint_velocity_max <= 0) or np.any(v.joint_acceleration_max <= 0):
                     raise ParameterError("joint_velocity_max", self.instance_name, "rate and acceleration limits must be > 0")
-                self.ref = plan_joint_path(W, v.joint_velocity_max, v.joint_acceleration_max, float(v.t_start))
+                self.ref = plan_joint_path(W, v.joint_velocity_max, v.joint_acceleration_max, float(v.t_start), dwell=float(v.dwell))
             except ParameterError as exc:
                 raise ValueError(f"waypoint plan: {exc.reason}") from None
+            except ReachError as exc:
+                raise ValueError(f"parameter 'task_waypoints' (m, rad; frame 0): {exc}") from None
             self.breakpoints = tuple(self.ref.times)
         if v.wrench_command_stop < v.wrench_command_start:
             raise ValueError(f"parameter 'wrench_command_stop' = {v.wrench_command_stop} s is before wrench_command_start = {v.wrench_command_start} s")
@@ -138,12 +166,14 @@ class ArmController(TableSlave):
         F_ee = self._command_scale(t) * v.wrench_command
         if v.use_measured_wrench:
             F_ee = F_ee + v.wrench_ee
-        tau, sat = ac.control_torque(self.model, self.gains, v.q, v.qd, q_ref, qd_ref, qdd_ref, v.base_twist, v.base_acceleration,
+        held = pl.is_attached(self.payload, snap_to_breakpoint(self.time, self.payload_times))
+        tau, sat = ac.control_torque(self.models[1] if held else self.models[0], self.gains, v.q, v.qd, q_ref, qd_ref, qdd_ref, v.base_twist, v.base_acceleration,
                                      v.gravity_base, v.water_velocity_base, F_ee if F_ee.any() else None)
         v.tau, v.saturated = tau, sat.astype(float)
         v.q_ref, v.qd_ref, v.qdd_ref = q_ref, qd_ref, qdd_ref
         v.tracking_error = q_ref - v.q
         v.wrench_ee_model = F_ee
+        v.manipulability = manipulability(jacobian(self.model, v.q))[1]
 
     def step(self, t, h):
         pass  # stateless: the base recomputes the outputs at t + h (compute_outputs)

@@ -56,6 +56,7 @@ class ContactEnvironment(TableSlave):
         Var("penetration", "output", "continuous", "m", "penetration of the tool tip into the seabed and the panel (> 0 in contact), m", [0.0] * 2, SURF, depends_on=INPUTS, init_depends=("*",)),
         Var("normal_force", "output", "continuous", "N", "normal contact force of the seabed and the panel, N", [0.0] * 2, SURF, depends_on=INPUTS, init_depends=("*",)),
         Var("contact_force_ned", "output", "continuous", "N", "total contact force on the tool tip, N, NED", [0.0] * 3, NED, depends_on=INPUTS, init_depends=("*",)),
+        Var("valve", "output", "continuous", ("1", "1", "1", "1", "1", "1", "N.m/rad", "N.m.s/rad", "1"), "the valve on the panel in frame 0 (-> arm.valve): axis (into the panel), key direction, torsional stiffness, damping, active flag (valve_enabled and placement 1)", [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0], ("ax", "ay", "az", "kx", "ky", "kz", "stiffness", "damping", "active"), depends_on=("quaternion",), init_depends=("*",)),
         Var("tip_ned", "output", "continuous", "m", "tool-tip position, m, NED", [0.0] * 3, NED, depends_on=INPUTS, init_depends=("*",)),
         # ---- parameters (defaults: uvms_fmu/physics/intervention/data/intervention.toml, with sources)
         Var("placement", "parameter", "fixed", "1", "where the contact force is computed: 0 here, held over the macro step (explicit); 1 in the arm FMU at its RK4 sub-steps (stable default, docs/interventions.md)", 1, type="Integer", min=0, max=1),
@@ -72,6 +73,10 @@ class ContactEnvironment(TableSlave):
         Var("friction_velocity", "parameter", "fixed", "m/s", "regularisation velocity v_s of the tanh friction law, m/s (intervention.toml contact_friction_velocity)", IP["contact_friction_velocity"], min=0.0),
         Var("viscous_friction", "parameter", "fixed", "N.s/m", "viscous friction b_v, N.s/m (intervention.toml contact_viscous_friction)", IP["contact_viscous_friction"], min=0.0),
         Var("tool_offset", "parameter", "fixed", "m", "contact point along z_6 from the frame-6 origin, m (intervention.toml tool_offset)", IP["tool_offset"]),
+        Var("valve_enabled", "parameter", "fixed", "1", "a valve on the panel, engaged by the tool while it touches a surface: a torsional spring-damper about the panel's inward normal (placement 1 only; physics/intervention/contact.py Valve)", False, type="Boolean"),
+        Var("valve_key_direction", "parameter", "fixed", "1", "direction in the panel plane where the valve's torsional spring is relaxed, as the tool's x_6 axis, NED", [0.0, 1.0, 0.0], NED),
+        Var("valve_stiffness", "parameter", "fixed", "N.m/rad", "valve torsional stiffness, N.m/rad (intervention.toml valve_stiffness)", IP["valve_stiffness"], min=0.0),
+        Var("valve_damping", "parameter", "fixed", "N.m.s/rad", "valve torsional damping, N.m.s/rad (intervention.toml valve_damping)", IP["valve_damping"], min=0.0),
         Var("mount_position", "parameter", "fixed", "m", "origin of arm base frame 0 in the body frame b, m", D["mount_position"], XYZ),
         Var("mount_rpy", "parameter", "fixed", "rad", "ZYX Euler angles of frame 0 relative to b (R_b0), rad", D["mount_rpy"], ("roll", "pitch", "yaw")),
         Var("g", "parameter", "fixed", "m/s2", "gravitational acceleration, m/s2 (unused; part of the mount's parameter map)", D["g"], min=0.0),
@@ -96,6 +101,8 @@ class ContactEnvironment(TableSlave):
         active = [e and self.placement == "arm" for e in self.enabled]
         v.contact_surfaces = ct.surfaces_in_base(self.surfaces, active, p_n0, R_n0)
         v.contact_law = ct.pack_law(self.cp, float(v.tool_offset))
+        v.valve = ct.valve_in_base(-self.surfaces[1].normal, v.valve_key_direction, float(v.valve_stiffness), float(v.valve_damping),
+                                   bool(v.valve_enabled) and self.enabled[1] and self.placement == "arm", R_n0)
         planes = [s for s, e in zip(self.surfaces, self.enabled) if e]
         R_e = np.zeros((3, 3))
         R_e[:, 2] = R_n0 @ v.ee_z_axis  # only the tool axis enters the contact point

@@ -10,6 +10,8 @@ from uvms_fmu.boundary import JOINTS, TW, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENC
 from uvms_fmu.physics.params import check_joint_range
 from uvms_fmu.physics.trajectory import PROFILES, JointTrajectory, snap_to_breakpoint
 from uvms_fmu.physics.intervention import contact as ct
+from uvms_fmu.physics.intervention import load_intervention
+from uvms_fmu.physics.intervention import payload as pl
 
 PARAMS = ARM_PARAMS
 D = defaults(PARAMS)
@@ -35,6 +37,7 @@ class Orion7RDynamics(TableSlave):
         # contact computed inside the arm (issue 11, docs/interventions.md): planes in frame 0 from the environment FMU; all inactive by default
         Var("contact_surfaces", "input", "continuous", ("m", "m", "m", "1", "1", "1", "1") * 2, "contact planes from the environment FMU (env.contact_surfaces), per surface point x y z (m), unit normal x y z, active flag (1 on), frame 0; while a surface is active its contact wrench is added to wrench_ee at every RK4 sub-step", [0.0] * 14, tuple(f"s{i}_{c}" for i in (1, 2) for c in ("px", "py", "pz", "nx", "ny", "nz", "active")), min=-1e4, max=1e4),
         Var("contact_law", "input", "continuous", ("N/m", "1", "s/m", "1", "m/s", "N.s/m", "m", "1"), "contact law from the environment FMU (env.contact_law): stiffness, exponent, damping, friction coefficient, friction velocity, viscous friction, tool offset, model (0 Hunt-Crossley, 1 spring-damper)", [1e5, 1.0, 0.0, 0.0, 0.005, 0.0, 0.0, 0.0], ("stiffness", "exponent", "damping", "mu", "v_slip", "viscous", "tool_offset", "model"), min=(1e-12, 1e-12, 0.0, 0.0, 1e-12, 0.0, -10.0, 0.0), max=(1e12, 10.0, 1e6, 10.0, 1e3, 1e9, 10.0, 1.0)),
+        Var("valve", "input", "continuous", ("1", "1", "1", "1", "1", "1", "N.m/rad", "N.m.s/rad", "1"), "valve from the environment FMU (env.valve): axis and key direction (unit, frame 0), torsional stiffness and damping, active flag; while active and the tool touches a contact surface its moment is added to the contact wrench (physics/intervention/contact.py Valve)", [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0], ("ax", "ay", "az", "kx", "ky", "kz", "stiffness", "damping", "active"), min=(-1.0,) * 6 + (0.0, 0.0, 0.0), max=(1.0,) * 6 + (1e9, 1e9, 1.0)),
         # ---- outputs (at the end of each step, from the inputs held over it)
         Var("q", "output", "continuous", "rad", "joint angles q_i (DH theta_i minus offset, Table 4.1), rad", [0.0] * 6, JOINTS, init_depends=("mode", "q_start", "q_end", "t_start", "duration", "profile", "q_in")),
         Var("qd", "output", "continuous", "rad/s", "joint rates, rad/s", [0.0] * 6, JOINTS, init_depends=("mode", "q_start", "q_end", "t_start", "duration", "profile", "qd_0", "qd_in")),
@@ -65,6 +68,14 @@ class Orion7RDynamics(TableSlave):
         Var("drag_coefficient", "parameter", "fixed", "1", "cross-flow drag coefficient of the link cylinders", D["drag_coefficient"], min=0.0),
         Var("rho", "parameter", "fixed", "kg/m3", "water density, kg/m3", D["rho"], min=0.0),
         Var("n_substeps", "parameter", "fixed", "1", "RK4 sub-steps per communication step (mode 2)", 4, type="Integer", min=1),
+        # payload grasped at the end effector (issue 11 item 3, physics/intervention/payload.py): merged into link 6 while held
+        Var("payload", "parameter", "fixed", "1", "payload held from payload_t_grasp to payload_t_release: 0 none, 1 the 20 kg object of intervention.toml, 2 the rated 68 kg (Table 1.1, steel), 3 payload_mass/volume/inertia", 0, type="Integer", min=0, max=3),
+        Var("payload_mass", "parameter", "fixed", "kg", "payload mass (payload = 3), kg", 0.0, min=0.0),
+        Var("payload_volume", "parameter", "fixed", "m3", "payload displaced volume (payload = 3), m3", 0.0, min=0.0),
+        Var("payload_com", "parameter", "fixed", "m", "payload centre of mass and of buoyancy, frame 6, m (payload 1-3)", [0.0] * 3, XYZ),
+        Var("payload_inertia", "parameter", "fixed", "kg.m2", "payload principal inertia about its centre, frame-6 axes (payload = 3), kg.m2", [0.0] * 3, XYZ, min=0.0),
+        Var("payload_t_grasp", "parameter", "fixed", "s", "time the payload is grasped, s", 0.0),
+        Var("payload_t_release", "parameter", "fixed", "s", "time the payload is released, s (held for t_grasp <= t < t_release)", 1e9),
     )
 
     def setup(self):
@@ -78,6 +89,13 @@ class Orion7RDynamics(TableSlave):
             except ParameterError as exc:
                 raise ValueError(f"parameter '{name}' (rad): {exc.reason}") from None
         self.traj = JointTrajectory(np.array(v.q_start), np.array(v.q_end), float(v.t_start), float(v.duration), PROFILES[int(v.profile)])
+        try:
+            self.payload = pl.payload_from_selector(load_intervention(), v.payload, v.payload_mass, v.payload_volume, v.payload_com, v.payload_inertia, v.payload_t_grasp, v.payload_t_release, self.instance_name)
+        except ParameterError as exc:
+            raise ValueError(f"payload parameters: {exc.reason}") from None
+        self.models = (self.model, None if self.payload is None else pl.attach_payload(self.model, self.payload))
+        self.payload_times = () if self.payload is None else (self.payload.t_grasp, self.payload.t_release)
+        self.breakpoints = tuple(self.traj.breakpoints) + self.payload_times
         self.y = np.concatenate([v.q_start, v.qd_0])  # joint state of mode 2
         self.prev = None  # (t, wrench_base_free) of the last output
         self.prev2 = None  # the one before it, when no trajectory kink lies between
@@ -99,7 +117,7 @@ class Orion7RDynamics(TableSlave):
         if not v.contact_surfaces[6::7].any():
             return None
         cp, off = ct.unpack_law(v.contact_law)
-        return ct.unpack_surfaces(v.contact_surfaces), cp, off
+        return ct.unpack_surfaces(v.contact_surfaces), cp, off, ct.unpack_valve(v.valve)
 
     def _ee_wrench(self, q, qd, kin=None):
         c = self._contact()
@@ -107,9 +125,14 @@ class Orion7RDynamics(TableSlave):
             return self.v.wrench_ee
         return self.v.wrench_ee + ct.contact_wrench_at(self.model, q, qd, self.v.base_twist, *c, kin=kin)
 
+    def _model_at(self, t):
+        """The arm model with the payload merged into link 6 while it is held at t (snapped)."""
+        return self.models[1] if pl.is_attached(self.payload, snap_to_breakpoint(t, self.payload_times)) else self.models[0]
+
     def _outputs(self, t):
         v = self.v
-        t = snap_to_breakpoint(t, self.traj.breakpoints)
+        t = snap_to_breakpoint(t, self.breakpoints)
+        self.model = self._model_at(t)
         q, qd, qdd = self._joint_motion(t)
         kin = arm.forward_kinematics(self.model, q)
         V0, A0 = v.base_twist, v.base_acceleration
@@ -119,7 +142,9 @@ class Orion7RDynamics(TableSlave):
         v.q, v.qd, v.qdd, v.tau, v.wrench_base = q, qd, qdd, tau, F0
         v.wrench_base_free = F_free
         v.locked_inertia = M0.ravel()
-        kink = arm.crossed_breakpoint(None if self.prev is None else self.prev[0], t, self.traj.breakpoints)
+        kink = arm.crossed_breakpoint(None if self.prev is None else self.prev[0], t, self.breakpoints)
+        if self.payload is not None and self.prev is not None and arm.crossed_breakpoint(self.prev[0], t, self.payload_times):
+            self.prev = None  # grasp or release: the wrench jumps, no slope across it
         if self.mode == "trajectory" and kink:
             rate = arm.trajectory_wrench_rate(self.model, self.traj, t, F_free, V0, A0_free, v.gravity_base, v.water_velocity_base, F_ee)
         else:
@@ -136,6 +161,7 @@ class Orion7RDynamics(TableSlave):
     def step(self, t, h):
         if self.mode == "torque":
             v = self.v
+            self.model = self._model_at(t)
             c = self._contact()
             if c is None:
                 self.y = arm.integrate_torque_mode(self.model, self.y, h, int(v.n_substeps), v.tau_in, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, v.wrench_ee)

@@ -108,6 +108,7 @@ WIRING_CONTACT = WIRING_ARMCTL + [
     ("env", "wrench_ee", "arm", "wrench_ee"),
     ("env", "contact_surfaces", "arm", "contact_surfaces"),
     ("env", "contact_law", "arm", "contact_law"),
+    ("env", "valve", "arm", "valve"),
 ]
 SSD_NAME_CONTACT = "SystemStructureContact.ssd"
 SSP_ARCHIVE_CONTACT = "uvms_contact.ssp"

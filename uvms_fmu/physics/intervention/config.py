@@ -55,6 +55,8 @@ SCHEMA: dict[str, tuple[tuple[int, ...], Any]] = {
     "contact_friction_velocity": ((), _pos),
     "contact_viscous_friction": ((), _nonneg),
     "tool_offset": ((), _any),
+    "valve_stiffness": ((), _nonneg),
+    "valve_damping": ((), _nonneg),
     "seabed_depth": ((), _any),
     "panel_point": ((3,), _any),
     "panel_normal": ((3,), _unit),

@@ -236,25 +236,85 @@ def unpack_law(arr: np.ndarray) -> tuple[ContactParameters, float]:
     return ContactParameters(a[0], a[1], a[2], a[3], a[4], a[5], MODELS[int(round(a[7]))]), float(a[6])
 
 
-def contact_wrench_at(model: ArmModel, q, qd, V0, planes, cp: ContactParameters, tool_offset: float, kin=None) -> np.ndarray:
+# -------------------------------------------------------------------------------- valve
+#: the valve as an exchanged array: axis (3,) and key direction (3,) in frame 0, torsional
+#: stiffness N m/rad, damping N m s/rad, active flag
+VALVE_FIELDS = 9
+
+
+@dataclass(frozen=True)
+class Valve:
+    """A valve engaged by the tool: a torsional spring-damper about ``axis`` (3,) (unit, pointing
+    into the panel, along the tool's z_6 when engaged), its zero at the tool's x_6 along ``key``
+    (3,) (unit, in the panel plane); ``stiffness`` N m/rad, ``damping`` N m s/rad. The moment on
+    the end effector (:func:`valve_moment`) is ``-(k theta + c w.a) a`` with ``theta`` the angle
+    about ``a`` from ``key`` to the projection of x_6 (a stiff or seized valve being torqued)."""
+
+    axis: np.ndarray
+    key: np.ndarray
+    stiffness: float
+    damping: float
+
+
+def valve_angle(valve: Valve, R_e: np.ndarray) -> float:
+    """Angle (rad, in (-pi, pi]) about ``valve.axis`` from ``valve.key`` to the end effector's x_6
+    axis (``R_e[:, 0]``) projected on the valve's plane."""
+    a, k = valve.axis, valve.key
+    x = R_e[:, 0] - (R_e[:, 0] @ a) * a
+    return math.atan2(float(cross3(k, x) @ a), float(k @ x))
+
+
+def valve_moment(valve: Valve, R_e: np.ndarray, w_ee: np.ndarray) -> np.ndarray:
+    """Moment (3,) N m of the valve on the end effector (:class:`Valve`): ``-(k theta + c w.a) a``,
+    same frame as ``R_e`` (= R_w6) and the angular velocity ``w_ee`` (3,) rad/s."""
+    a = valve.axis
+    return -(valve.stiffness * valve_angle(valve, R_e) + valve.damping * float(w_ee @ a)) * a
+
+
+def valve_in_base(axis_w, key_w, stiffness: float, damping: float, active: bool, R_w0: np.ndarray) -> np.ndarray:
+    """The valve (axis and key in frame w, e.g. NED) packed as (VALVE_FIELDS,) in frame 0 for the
+    arm FMU's ``valve`` input; the key is made orthogonal to the axis."""
+    a = np.asarray(axis_w, float) / np.linalg.norm(axis_w)
+    k = np.asarray(key_w, float) - (np.asarray(key_w, float) @ a) * a
+    nk = float(np.linalg.norm(k))
+    if not nk > 1e-9:
+        raise ParameterError("valve_key_direction", "valve_in_base", f"{np.asarray(key_w).tolist()} must not be parallel to the valve axis {a.tolist()}")
+    return np.concatenate([R_w0.T @ a, R_w0.T @ (k / nk), [stiffness, damping, 1.0 if active else 0.0]])
+
+
+def unpack_valve(arr) -> Valve | None:
+    """The :class:`Valve` of a packed array (:func:`valve_in_base`), None when inactive."""
+    a = np.asarray(arr, float)
+    if a[8] <= 0.5:
+        return None
+    return Valve(a[:3], a[3:6], float(a[6]), float(a[7]))
+
+
+def contact_wrench_at(model: ArmModel, q, qd, V0, planes, cp: ContactParameters, tool_offset: float, valve: Valve | None = None,
+                      kin=None) -> np.ndarray:
     """Contact wrench (6,) on the end effector, frame 0 (:func:`end_effector_contact_wrench` with
-    ``w`` = frame 0, the planes in frame 0 and the absolute ee twist of :func:`end_effector_twist`)."""
+    ``w`` = frame 0, the planes in frame 0 and the absolute ee twist of :func:`end_effector_twist`),
+    plus the ``valve``'s moment (:func:`valve_moment`) while the tool touches a surface (F_n > 0)."""
     if not planes:
         return np.zeros(6)
     kin = forward_kinematics(model, q) if kin is None else kin
     tw = end_effector_twist(model, q, qd, V0, kin)
-    return end_effector_contact_wrench(planes, cp, kin.o[6], kin.R[6], tw[:3], tw[3:], None, tool_offset)[0]
+    w, st = end_effector_contact_wrench(planes, cp, kin.o[6], kin.R[6], tw[:3], tw[3:], None, tool_offset)
+    if valve is not None and np.any(st.normal_force > 0):
+        w[3:] += valve_moment(valve, kin.R[6], tw[3:])
+    return w
 
 
 def integrate_torque_mode_contact(model: ArmModel, y: np.ndarray, h: float, n_sub: int, tau: np.ndarray,
-                                  V0, A0, g0, v_w0, F_ext, planes, cp: ContactParameters, tool_offset: float) -> np.ndarray:
+                                  V0, A0, g0, v_w0, F_ext, planes, cp: ContactParameters, tool_offset: float,
+                                  valve: Valve | None = None) -> np.ndarray:
     """:func:`uvms_fmu.physics.manipulator.integrate_torque_mode` with the contact evaluated at
     every RK4 stage: the end-effector wrench is ``F_ext + contact_wrench_at(q, qd)`` (the planes
     in frame 0 and the base motion held over ``h``). The contact then shares the arm's sub-step
     (``h / n_sub``) instead of being held over the macro step (docs/interventions.md)."""
     def f(s, yy):
         q, qd = yy[:6], yy[6:]
-        F = F_ext + contact_wrench_at(model, q, qd, V0, planes, cp, tool_offset)
+        F = F_ext + contact_wrench_at(model, q, qd, V0, planes, cp, tool_offset, valve)
         return np.concatenate([qd, forward_dynamics(model, q, qd, tau, V0, A0, g0, v_w0, F)])
 
     dt = h / n_sub

@@ -57,6 +57,33 @@ def rotation_matrix(r: np.ndarray) -> np.ndarray:
     return np.eye(3) + math.sin(theta) * K + (1 - math.cos(theta)) * (K @ K)
 
 
+def zyz_matrix(euler: np.ndarray) -> np.ndarray:
+    """``R = R_z(alpha) R_y(beta) R_z(gamma)`` (3,3) of Z-Y-Z Euler angles ``[alpha, beta, gamma]``
+    (rad): the inverse of :func:`uvms_fmu.physics.manipulator.zyz_euler` (thesis eq. 4.8-4.10)."""
+    a, b, g = (float(x) for x in euler)
+    ca, sa, cb, sb, cg, sg = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(g), math.sin(g)
+    return np.array([[ca * cb * cg - sa * sg, -ca * cb * sg - sa * cg, ca * sb],
+                     [sa * cb * cg + ca * sg, -sa * cb * sg + ca * cg, sa * sb],
+                     [-sb * cg, sb * sg, cb]])
+
+
+def task_waypoints_to_joints(model: ArmModel, poses: np.ndarray, q0: np.ndarray, **ik_kwargs) -> tuple[np.ndarray, list]:
+    """Joint waypoints (n, 6) rad for task-space waypoints ``poses`` (n, 6): end-effector position
+    x y z (m) and Z-Y-Z Euler angles (rad) of ``R_06``, frame 0; each solved by :func:`solve_ik`
+    from the previous solution (the first from ``q0``), so consecutive solutions stay on one
+    branch (the nearest-solution criterion of section 4.1.3.1). Raises :class:`ReachError`
+    naming the waypoint when one is unreachable. Returns ``(Q, infos)``."""
+    Q, infos, q = [], [], np.asarray(q0, float)
+    for k, pose in enumerate(np.atleast_2d(np.asarray(poses, float))):
+        try:
+            q, info = solve_ik(model, pose[:3], zyz_matrix(pose[3:]), q, raise_unreachable=True, **ik_kwargs)
+        except ReachError as exc:
+            raise ReachError(f"task waypoint {k + 1}: {exc}") from None
+        Q.append(q)
+        infos.append(info)
+    return np.array(Q).reshape(-1, 6), infos
+
+
 def pose_error(p: np.ndarray, R: np.ndarray, target_pos: np.ndarray, target_R: np.ndarray | None) -> np.ndarray:
     """End-effector pose error, frame 0: ``[p_t - p; r]`` (6,) m and rad with ``r`` the rotation
     vector of ``R_t R^T`` (the axis-angle error of Siciliano et al. 2009, eq. 3.87), or the

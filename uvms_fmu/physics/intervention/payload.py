@@ -30,7 +30,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from uvms_fmu.errors import ParameterError
-from uvms_fmu.physics.manipulator import ArmModel, Kinematics, forward_kinematics
+from uvms_fmu.physics.manipulator import ArmModel, Kinematics, forward_kinematics, jacobian
 from uvms_fmu.physics.rotations import vcross
 
 
@@ -156,3 +156,44 @@ def payload_wrench(
     I = R @ payload.inertia_6 @ R.T
     n = np.cross(r, f) - (I @ al + np.cross(w, I @ w))
     return np.concatenate([f, n])
+
+
+#: the FMU parameter ``payload`` (arm and arm controller): 0 none, 1 the scenario payload of
+#: intervention.toml (20 kg), 2 the rated one (68 kg steel, Table 1.1), 3 the values of the
+#: parameters payload_mass, payload_volume, payload_com, payload_inertia
+PAYLOAD_KINDS = ("none", "scenario", "rated", "custom")
+
+
+def payload_from_selector(ip, kind: int, mass: float, volume: float, com_6, inertia_diag, t_grasp: float,
+                          t_release: float, origin: str = "payload") -> Payload | None:
+    """The :class:`Payload` an FMU's parameters select (``kind`` an index of :data:`PAYLOAD_KINDS`):
+    None for 'none'; 'scenario' / 'rated' from ``intervention.toml`` (:func:`payload_from_parameters`)
+    at ``com_6`` (3,) m; 'custom' from ``mass`` kg, ``volume`` m^3, ``com_6`` and the principal
+    inertia ``inertia_diag`` (3,) kg m^2 about its centre (frame-6 axes); held over
+    ``t_grasp <= t < t_release`` s. Raises :class:`ParameterError` naming ``origin``."""
+    name = PAYLOAD_KINDS[int(kind)]
+    if name == "none":
+        return None
+    if name == "custom":
+        I = np.diag(np.asarray(inertia_diag, float))
+        if np.any(np.diag(I) < 0):
+            raise ParameterError(f"{origin}.payload_inertia", origin, f"{np.diag(I).tolist()} kg m2 must be >= 0")
+        p = Payload(float(mass), float(volume), com_6, I, float(t_grasp), float(t_release))
+    else:
+        p = replace(payload_from_parameters(ip, name, float(t_grasp), float(t_release)), com_6=np.asarray(com_6, float))
+    if not p.t_release > p.t_grasp:
+        raise ParameterError(f"{origin}.payload_t_release", origin, f"{p.t_release} s must be after payload_t_grasp = {p.t_grasp} s")
+    return p
+
+
+def holding_torque(model: ArmModel, payload: Payload, q: np.ndarray, g0: np.ndarray) -> np.ndarray:
+    """Joint torques (6,) N m that hold ``payload``'s wet weight statically at ``q``:
+    ``-J_c^T (m_p - rho V_p) g0`` with ``J_c = J_v - S(r) J_w`` the position Jacobian of the point
+    ``o_6 + R_06 c_p`` (Table 4.2 geometric Jacobian; the virtual-work identity ``tau = -J^T f``,
+    Siciliano et al. 2009 eq. 3.111). An independent check of :func:`attach_payload` through the
+    recursion (tests)."""
+    kin = forward_kinematics(model, q)
+    J = jacobian(model, q, kin)
+    r = kin.R[6] @ payload.com_6
+    Jc = J[:3] + np.cross(J[3:].T, r).T  # column i: J_v,i + J_w,i x r
+    return -Jc.T @ (payload.wet_mass(model.rho) * np.asarray(g0, float))

@@ -146,12 +146,18 @@ def plan_joint_path(
     t_start: float = 0.0,
     min_duration: float = 1e-3,
     max_iter: int = 100,
+    dwell: float = 0.0,
 ) -> JointPath:
     """Smooth path (module docstring) through ``waypoints`` (n, 6) rad, n >= 1, starting at rest
     at ``t_start`` s and ending at rest, with |qd_j| <= ``v_max[j]`` (6,) rad/s and
     |qdd_j| <= ``a_max[j]`` (6,) rad/s^2 everywhere; every segment lasts at least
-    ``min_duration`` s. Consecutive equal waypoints are kept (a pause of ``min_duration``)."""
+    ``min_duration`` s. Consecutive equal waypoints are kept (a pause of ``min_duration``).
+    ``dwell`` > 0 s: the path rests at every intermediate waypoint for at least ``dwell`` s (the
+    waypoint repeated, a segment of zero motion; the computed-velocities rule then gives zero
+    rate there)."""
     W = np.atleast_2d(np.asarray(waypoints, float))
+    if dwell > 0 and W.ndim == 2 and W.shape[0] > 2:
+        W = np.vstack([np.repeat(W[:-1], 2, axis=0)[1:], W[-1:]])
     v_max, a_max = np.asarray(v_max, float), np.asarray(a_max, float)
     if W.ndim != 2 or W.shape[1] != 6 or W.shape[0] < 1:
         raise ParameterError("waypoints", "plan_joint_path", f"must have shape (n, 6), got {W.shape}")
@@ -161,6 +167,8 @@ def plan_joint_path(
         W = np.vstack([W, W])
     dq = np.abs(np.diff(W, axis=0))
     T = np.maximum(np.max(np.maximum(_QUINTIC_V * dq / v_max, np.sqrt(_QUINTIC_A * dq / a_max)), axis=1), min_duration)
+    if dwell > 0:
+        T = np.where(np.all(dq == 0, axis=1), np.maximum(T, dwell), T)
     for _ in range(max_iter):
         path = _build(W, T, t_start)
         f = np.ones(len(T))
