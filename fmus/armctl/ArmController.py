@@ -141,7 +141,8 @@ class ArmController(TableSlave):
                 else:
                     Q = np.reshape(v.waypoints, (N_WAYPOINTS, 6))[: int(v.n_waypoints)]
                 W = np.vstack([v.q_start, Q])
-                check_joint_range(W, self.model.lower, self.model.upper, f"{self.instance_name}.waypoints")
+                for k, w in enumerate(W):  # row by row (check_joint_range takes one configuration)
+                    check_joint_range(w, self.model.lower, self.model.upper, f"{self.instance_name}.waypoint {k}")
                 if np.any(v.joint_velocity_max <= 0) or np.any(v.joint_acceleration_max <= 0):
                     raise ParameterError("joint_velocity_max", self.instance_name, "rate and acceleration limits must be > 0")
                 self.ref = plan_joint_path(W, v.joint_velocity_max, v.joint_acceleration_max, float(v.t_start), dwell=float(v.dwell))

@@ -438,7 +438,8 @@ RECORD_DP = (
 
 #: recorded besides RECORD when the system has these components (issue 11, docs/interventions.md)
 RECORD_OPTIONAL = {
-    "armctl": [f"armctl.{v}.{c}" for v in ("q_ref", "tau", "saturated") for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")],
+    "armctl": [f"armctl.{v}.{c}" for v in ("q_ref", "tau", "saturated") for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
+    + ["armctl.manipulability"],
     "env": ([f"env.{v}.{c}" for v in ("penetration", "normal_force") for c in ("seabed", "panel")]
             + [f"env.{v}.{c}" for v in ("contact_force_ned", "tip_ned") for c in ("north", "east", "down")]
             + [f"arm.contact_wrench.{c}" for c in ("fx", "fy", "fz", "mx", "my", "mz")]),
