@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import difflib
 import fnmatch
+import functools
 import math
 import shutil
 import tempfile
@@ -164,6 +165,14 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(path, "<file>", f"not valid TOML: {exc}") from None
     except UnicodeDecodeError:
         raise ScenarioError(path, "<file>", "not a text file") from None
+    return scenario_from_raw(raw, path)
+
+
+def scenario_from_raw(raw: dict, path: Path) -> Scenario:
+    """Validate the parsed tables of a scenario file (``raw``, as :func:`tomllib.loads` gives
+    them) as :func:`load_scenario` does; ``path`` names the file in errors and anchors relative
+    system paths (a sweep builds each case this way, uvms_fmu.app.sweep)."""
+    path = Path(path)
     for sec in raw:
         if sec not in ("scenario", "trajectory", "parameters", "fmu_parameters"):
             raise ScenarioError(path, f"[{sec}]", "unknown section")
@@ -268,25 +277,40 @@ def list_scenarios(directory: Path = SCENARIO_DIR) -> list[Path]:
 # --------------------------------------------------------------------------------------------
 def model_description(fmu: Path, component: str, system_file):
     """FMPy model description of a component's FMU; :class:`SystemFileError` naming the
-    system file, the component and the FMU when it is missing or not a valid FMU."""
+    system file, the component and the FMU when it is missing or not a valid FMU. Read once per
+    file version (cached on path, size and modification time: ``check_connectors`` asks for
+    each connector, ~290 reads of ~28 ms each per run before the cache)."""
     fmu = Path(fmu)
     where = f"component {component!r} (FMU {fmu})"
     if not fmu.is_file():
         raise SystemFileError(system_file, where, "FMU file not found" if not fmu.exists() else "not a file")
-    if not zipfile.is_zipfile(fmu):
-        raise SystemFileError(system_file, where, "not an FMU (not a zip archive: corrupt or truncated)")
+    st = fmu.stat()
     try:
-        md = read_model_description(str(fmu), validate=False)
+        return _read_model_description(str(fmu), st.st_mtime_ns, st.st_size)
+    except _FmuProblem as p:
+        raise SystemFileError(system_file, where, str(p)) from None
+
+
+class _FmuProblem(Exception):
+    pass
+
+
+@functools.lru_cache(maxsize=64)
+def _read_model_description(fmu: str, mtime_ns: int, size: int):
+    if not zipfile.is_zipfile(fmu):
+        raise _FmuProblem("not an FMU (not a zip archive: corrupt or truncated)")
+    try:
+        md = read_model_description(fmu, validate=False)
     except Exception as e:
         text = " ".join(str(e).split()) or type(e).__name__
-        raise SystemFileError(system_file, where, f"unreadable modelDescription.xml: {text[:300]}") from None
+        raise _FmuProblem(f"unreadable modelDescription.xml: {text[:300]}") from None
     if md.coSimulation is None:
-        raise SystemFileError(system_file, where, "not a Co-Simulation FMU")
+        raise _FmuProblem("not a Co-Simulation FMU")
     from fmpy import platform
     with zipfile.ZipFile(fmu) as z:
         ident = md.coSimulation.modelIdentifier
         if not any(n.startswith(f"binaries/{platform}/{ident}.") for n in z.namelist()):
-            raise SystemFileError(system_file, where, f"has no binary for this platform (binaries/{platform}/{ident}.so missing)")
+            raise _FmuProblem(f"has no binary for this platform (binaries/{platform}/{ident}.so missing)")
     return md
 
 
@@ -452,7 +476,7 @@ SUMMARY_RECORD = RECORD[:12]
 def run(scn: Scenario, system: Path | None = None, step: float | None = None, ordering: str | None = None,
         progress: bool | None = None, output_csv: Path | None = None, stop_time: float | None = None,
         coupling: str | None = None, iterate=None, record=None, record_connections: bool = True,
-        sink=None, record_every: int = 1, interrupt=None, **master_kw):
+        sink=None, record_every: int = 1, interrupt=None, ensure_fmus: bool = True, **master_kw):
     """Co-simulate a scenario with the project's master; returns the master's structured array
     (or ``sink``, a :class:`uvms_fmu.cosim.results.ResultWriter`, when given: results streamed).
 
@@ -462,7 +486,8 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
     ``stop_time`` replace the scenario's (``None``: the scenario's; a given value is checked
     as the file's are, :func:`check_step`). ``record``: qualified names to record (default
     :data:`RECORD`); ``record_connections``, ``sink``, ``record_every``, ``interrupt``: see
-    :meth:`uvms_fmu.cosim.master.Master.run`. An ``.ssp`` archive is extracted into a temporary
+    :meth:`uvms_fmu.cosim.master.Master.run`. ``ensure_fmus=False``: do not (re)build the
+    project's FMUs when stale (a sweep's workers: the client builds them once). An ``.ssp`` archive is extracted into a temporary
     folder removed afterwards."""
     from uvms_fmu.errors import SystemDefinitionError
     from uvms_fmu.cosim.master import simulate
@@ -474,7 +499,7 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
     h = step if step is not None else scn.step
     check_step(T, h, scn.path, "stop_time" if stop_time is not None else "[scenario] stop_time",
                "step" if step is not None else "[scenario] step")
-    if system.resolve() in {(DEFAULT_SYSTEM.parent / f).resolve() for f in SYSTEM_FILES.values()}:
+    if ensure_fmus and system.resolve() in {(DEFAULT_SYSTEM.parent / f).resolve() for f in SYSTEM_FILES.values()}:
         ensure_built(FMU_DIR)
     extract = None
     if system.is_file() and zipfile.is_zipfile(system):
