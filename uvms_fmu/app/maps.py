@@ -1,0 +1,105 @@
+"""Heat maps of a sweep table over two of its columns (swept parameters or metrics), coloured by a
+third (``uvms sweep`` ``[[map]]`` entries, ``uvms sweep-map``; docs/workspace_maps.md).
+
+A pair of columns with at most :data:`MAX_GRID` distinct values each is drawn as cells (the mean
+where several cases share a cell, e.g. over random samples); otherwise as a scatter of coloured
+squares. Failed cases are drawn as black crosses. When both axes are joint angles
+(``joint.<name>_deg``) the thesis's arm configurations (ch. 8, eq. 8.1-8.6, from the scenario
+files) are marked.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+MAX_GRID = 40
+
+
+def thesis_configurations() -> dict[str, list[float]]:
+    """Joint angles (deg) of the thesis's configurations, read from the thesis scenario files."""
+    from uvms_fmu.app import scenario as sc
+
+    out: dict[str, list[float]] = {}
+    for p in sc.list_scenarios():
+        s = sc.load_scenario(p)
+        if not s.thesis_section:
+            continue
+        for label, q in (("start", s.trajectory.q_start), ("end", s.trajectory.q_end)):
+            deg = np.round(np.degrees(q), 6).tolist()
+            if deg not in out.values():
+                out[f"{s.thesis_section} {label}" if s.trajectory.profile != "hold" else s.thesis_section] = deg
+    return out
+
+
+def _joint_index(col: str):
+    from uvms_fmu.app.sweep import JOINTS
+
+    if col.startswith("joint.") and col.endswith("_deg") and col[6:-4] in JOINTS:
+        return JOINTS.index(col[6:-4])
+    return None
+
+
+def _edges(v):
+    v = np.asarray(v, float)
+    if len(v) == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = 0.5 * (v[1:] + v[:-1])
+    return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
+
+
+def heatmap(df, x: str, y: str, color: str, out: str | Path, title: str | None = None, marks: bool = True) -> Path:
+    """Draw ``color`` over ``x`` and ``y`` of a sweep table into ``out`` (PNG); returns the path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from uvms_fmu.app.sweep_metrics import METRICS
+
+    for c in (x, y, color):
+        if c not in df.columns:
+            from uvms_fmu.errors import UvmsFmuError
+
+            raise UvmsFmuError(f"column {c!r} is not in the sweep table (columns: {', '.join(df.columns)})")
+    ok = df[df["status"] == "ok"]
+    bad = df[df["status"] != "ok"]
+    unit = METRICS[color].unit if color in METRICS else ""
+    fig, ax = plt.subplots(figsize=(6.4, 5.0))
+    vals = ok[color].astype(float)
+    signed = len(vals) and vals.min() < 0 < vals.max()
+    cmap = "RdBu_r" if signed else "viridis"
+    lim = float(np.nanmax(np.abs(vals))) if len(vals) else 1.0
+    kw = dict(cmap=cmap, vmin=-lim, vmax=lim) if signed else dict(cmap=cmap)
+    xs, ys = np.sort(df[x].astype(float).unique()), np.sort(df[y].astype(float).unique())
+    if len(xs) <= MAX_GRID and len(ys) <= MAX_GRID:
+        grid = ok.pivot_table(index=y, columns=x, values=color, aggfunc="mean").reindex(index=ys, columns=xs)
+        z = np.ma.masked_invalid(grid.to_numpy(float))
+        im = ax.pcolormesh(_edges(xs), _edges(ys), z, shading="flat", **kw)
+        if z.size <= 100:
+            for (i, j), val in np.ndenumerate(grid.to_numpy(float)):
+                if np.isfinite(val):
+                    ax.text(xs[j], ys[i], f"{val:.3g}", ha="center", va="center", fontsize=7,
+                            color="k" if not signed or abs(val) < 0.6 * lim else "w")
+    else:
+        im = ax.scatter(ok[x].astype(float), ok[y].astype(float), c=vals, marker="s", s=40, **kw)
+    if len(bad):
+        ax.scatter(bad[x].astype(float), bad[y].astype(float), marker="x", color="k", s=50, label=f"failed ({len(bad)})")
+    fig.colorbar(im, ax=ax, label=f"{color} ({unit})" if unit else color)
+    ix, iy = _joint_index(x), _joint_index(y)
+    if marks and ix is not None and iy is not None:
+        for label, q in thesis_configurations().items():
+            ax.plot(q[ix], q[iy], marker="o", mfc="none", mec="magenta", ms=11, mew=2)
+            ax.annotate(label, (q[ix], q[iy]), textcoords="offset points", xytext=(6, 6), fontsize=7, color="magenta")
+        ax.plot([], [], marker="o", mfc="none", mec="magenta", ls="", label="thesis configurations (ch. 8)")
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.set_title(title or color, fontsize=9)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
