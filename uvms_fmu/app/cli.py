@@ -332,6 +332,36 @@ def _cmd_report(args) -> int:
     return 0
 
 
+def _cmd_sweep(args) -> int:
+    from uvms_fmu.app import sweep
+
+    spec = sweep.load_spec(args.spec)
+    if args.write_cases or args.dry_run:
+        cases = sweep.build_cases(spec)
+        print(f"{spec.name}: {len(cases)} cases of {spec.base.name}, all valid")
+        if args.write_cases:
+            d = _out_folder(args.write_cases, spec.name)
+            for c in cases:
+                sweep.write_case_file(c, d / f"case_{c['index']:04d}.toml")
+            print(f"wrote {len(cases)} scenario files to {d}")
+        return 0
+    _out_folder(args.out, spec.name)
+    r = sweep.run_sweep(spec, out=args.out, scheduler=args.scheduler, workers=args.workers, progress=not args.quiet,
+                        fmt=args.format, retry_failed=args.retry_failed, maps=not args.no_maps)
+    return 0 if r.failed < r.total else 1
+
+
+def _cmd_sweep_map(args) -> int:
+    from uvms_fmu.app import maps, sweep
+
+    if not Path(args.table).is_file():
+        raise OutputPathError(f"{args.table}: no such sweep table (a .parquet or .csv file written by `uvms sweep`)")
+    df = sweep.read_table(args.table)
+    out = Path(args.out) if args.out else Path(args.table).with_name(f"map_{args.color}.png")
+    print(f"wrote {maps.heatmap(df, args.x, args.y, args.color, out, title=args.title)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     # the choices come from the registries (defined once)
     from uvms_fmu.app.scenario import COUPLINGS
@@ -412,6 +442,36 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("--stop-time", type=_positive_float("--stop-time"), help="stop time in s (default: the scenario's)")
     en.add_argument("--folder", action="store_true", help="run the folder form of the SSP instead of the .ssp archive")
     en.set_defaults(fn=_cmd_engines)
+
+    from uvms_fmu.app.sweep import DERIVED, KEY_FORMS
+    from uvms_fmu.app.sweep_metrics import help_text
+
+    sw = sub.add_parser("sweep", help="parameter sweep of a scenario on Dask: one co-simulation per case, metrics in one table (docs/workspace_maps.md)",
+                        description="Run the cases of a sweep spec (scenarios/sweeps/*.toml: base scenario, grid / random / Latin-hypercube "
+                                    f"parameters, metrics, maps) on a local Dask cluster or on --scheduler. Sweep keys: {', '.join(KEY_FORMS)}, "
+                                    f"{', '.join(DERIVED)}. Metrics: {help_text()}. Results are stored per case under OUT/<name>/cases/ "
+                                    "as they complete: an interrupted sweep resumes, a repeated one reuses them.")
+    sw.add_argument("spec", help="sweep spec file, e.g. scenarios/sweeps/workspace_open_loop.toml")
+    sw.add_argument("--out", default="results/sweeps", help="results folder (default: results/sweeps); the sweep writes OUT/<name>/")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="address of a running Dask scheduler, e.g. tcp://10.0.0.5:8786 "
+                                                           "(default: a local cluster, one worker process per core)")
+    sw.add_argument("--workers", type=_positive_int, help="worker processes of the local cluster (default: one per core)")
+    sw.add_argument("--format", choices=("parquet", "csv"), default="parquet", help="table format (default parquet)")
+    sw.add_argument("--retry-failed", action="store_true", help="run the stored failed cases again (a worker death is always retried)")
+    sw.add_argument("--no-maps", action="store_true", help="do not draw the spec's [[map]] heat maps")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.add_argument("--dry-run", action="store_true", help="validate the spec and every case, print the count, run nothing")
+    sw.add_argument("--write-cases", metavar="DIR", help="write each case as a scenario file DIR/<name>/case_NNNN.toml (for `uvms run`) and stop")
+    sw.set_defaults(fn=_cmd_sweep)
+
+    sm = sub.add_parser("sweep-map", help="heat map of a sweep table over two columns coloured by a third")
+    sm.add_argument("table", help="sweep table (.parquet or .csv) written by `uvms sweep`")
+    sm.add_argument("x", help="column on the x axis, e.g. joint.shoulder_pitch_deg")
+    sm.add_argument("y", help="column on the y axis, e.g. joint.elbow_pitch_deg")
+    sm.add_argument("color", help="column of the colour, e.g. steady_pitch_deg")
+    sm.add_argument("--out", help="PNG file (default: map_<color>.png next to the table)")
+    sm.add_argument("--title", help="title of the figure")
+    sm.set_defaults(fn=_cmd_sweep_map)
 
     an = sub.add_parser("animate", help="3D animation (GIF or MP4) of a results file: the vehicle box with its thrusters, the arm's links, the contact surfaces, the time")
     an.add_argument("results", help="results file (CSV or npz) of `uvms run`, e.g. results/int_push_panel/results.csv")

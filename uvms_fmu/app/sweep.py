@@ -61,6 +61,7 @@ import itertools
 import json
 import math
 import os
+import re
 import socket
 import time
 import tomllib
@@ -95,6 +96,13 @@ DEFAULT_STEADY_FRACTION = 0.25
 DEFAULT_STABLE_BOUND_DEG = 30.0
 #: a task whose worker dies is run again once on another worker before it is recorded as failed
 ALLOWED_FAILURES = 1
+#: the scheduler gives a worker no more tasks than it has threads (Dask's default 1.1 queues one
+#: more, and a task waiting on a worker that dies counts as suspect as well as the one that killed it)
+WORKER_SATURATION = 1.0
+#: the scheduler settings a sweep needs (a local cluster gets them; an external scheduler needs them
+#: in its environment, docs/workspace_maps.md)
+SCHEDULER_CONFIG = {"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+                    "distributed.scheduler.worker-saturation": WORKER_SATURATION}
 #: files whose content decides a case's result (hashed into every case key)
 MODEL_SOURCES = ("uvms_fmu/errors.py", "uvms_fmu/boundary.py", "uvms_fmu/physics/**/*.py", "uvms_fmu/physics/**/*.toml",
                  "uvms_fmu/fmi/*.py", "uvms_fmu/fmi/*.c", "uvms_fmu/cosim/**/*.py", "uvms_fmu/app/scenario.py",
@@ -311,6 +319,18 @@ def _parse_key(spec_path, where, key: str):
                f"or {', '.join(DERIVED)}")
 
 
+def _fields_of(key: str) -> tuple[str, ...]:
+    """The scenario fields (as :class:`ScenarioError` names them) a sweep key sets."""
+    if key.startswith("joint."):
+        return ("[trajectory] q_start_deg", "[trajectory] q_end_deg")
+    if key.startswith("current."):
+        return ("[parameters] environment.current_ned", "[scenario] current_ned")
+    if key == "payload.mass_kg":
+        return tuple(f"[parameters] orion7r.{k}" for k in ("gripper_mass", "mass_air", "mass_water"))
+    section, _, name = key.split("[")[0].partition(".")
+    return (f"[{section}] {name}",)
+
+
 def _plain(v):
     """A TOML/JSON-able value (numpy scalars to Python)."""
     if isinstance(v, np.generic):
@@ -463,7 +483,11 @@ def build_cases(spec: Spec, check_fmu_parameters: bool = True) -> list[dict]:
                     fspec_cache[scn.system] = read_ssd(scn.system)
                 sc.fmu_parameters(scn, fspec_cache[scn.system])
         except ScenarioError as e:
-            keys = [k for k in allv if e.field.endswith(k.split(".", 1)[-1].split("[")[0])] or list(allv)
+            keys = [k for k in list(values) + list(spec.fixed) if e.field in _fields_of(k)] or list(values) + list(spec.fixed)
+            joint = re.search(r"joint (\d+) angle", e.problem)   # check_joint_range names the joint, 1-based
+            if joint and 1 <= int(joint.group(1)) <= len(JOINTS):
+                j = int(joint.group(1)) - 1
+                keys = [k for k in keys if k == f"joint.{JOINTS[j]}_deg" or k.endswith(f"[{j}]")] or keys
             where = where_of[keys[0]] if keys else "[sweep] scenario"
             raise _err(spec.path, where, f"case {i} ({shown}): {e.field}: {e.problem} (base scenario {spec.base.name})") from None
         ps = scn.parameter_set_obj()
@@ -690,7 +714,7 @@ def _run_on_dask(todo, store, scheduler, workers, progress, task, log):
             logging.getLogger(name).setLevel(logging.CRITICAL)
     done = failed = 0
     with contextlib.ExitStack() as stack:
-        stack.enter_context(dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}))
+        stack.enter_context(dask.config.set(SCHEDULER_CONFIG))
         if scheduler:
             try:
                 client = stack.enter_context(Client(scheduler, timeout="20s"))
