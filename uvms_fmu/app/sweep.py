@@ -340,7 +340,7 @@ def _plain(v):
     return v
 
 
-def _base_vector(raw, section, name, pset):
+def _base_vector(raw, section, name, pset, base=None):
     tbl = raw.get(section, {})
     if name in tbl:
         return list(tbl[name]) if isinstance(tbl[name], list) else tbl[name]
@@ -350,17 +350,37 @@ def _base_vector(raw, section, name, pset):
         return np.asarray(load_parameters(pset)[name], float).tolist()
     if section == "trajectory" and name == "q_end_deg" and "q_start_deg" in tbl:
         return list(tbl["q_start_deg"])
+    if section == "fmu_parameters" and base is not None:
+        return _fmu_start_vector(str(base), *name.split(".", 1))
     return None
 
 
-def _set(raw, spec_path, where, section, name, index, value):
+@functools.lru_cache(maxsize=64)
+def _fmu_start_vector(base: str, inst: str, var: str):
+    """Start values of an FMU vector parameter ``inst.var`` (its scalars ``var[i]`` or
+    ``var.<component>``) in the base scenario's system, or ``None``."""
+    from uvms_fmu.cosim.ssp import read_ssd
+    from uvms_fmu.app.system import FMU_DIR, ensure_built
+
+    scn = sc.load_scenario(base)
+    if scn.system.parent == FMU_DIR:
+        ensure_built(FMU_DIR)
+    spec = read_ssd(scn.system)
+    if inst not in spec.components:
+        return None
+    md = sc.model_description(spec.fmu_path(inst), inst, scn.system)
+    vals = [v.start for v in md.modelVariables if v.name.startswith(var + "[") or v.name.startswith(var + ".")]
+    return [float(x) for x in vals] if vals and all(x is not None for x in vals) else None
+
+
+def _set(raw, spec_path, where, section, name, index, value, base=None):
     tbl = raw.setdefault(section, {})
     if index is None:
         tbl[name] = value
         return
     pset = raw.get("scenario", {}).get("parameter_set", "default")
     try:
-        vec = _base_vector(raw, section, name, pset)
+        vec = _base_vector(raw, section, name, pset, base)
     except UvmsFmuError as e:
         raise _err(spec_path, where, str(e)) from None
     except KeyError:
@@ -385,7 +405,7 @@ def apply_values(spec: Spec, values: dict[str, Any], where_of: dict[str, str]) -
         if kind == "derived":
             derived[key] = v
         else:
-            _set(raw, spec.path, where_of[key], section, name, index, _plain(v))
+            _set(raw, spec.path, where_of[key], section, name, index, _plain(v), spec.base)
     traj = raw.setdefault("trajectory", {})
     for key, v in derived.items():
         if not _number(v):
