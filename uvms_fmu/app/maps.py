@@ -16,20 +16,30 @@ import numpy as np
 MAX_GRID = 40
 
 
-def thesis_configurations() -> dict[str, list[float]]:
-    """Joint angles (deg) of the thesis's configurations, read from the thesis scenario files."""
+def thesis_configurations() -> list[tuple[str, list[float]]]:
+    """``(label, joint angles in deg)`` of the thesis's configurations (start and end of each
+    case of ch. 8), read from the thesis scenario files."""
     from uvms_fmu.app import scenario as sc
 
-    out: dict[str, list[float]] = {}
+    out = []
     for p in sc.list_scenarios():
         s = sc.load_scenario(p)
         if not s.thesis_section:
             continue
-        for label, q in (("start", s.trajectory.q_start), ("end", s.trajectory.q_end)):
-            deg = np.round(np.degrees(q), 6).tolist()
-            if deg not in out.values():
-                out[f"{s.thesis_section} {label}" if s.trajectory.profile != "hold" else s.thesis_section] = deg
+        moving = s.trajectory.profile != "hold"
+        for label, q in (("start", s.trajectory.q_start), ("end", s.trajectory.q_end))[:2 if moving else 1]:
+            out.append((f"{s.thesis_section} {label}" if moving else s.thesis_section, np.round(np.degrees(q), 6).tolist()))
     return out
+
+
+def _marks(ix: int, iy: int) -> dict[tuple[float, float], list[str]]:
+    """Thesis configurations projected on two joints: point -> labels."""
+    pts: dict[tuple[float, float], list[str]] = {}
+    for label, q in thesis_configurations():
+        at = pts.setdefault((q[ix], q[iy]), [])
+        if label not in at:   # the torque-mode intervention scenarios repeat 8.2.2 and 8.3.2
+            at.append(label)
+    return pts
 
 
 def _joint_index(col: str):
@@ -65,7 +75,7 @@ def heatmap(df, x: str, y: str, color: str, out: str | Path, title: str | None =
     ok = df[df["status"] == "ok"]
     bad = df[df["status"] != "ok"]
     unit = METRICS[color].unit if color in METRICS else ""
-    fig, ax = plt.subplots(figsize=(6.4, 5.0))
+    fig, ax = plt.subplots(figsize=(6.4, 5.4))
     vals = ok[color].astype(float)
     signed = len(vals) and vals.min() < 0 < vals.max()
     cmap = "RdBu_r" if signed else "viridis"
@@ -88,15 +98,16 @@ def heatmap(df, x: str, y: str, color: str, out: str | Path, title: str | None =
     fig.colorbar(im, ax=ax, label=f"{color} ({unit})" if unit else color)
     ix, iy = _joint_index(x), _joint_index(y)
     if marks and ix is not None and iy is not None:
-        for label, q in thesis_configurations().items():
-            ax.plot(q[ix], q[iy], marker="o", mfc="none", mec="magenta", ms=11, mew=2)
-            ax.annotate(label, (q[ix], q[iy]), textcoords="offset points", xytext=(6, 6), fontsize=7, color="magenta")
-        ax.plot([], [], marker="o", mfc="none", mec="magenta", ls="", label="thesis configurations (ch. 8)")
+        for (px, py), labels in _marks(ix, iy).items():
+            ax.plot(px, py, marker="o", mfc="none", mec="magenta", ms=13, mew=2)
+            ax.annotate(", ".join(labels), (px, py), textcoords="offset points", xytext=(8, 8), fontsize=7, color="darkmagenta",
+                        bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.8))
+        ax.plot([], [], marker="o", mfc="none", mec="magenta", ls="", label="thesis configurations (ch. 8), projected")
     ax.set_xlabel(x)
     ax.set_ylabel(y)
     ax.set_title(title or color, fontsize=9)
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=7, loc="best")
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, frameon=False)
     fig.tight_layout()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,145 @@
+"""Benchmark of ``uvms sweep`` (issue 12 item 6; printed, not a timed test; docs/workspace_maps.md).
+
+1. A 200-case sweep (8.3.1 open loop, shoulder pitch x elbow pitch 20 x 10, 2 s at a 20 ms step)
+   on a local Dask cluster of one worker and of two: wall time and speed-up.
+2. Per-case overhead: the sweep's wall time per case with one worker against the same cases run
+   one after another in one process without Dask (``sweep.run_case``), and against one
+   ``uvms run`` of the same case (a fresh process: start-up, imports, FMU loads, run, CSV).
+3. The cost of a failed case: an FMU that rejects a parameter at initialisation, a run that
+   diverges (non-finite state) and a case that kills its worker process (retried once, then
+   recorded), each against an ok case.
+
+Run: ``python benchmarks/bench_sweep.py [--cases 200] [--quick]``. The machine's load average is
+printed with the figures: the 2-core machine is shared, and a busy neighbour halves a speed-up.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from uvms_fmu.app import sweep
+
+REPO = Path(__file__).resolve().parents[1]
+
+SPEC = """
+[sweep]
+name = "{name}"
+scenario = "{base}"
+metrics = ["steady_pitch_deg", "peak_mount_moment_Nm", "stable"]
+steady_window = 0.5
+[fixed]
+"scenario.stop_time" = {stop}
+"scenario.step" = {step}
+{fixed}
+[grid]
+"joint.shoulder_pitch_deg" = {{start = -60, stop = 60, num = {n1}}}
+"joint.elbow_pitch_deg" = {{start = 0, stop = 120, num = {n2}}}
+"""
+
+
+def crash_task(case):
+    """Kills its worker process (as an FMU's segmentation fault would)."""
+    os.kill(os.getpid(), signal.SIGSEGV)
+
+
+def write_spec(d: Path, name: str, n1: int, n2: int, stop=2.0, step=0.02, fixed="", base="8.3.1_downwards_still.toml") -> Path:
+    p = d / f"{name}.toml"
+    p.write_text(SPEC.format(name=name, base=REPO / "scenarios" / base, stop=stop, step=step, fixed=fixed, n1=n1, n2=n2))
+    return p
+
+
+def timed_sweep(spec, out, workers, task=sweep.run_case):
+    t = time.perf_counter()
+    r = sweep.run_sweep(spec, out=out, workers=workers, progress=False, task=task, maps=False, log=lambda *a: None)
+    return time.perf_counter() - t, r
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", type=int, default=200, help="cases of the speed-up sweep (default 200: 20 x 10)")
+    ap.add_argument("--quick", action="store_true", help="40 cases, fewer repeats (a smoke run of the script)")
+    args = ap.parse_args()
+    n = 40 if args.quick else args.cases
+    n1 = 20 if n >= 20 else n
+    n2 = max(1, n // n1)
+    from uvms_fmu.app.system import FMU_DIR, ensure_built
+
+    ensure_built(FMU_DIR)
+    d = Path(tempfile.mkdtemp(prefix="uvms_bench_sweep_"))
+    print(f"# bench_sweep  {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}  {platform.node()}  {os.cpu_count()} cores  "
+          f"python {platform.python_version()}")
+    print(f"load average at start: {os.getloadavg()[0]:.2f}")
+    try:
+        spec = write_spec(d, "speed", n1, n2)
+        ncase = n1 * n2
+        # 1. speed-up
+        w1, r1 = timed_sweep(spec, d / "w1", 1)
+        la1 = os.getloadavg()[0]
+        w2, r2 = timed_sweep(spec, d / "w2", 2)
+        la2 = os.getloadavg()[0]
+        assert r1.failed == 0 and r2.failed == 0, (r1.frame["error"].unique(), r2.frame["error"].unique())
+        same = all(np.array_equal(r1.frame[m].to_numpy(), r2.frame[m].to_numpy()) for m in ("steady_pitch_deg", "peak_mount_moment_Nm"))
+        print(f"\n## {ncase}-case sweep (2 s at 20 ms each), local cluster")
+        print(f"{'workers':>8s} {'wall s':>8s} {'s/case':>8s} {'in-task s/case':>15s} {'load avg':>9s}")
+        print(f"{1:8d} {w1:8.1f} {w1 / ncase:8.3f} {r1.frame['wall_s'].mean():15.3f} {la1:9.2f}")
+        print(f"{2:8d} {w2:8.1f} {w2 / ncase:8.3f} {r2.frame['wall_s'].mean():15.3f} {la2:9.2f}")
+        print(f"speed-up 2 vs 1 worker: {w1 / w2:.2f} (target >= 1.8); tables identical: {same}")
+
+        # 2. per-case overhead
+        k = 5 if args.quick else 20
+        cases = sweep.build_cases(sweep.load_spec(spec))[:k]
+        sweep.run_case(cases[0])   # the first FMU load of a process imports the FMU bundle: not counted
+        t = time.perf_counter()
+        for c in cases:
+            sweep.run_case(c)
+        serial = (time.perf_counter() - t) / k
+        sweep.write_case_file(cases[1], d / "case.toml")
+        reps = 2 if args.quick else 5
+        runs = []
+        for _ in range(reps):
+            t = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "uvms_fmu", "run", str(d / "case.toml"), "--out", str(d / "run"), "--no-plot", "--quiet"],
+                           check=True, capture_output=True)
+            runs.append(time.perf_counter() - t)
+        uvms_run = float(np.median(runs))
+        per_case = w1 / ncase
+        print("\n## per-case cost (one worker)")
+        print(f"sweep, 1 worker, wall / cases       {per_case:8.3f} s")
+        print(f"serial run_case in one process      {serial:8.3f} s   (sweep overhead {100 * (per_case / serial - 1):+.1f} %)")
+        print(f"one `uvms run` of the same case     {uvms_run:8.3f} s   (sweep / uvms run = {per_case / uvms_run:.2f}; "
+              f"overhead against it {100 * (per_case / uvms_run - 1):+.1f} %, target <= +10 %)")
+
+        # 3. failed cases
+        print("\n## cost of a failed case (local cluster, 1 worker; 4 cases each)")
+        kinds = {
+            "ok (reference)": (write_spec(d, "ok", 2, 2), sweep.run_case),
+            "FMU rejects a parameter at initialisation": (write_spec(d, "init", 2, 2, fixed='"fmu_parameters.vehicle.n_substeps" = 0'), sweep.run_case),
+            "diverges (non-finite state)": (write_spec(d, "div", 2, 2, stop=20.0, step=0.1, fixed='"scenario.coupling" = "delayed"\n'
+                                                       '"parameters.orion7r.mass_air" = 1620.0\n"parameters.orion7r.mass_water" = 1140.0\n'
+                                                       '"parameters.orion7r.gripper_mass" = 180.0', base="8.3.2_downwards_moving.toml"), sweep.run_case),
+            "kills its worker (retried once)": (write_spec(d, "crash", 2, 2), crash_task),
+        }
+        print(f"{'case kind':44s} {'wall s':>8s} {'vs ok, s/case':>14s}  status / error")
+        w_ok = None
+        for label, (sp, task) in kinds.items():
+            w, r = timed_sweep(sp, d / sp.stem, 1, task=task)
+            w_ok = w if w_ok is None else w_ok
+            err = r.frame["error"].iloc[0][:100] if r.failed else ""
+            print(f"{label:44s} {w:8.1f} {(w - w_ok) / 4:+14.3f}  {r.failed}/4 failed {err}")
+        print(f"\nload average at end: {os.getloadavg()[0]:.2f}")
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
