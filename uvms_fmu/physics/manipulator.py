@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from uvms_fmu.errors import ParameterError, ReachError
+from uvms_fmu.physics import kernels
 from uvms_fmu.physics.params import ParameterSet
 from uvms_fmu.physics.integration import rk4
 from uvms_fmu.physics.rotations import cross3, vcross
@@ -71,11 +72,13 @@ class ArmModel:
     points: np.ndarray  # (6, 4, 2 + n) homogeneous [com, cob, drag points] in frame i
     wet_mass: np.ndarray = field(init=False)  # (6,) kg, mass - rho volume (derived)
     displaced_mass: np.ndarray = field(init=False)  # (6,) kg, rho volume (derived)
+    _kernel: dict = field(init=False, repr=False, compare=False)  # work buffers of physics/kernels.py
 
     def __post_init__(self):
         # derived, so that dataclasses.replace(model, rho=...) stays consistent
         object.__setattr__(self, "displaced_mass", self.rho * self.volume)
         object.__setattr__(self, "wet_mass", self.mass - self.rho * self.volume)
+        object.__setattr__(self, "_kernel", {})
 
     @classmethod
     def from_parameters(cls, ps: ParameterSet) -> "ArmModel":
@@ -172,7 +175,10 @@ def forward_kinematics(model: ArmModel, q: np.ndarray) -> Kinematics:
     """Every link frame for joint angles ``q`` (6,) rad: ``T_0^i = A_1 ... A_i`` (eq. 4.5-4.6).
 
     ``A_i = Rot_z(theta_i) K_i`` with the constant ``K_i = Trans_z(d) Trans_x(a) Rot_x(alpha)``.
+    Compiled (physics/kernels.py) for real ``q`` when the kernels are loaded.
     """
+    if kernels.LIB is not None and q.dtype.kind != "c":
+        return Kinematics(kernels.arm_fk(model, q))
     th = q + model.offset
     ct, st = np.cos(th), np.sin(th)
     dtype = complex if q.dtype.kind == "c" else float
@@ -349,11 +355,17 @@ def inverse_dynamics(
 def inverse_dynamics_and_locked_inertia(model: ArmModel, q, qd, qdd, V0=None, A0=None, g0=None, v_w0=None, F_ee=None, kin=None):
     """:func:`inverse_dynamics` and :func:`locked_inertia` of the same configuration in one call
     (they share the link poses): returns ``(tau, F0, M0)``."""
+    if kernels.LIB is not None:
+        _, tau, F0, M0 = kernels.arm_rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, True)
+        return tau, F0, M0
     tau, F0, c, Iw = _rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin)
     return tau, F0, _locked_inertia(model.mass, c, Iw)
 
 
 def _rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin):
+    if kernels.LIB is not None:  # compiled (physics/kernels.c: the same arithmetic in C)
+        _, tau, F0, _ = kernels.arm_rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, False)
+        return tau, F0, None, None
     kin = kin or forward_kinematics(model, q)
     T = kin.T
     z = T[:6, :3, 2]

@@ -16,7 +16,7 @@ matrices (precomputed inverse of ``M_RB + M_A``), built from a parameter set.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -107,6 +107,10 @@ class VehicleModel:
     r_b_B: tuple  # B r_b (N m)
     D_L_t: tuple
     D_Q_t: tuple
+    _kernel: dict = field(init=False, repr=False, compare=False)  # work buffers of physics/kernels.py
+
+    def __post_init__(self):
+        object.__setattr__(self, "_kernel", {})
 
     @property
     def mass(self) -> float:

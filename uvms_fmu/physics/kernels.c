@@ -1,0 +1,460 @@
+/* Compiled kernels of the FMUs' hot physics (uvms_fmu/physics/kernels.py loads them; the numpy
+ * code in manipulator.py, vehicle.py and mount.py is the reference and the fallback).
+ *
+ * Every function is a line-by-line transcription of its numpy counterpart, in the same order of
+ * operations where numpy's is defined (cumulative sums run over the links in order, reversed
+ * sums from the last link), so both paths agree to rounding (tests/test_kernels.py: 1e-12).
+ * Plain C99 + libm, no allocation, no global state: the library can be loaded by any number of
+ * FMUs in one process. Arrays are row-major float64; see kernels.py for the layouts.
+ */
+#include <math.h>
+#include <string.h>
+
+#define KERNELS_ABI 1
+int uvms_kernels_abi(void) { return KERNELS_ABI; }
+
+static inline void cross(const double *a, const double *b, double *out) {
+    double x = a[1] * b[2] - a[2] * b[1];
+    double y = a[2] * b[0] - a[0] * b[2];
+    double z = a[0] * b[1] - a[1] * b[0];
+    out[0] = x; out[1] = y; out[2] = z;
+}
+
+/* ------------------------------------------------------------------------------------------
+ * arm (manipulator.py: forward_kinematics, _rnea, _locked_inertia)
+ *
+ * model layout (ArmModel, packed once by kernels.pack_arm):
+ *   [0] n (drag points per link)  [1] drag_enabled
+ *   K (6,4,4) | offset (6) | mass (6) | inertia (6,3,3) | wet_mass (6) | displaced_mass (6) |
+ *   drag_axis (6,3) | points (6,4,2+n) | drag_coef (6,n)
+ * in (42): q qd qdd V0 A0 g0 v_w0 F_ee; flags bit 0 V0, 1 A0, 2 g0, 3 v_w0, 4 F_ee given,
+ *   bit 5: compute M0.
+ * out (160): T (7,4,4) | tau (6) | F0 (6) | M0 (6,6)
+ */
+void uvms_arm_fk(const double *model, const double *q, double *T) {
+    const double *K = model + 2, *offset = K + 96;
+    double A[16];
+    memset(T, 0, 16 * sizeof(double));
+    T[0] = T[5] = T[10] = T[15] = 1.0;
+    for (int i = 0; i < 6; i++) {
+        double th = q[i] + offset[i], ct = cos(th), st = sin(th);
+        const double *Ki = K + 16 * i;
+        /* A = Rz K with Rz = [[ct,-st,0,0],[st,ct,0,0],[0,0,1,0],[0,0,0,1]] */
+        for (int c = 0; c < 4; c++) {
+            A[c] = ct * Ki[c] + (-st) * Ki[4 + c] + 0.0 * Ki[8 + c] + 0.0 * Ki[12 + c];
+            A[4 + c] = st * Ki[c] + ct * Ki[4 + c] + 0.0 * Ki[8 + c] + 0.0 * Ki[12 + c];
+            A[8 + c] = 0.0 * Ki[c] + 0.0 * Ki[4 + c] + 1.0 * Ki[8 + c] + 0.0 * Ki[12 + c];
+            A[12 + c] = 0.0 * Ki[c] + 0.0 * Ki[4 + c] + 0.0 * Ki[8 + c] + 1.0 * Ki[12 + c];
+        }
+        const double *Tp = T + 16 * i;
+        double *Tn = T + 16 * (i + 1);
+        if (i == 0) { memcpy(Tn, A, 16 * sizeof(double)); continue; }
+        for (int r = 0; r < 4; r++)
+            for (int c = 0; c < 4; c++)
+                Tn[4 * r + c] = Tp[4 * r] * A[c] + Tp[4 * r + 1] * A[4 + c] + Tp[4 * r + 2] * A[8 + c]
+                                + Tp[4 * r + 3] * A[12 + c];
+    }
+}
+
+void uvms_arm_rnea(const double *model, const double *in, int flags, double *out) {
+    const int n = (int)model[0], drag = model[1] != 0.0, np_ = 2 + n;
+    const double *K = model + 2, *offset = K + 96, *mass = offset + 6, *inertia = mass + 6,
+                 *wet = inertia + 54, *disp = wet + 6, *daxis = disp + 6, *points = daxis + 18,
+                 *dcoef = points + 6 * 4 * np_;
+    (void)K;
+    const double *q = in, *qd = in + 6, *qdd = in + 12, *V0 = in + 18, *A0 = in + 24, *g0 = in + 30,
+                 *vw = in + 33, *Fee = in + 36;
+    const int hasV = flags & 1, hasA = flags & 2, hasg = flags & 4, hasw = flags & 8, hasF = flags & 16;
+    double *T = out, *tau = out + 112, *F0 = out + 118, *M0 = out + 124;
+    uvms_arm_fk(model, q, T);
+    double z[6][3], o[7][3], c[6][3], b[6][3], w[6][3], al[6][3], dv[6][3], rc[6][3];
+    double Iw[6][9], Fnet[6][3], G[6][3];
+    for (int i = 0; i < 7; i++)
+        for (int k = 0; k < 3; k++) o[i][k] = T[16 * i + 4 * k + 3];
+    for (int i = 0; i < 6; i++)
+        for (int k = 0; k < 3; k++) z[i][k] = T[16 * i + 4 * k + 2];
+    /* world centres of mass and buoyancy: (T[i+1] @ points[i])[:3, 0:2] */
+    for (int i = 0; i < 6; i++) {
+        const double *Ti = T + 16 * (i + 1), *P = points + 4 * np_ * i;
+        for (int k = 0; k < 3; k++) {
+            c[i][k] = Ti[4 * k] * P[0] + Ti[4 * k + 1] * P[np_] + Ti[4 * k + 2] * P[2 * np_] + Ti[4 * k + 3] * P[3 * np_];
+            b[i][k] = Ti[4 * k] * P[1] + Ti[4 * k + 1] * P[np_ + 1] + Ti[4 * k + 2] * P[2 * np_ + 1]
+                      + Ti[4 * k + 3] * P[3 * np_ + 1];
+        }
+    }
+    double w0[3] = {0, 0, 0}, wd0[3] = {0, 0, 0}, a0[3] = {0, 0, 0}, v0[3] = {0, 0, 0};
+    if (hasV) for (int k = 0; k < 3; k++) { v0[k] = V0[k]; w0[k] = V0[3 + k]; }
+    if (hasA) for (int k = 0; k < 3; k++) { a0[k] = A0[k]; wd0[k] = A0[3 + k]; }
+    /* forward recursion as cumulative sums (the numpy form: x0 + (s_0 + s_1 + ... + s_i)) */
+    double sw[3] = {0, 0, 0}, sal[3] = {0, 0, 0}, sao[3] = {0, 0, 0}, svo[3] = {0, 0, 0};
+    double ao[6][3], vo[6][3];
+    for (int i = 0; i < 6; i++) {
+        double zqd[3], t[3];
+        for (int k = 0; k < 3; k++) { zqd[k] = z[i][k] * qd[i]; sw[k] = i ? sw[k] + zqd[k] : zqd[k]; }
+        for (int k = 0; k < 3; k++) w[i][k] = w0[k] + sw[k];
+        cross(w[i], zqd, t);
+        for (int k = 0; k < 3; k++) {
+            double s = z[i][k] * qdd[i] + t[k];
+            sal[k] = i ? sal[k] + s : s;
+            al[i][k] = wd0[k] + sal[k];
+            dv[i][k] = o[i + 1][k] - o[i][k];
+            rc[i][k] = c[i][k] - o[i + 1][k];
+        }
+    }
+    for (int i = 0; i < 6; i++) {
+        double ald[3], wd[3], alrc[3], wrc[3], wwd[3], wwrc[3];
+        cross(al[i], dv[i], ald); cross(w[i], dv[i], wd);
+        cross(al[i], rc[i], alrc); cross(w[i], rc[i], wrc);
+        cross(w[i], wd, wwd); cross(w[i], wrc, wwrc);
+        for (int k = 0; k < 3; k++) {
+            double s = ald[k] + wwd[k];
+            sao[k] = i ? sao[k] + s : s;
+            ao[i][k] = a0[k] + sao[k];
+            svo[k] = i ? svo[k] + wd[k] : wd[k];
+            vo[i][k] = v0[k] + svo[k];
+        }
+        /* Iw = R I R^T, then I w, I al, w x I w */
+        const double *Ti = T + 16 * (i + 1), *I = inertia + 9 * i;
+        double RI[9];
+        for (int r = 0; r < 3; r++)
+            for (int cc = 0; cc < 3; cc++)
+                RI[3 * r + cc] = Ti[4 * r] * I[cc] + Ti[4 * r + 1] * I[3 + cc] + Ti[4 * r + 2] * I[6 + cc];
+        for (int r = 0; r < 3; r++)
+            for (int cc = 0; cc < 3; cc++)
+                Iw[i][3 * r + cc] = RI[3 * r] * Ti[4 * cc] + RI[3 * r + 1] * Ti[4 * cc + 1] + RI[3 * r + 2] * Ti[4 * cc + 2];
+        double Ih0[3], Ih1[3], wIw[3], ac[3], Fin[3], mom[3];
+        for (int r = 0; r < 3; r++) {
+            Ih0[r] = Iw[i][3 * r] * w[i][0] + Iw[i][3 * r + 1] * w[i][1] + Iw[i][3 * r + 2] * w[i][2];
+            Ih1[r] = Iw[i][3 * r] * al[i][0] + Iw[i][3 * r + 1] * al[i][1] + Iw[i][3 * r + 2] * al[i][2];
+        }
+        cross(w[i], Ih0, wIw);
+        for (int k = 0; k < 3; k++) {
+            ac[k] = ao[i][k] + alrc[k] + wwrc[k];
+            Fin[k] = mass[i] * ac[k];
+        }
+        cross(c[i], Fin, mom);
+        for (int k = 0; k < 3; k++) G[i][k] = (Ih1[k] + wIw[k]) + mom[k];
+        if (hasg) {
+            double mb[3], mg[3], mom2[3];
+            for (int k = 0; k < 3; k++) {
+                Fnet[i][k] = Fin[k] - wet[i] * g0[k];
+                mb[k] = mass[i] * c[i][k] - disp[i] * b[i][k];
+                mg[k] = -g0[k];
+            }
+            cross(mb, mg, mom2);
+            for (int k = 0; k < 3; k++) G[i][k] = G[i][k] + mom2[k];
+        } else {
+            for (int k = 0; k < 3; k++) Fnet[i][k] = Fin[k];
+        }
+    }
+    if (drag) {
+        for (int i = 0; i < 6; i++) {
+            const double *Ti = T + 16 * (i + 1), *P = points + 4 * np_ * i, *ax = daxis + 3 * i;
+            double e[3], fs[3] = {0, 0, 0}, ms[3] = {0, 0, 0};
+            for (int k = 0; k < 3; k++) e[k] = Ti[4 * k] * ax[0] + Ti[4 * k + 1] * ax[1] + Ti[4 * k + 2] * ax[2];
+            for (int j = 0; j < n; j++) {
+                double pt[3], rp[3], wr[3], vr[3], vn[3], fd[3], mf[3], nf[3];
+                for (int k = 0; k < 3; k++)
+                    pt[k] = Ti[4 * k] * P[2 + j] + Ti[4 * k + 1] * P[np_ + 2 + j] + Ti[4 * k + 2] * P[2 * np_ + 2 + j]
+                            + Ti[4 * k + 3] * P[3 * np_ + 2 + j];
+                for (int k = 0; k < 3; k++) rp[k] = pt[k] - o[i + 1][k];
+                cross(w[i], rp, wr);
+                for (int k = 0; k < 3; k++) { vr[k] = vo[i][k] + wr[k]; if (hasw) vr[k] = vr[k] - vw[k]; }
+                double ve = vr[0] * e[0] + vr[1] * e[1] + vr[2] * e[2];
+                for (int k = 0; k < 3; k++) vn[k] = vr[k] - ve * e[k];
+                double f = -dcoef[n * i + j] * sqrt(vn[0] * vn[0] + vn[1] * vn[1] + vn[2] * vn[2]);
+                for (int k = 0; k < 3; k++) { fd[k] = f * vn[k]; nf[k] = -fd[k]; }
+                cross(pt, nf, mf);
+                for (int k = 0; k < 3; k++) {
+                    fs[k] = j ? fs[k] + fd[k] : fd[k];
+                    ms[k] = j ? ms[k] + mf[k] : mf[k];
+                }
+            }
+            for (int k = 0; k < 3; k++) { Fnet[i][k] = Fnet[i][k] - fs[k]; G[i][k] = G[i][k] + ms[k]; }
+        }
+    }
+    if (hasF) {
+        double m6[3];
+        cross(o[6], Fee, m6);
+        for (int k = 0; k < 3; k++) {
+            Fnet[5][k] -= Fee[k];
+            G[5][k] -= m6[k] + Fee[3 + k];
+        }
+    }
+    /* backward recursion as reversed cumulative sums */
+    double fc[3] = {0, 0, 0}, nc[3] = {0, 0, 0};
+    for (int i = 5; i >= 0; i--) {
+        double t[3];
+        for (int k = 0; k < 3; k++) {
+            fc[k] = (i == 5) ? Fnet[i][k] : fc[k] + Fnet[i][k];
+            nc[k] = (i == 5) ? G[i][k] : nc[k] + G[i][k];
+        }
+        cross(o[i], fc, t);
+        double n0 = nc[0] - t[0], n1 = nc[1] - t[1], n2 = nc[2] - t[2];
+        tau[i] = z[i][0] * n0 + z[i][1] * n1 + z[i][2] * n2;
+    }
+    for (int k = 0; k < 3; k++) { F0[k] = -fc[k]; F0[3 + k] = -nc[k]; }
+    if (flags & 32) {
+        /* locked inertia about frame 0's origin (manipulator._locked_inertia) */
+        double mc[3] = {0, 0, 0}, mcc[9] = {0}, Is[9] = {0}, msum = 0.0;
+        for (int i = 0; i < 6; i++) {
+            msum += mass[i];
+            for (int k = 0; k < 3; k++) mc[k] += mass[i] * c[i][k];
+            for (int r = 0; r < 3; r++)
+                for (int cc = 0; cc < 3; cc++) {
+                    mcc[3 * r + cc] += (mass[i] * c[i][r]) * c[i][cc];
+                    Is[3 * r + cc] += Iw[i][3 * r + cc];
+                }
+        }
+        double tr = mcc[0] + mcc[4] + mcc[8];
+        memset(M0, 0, 36 * sizeof(double));
+        M0[0] = M0[7] = M0[14] = msum;
+        for (int r = 0; r < 3; r++)
+            for (int cc = 0; cc < 3; cc++) M0[6 * (3 + r) + 3 + cc] = Is[3 * r + cc] - mcc[3 * r + cc];
+        M0[21] += tr; M0[28] += tr; M0[35] += tr;
+        double x = mc[0], y = mc[1], zz = mc[2];
+        M0[24] = zz; M0[30] = -y; M0[19] = -zz; M0[31] = x; M0[20] = y; M0[26] = -x;   /* lower-left S(mc) */
+        M0[4] = zz; M0[5] = -y; M0[9] = -zz; M0[11] = x; M0[15] = y; M0[16] = -x;      /* upper-right -S(mc) */
+    }
+}
+
+/* ------------------------------------------------------------------------------------------
+ * vehicle (vehicle.py: accelerations, state_derivative, integrate with rk4 and the quaternion
+ * renormalised after each sub-step)
+ *
+ * model layout (VehicleModel, packed once by kernels.pack_vehicle):
+ *   M_stack (12,12) | M_A (6,6) | W - B | W r_g - B r_b (3) | D_L (6) | D_Q (6)
+ * The mass matrix: either its inverse Minv (6,6) (mode 0), or the matrix itself (mode 1), then
+ * factored once per call (Cholesky, it is symmetric positive definite) and solved at each stage.
+ */
+typedef struct {
+    const double *Ms, *MA, *mxyz, *DL, *DQ;
+    double WB;
+    int mode;          /* 0: Minv given, 1: Cholesky factor L of M */
+    double Minv[36];
+    double L[36];
+} vctx;
+
+static void chol6(const double *M, double *L) {
+    memset(L, 0, 36 * sizeof(double));
+    for (int j = 0; j < 6; j++) {
+        double s = M[6 * j + j];
+        for (int k = 0; k < j; k++) s -= L[6 * j + k] * L[6 * j + k];
+        L[6 * j + j] = sqrt(s);
+        for (int i = j + 1; i < 6; i++) {
+            double t = M[6 * i + j];
+            for (int k = 0; k < j; k++) t -= L[6 * i + k] * L[6 * j + k];
+            L[6 * i + j] = t / L[6 * j + j];
+        }
+    }
+}
+
+static void msolve(const vctx *m, const double *rhs, double *out) {
+    if (m->mode == 0) {
+        for (int r = 0; r < 6; r++) {
+            double s = 0.0;
+            for (int k = 0; k < 6; k++) s += m->Minv[6 * r + k] * rhs[k];
+            out[r] = s;
+        }
+        return;
+    }
+    double y[6];
+    for (int i = 0; i < 6; i++) {
+        double t = rhs[i];
+        for (int k = 0; k < i; k++) t -= m->L[6 * i + k] * y[k];
+        y[i] = t / m->L[6 * i + i];
+    }
+    for (int i = 5; i >= 0; i--) {
+        double t = y[i];
+        for (int k = i + 1; k < 6; k++) t -= m->L[6 * k + i] * out[k];
+        out[i] = t / m->L[6 * i + i];
+    }
+}
+
+static void accel(const vctx *m, const double *quat, const double *nu, const double *tau, const double *vcn,
+                  double *nd) {
+    double e = quat[0], x = quat[1], y = quat[2], z = quat[3];
+    double u = nu[0], v = nu[1], w = nu[2], p = nu[3], q = nu[4], r = nu[5];
+    double k0 = 2.0 * (x * z - y * e), k1 = 2.0 * (y * z + x * e), k2 = 1.0 - 2.0 * (x * x + y * y);
+    double cx = vcn[0], cy = vcn[1], cz = vcn[2], vc0 = 0.0, vc1 = 0.0, vc2 = 0.0;
+    if (cx != 0.0 || cy != 0.0 || cz != 0.0) {
+        vc0 = (1.0 - 2.0 * (y * y + z * z)) * cx + 2.0 * (x * y + z * e) * cy + k0 * cz;
+        vc1 = 2.0 * (x * y - z * e) * cx + (1.0 - 2.0 * (x * x + z * z)) * cy + k1 * cz;
+        vc2 = 2.0 * (x * z + y * e) * cx + 2.0 * (y * z - x * e) * cy + k2 * cz;
+    }
+    double ur = u - vc0, vr = v - vc1, wr = w - vc2;
+    double s[12] = {u, v, w, p, q, r, ur, vr, wr, p, q, r}, h[12];
+    for (int i = 0; i < 12; i++) {
+        double t = 0.0;
+        for (int k = 0; k < 12; k++) t += m->Ms[12 * i + k] * s[k];
+        h[i] = t;
+    }
+    double a0 = h[0], a1 = h[1], a2 = h[2], b0 = h[3], b1 = h[4], b2 = h[5];
+    double c0 = h[6], c1 = h[7], c2 = h[8], d0 = h[9], d1 = h[10], d2 = h[11];
+    double C0 = q * (a2 + c2) - r * (a1 + c1);
+    double C1 = r * (a0 + c0) - p * (a2 + c2);
+    double C2 = p * (a1 + c1) - q * (a0 + c0);
+    double C3 = v * a2 - w * a1 + q * b2 - r * b1 + vr * c2 - wr * c1 + q * d2 - r * d1;
+    double C4 = w * a0 - u * a2 + r * b0 - p * b2 + wr * c0 - ur * c2 + r * d0 - p * d2;
+    double C5 = u * a1 - v * a0 + p * b1 - q * b0 + ur * c1 - vr * c0 + p * d1 - q * d0;
+    double WB = m->WB, mx = m->mxyz[0], my = m->mxyz[1], mz = m->mxyz[2];
+    double g0 = -WB * k0, g1 = -WB * k1, g2 = -WB * k2;
+    double g3 = -(my * k2 - mz * k1), g4 = -(mz * k0 - mx * k2), g5 = -(mx * k1 - my * k0);
+    const double *l = m->DL, *sq = m->DQ;
+    double rhs[6] = {
+        tau[0] - C0 - g0 - (l[0] + sq[0] * fabs(ur)) * ur,
+        tau[1] - C1 - g1 - (l[1] + sq[1] * fabs(vr)) * vr,
+        tau[2] - C2 - g2 - (l[2] + sq[2] * fabs(wr)) * wr,
+        tau[3] - C3 - g3 - (l[3] + sq[3] * fabs(p)) * p,
+        tau[4] - C4 - g4 - (l[4] + sq[4] * fabs(q)) * q,
+        tau[5] - C5 - g5 - (l[5] + sq[5] * fabs(r)) * r,
+    };
+    if (vc0 != 0.0 || vc1 != 0.0 || vc2 != 0.0) {
+        double nc[3] = {-(q * vc2 - r * vc1), -(r * vc0 - p * vc2), -(p * vc1 - q * vc0)};
+        for (int i = 0; i < 6; i++)
+            rhs[i] += m->MA[6 * i] * nc[0] + m->MA[6 * i + 1] * nc[1] + m->MA[6 * i + 2] * nc[2];
+    }
+    msolve(m, rhs, nd);
+}
+
+static void deriv(const vctx *m, const double *xx, const double *tau, const double *vcn, double *dx) {
+    double e = xx[3], x1 = xx[4], y1 = xx[5], z1 = xx[6];
+    double u = xx[7], v = xx[8], w = xx[9], p = xx[10], q = xx[11], r = xx[12];
+    accel(m, xx + 3, xx + 7, tau, vcn, dx + 7);
+    dx[0] = (1.0 - 2.0 * (y1 * y1 + z1 * z1)) * u + 2.0 * (x1 * y1 - z1 * e) * v + 2.0 * (x1 * z1 + y1 * e) * w;
+    dx[1] = 2.0 * (x1 * y1 + z1 * e) * u + (1.0 - 2.0 * (x1 * x1 + z1 * z1)) * v + 2.0 * (y1 * z1 - x1 * e) * w;
+    dx[2] = 2.0 * (x1 * z1 - y1 * e) * u + 2.0 * (y1 * z1 + x1 * e) * v + (1.0 - 2.0 * (x1 * x1 + y1 * y1)) * w;
+    dx[3] = 0.5 * (-x1 * p - y1 * q - z1 * r);
+    dx[4] = 0.5 * (e * p - z1 * q + y1 * r);
+    dx[5] = 0.5 * (z1 * p + e * q - x1 * r);
+    dx[6] = 0.5 * (-y1 * p + x1 * q + e * r);
+}
+
+static void set_ctx(vctx *m, const double *model, const double *mm, int mode) {
+    m->Ms = model; m->MA = model + 144; m->WB = model[180]; m->mxyz = model + 181; m->DL = model + 184;
+    m->DQ = model + 190; m->mode = mode;
+    if (mode == 0) memcpy(m->Minv, mm, 36 * sizeof(double));
+    else chol6(mm, m->L);
+}
+
+/* nu_dot (6,) of one state (vehicle.accelerations) */
+void uvms_vehicle_accel(const double *model, const double *mm, int mode, const double *quat, const double *nu,
+                        const double *tau, const double *vcn, double *nd) {
+    vctx m;
+    set_ctx(&m, model, mm, mode);
+    accel(&m, quat, nu, tau, vcn, nd);
+}
+
+/* n_sub RK4 sub-steps of h / n_sub (vehicle.integrate), tau(s) = tau + (t0 + s) tau_rate when
+ * rate != NULL; x (13,) advanced in place; nd_end (6,) (if not NULL): the acceleration at the
+ * end state with tau_end (the FMU's nu_dot output, formerly a fifth derivative call). */
+void uvms_vehicle_integrate(const double *model, const double *mm, int mode, double *x, double h, int n_sub,
+                            const double *tau, const double *rate, const double *vcn, const double *tau_end,
+                            double *nd_end) {
+    vctx m;
+    set_ctx(&m, model, mm, mode);
+    double dt = h / n_sub;
+    for (int s = 0; s < n_sub; s++) {
+        double t0 = s * dt, k1[13], k2[13], k3[13], k4[13], xs[13], tt[6];
+        double offs[4] = {0.0, 0.5 * dt, 0.5 * dt, dt};
+        double *ks[4] = {k1, k2, k3, k4};
+        for (int st = 0; st < 4; st++) {
+            if (st == 0) memcpy(xs, x, sizeof xs);
+            else {
+                double c = (st == 3) ? dt : 0.5 * dt;
+                for (int i = 0; i < 13; i++) xs[i] = x[i] + c * ks[st - 1][i];
+            }
+            if (rate) for (int i = 0; i < 6; i++) tt[i] = tau[i] + (t0 + offs[st]) * rate[i];
+            deriv(&m, xs, rate ? tt : tau, vcn, ks[st]);
+        }
+        double c6 = dt / 6.0;
+        for (int i = 0; i < 13; i++) x[i] = x[i] + c6 * (((k1[i] + 2.0 * k2[i]) + 2.0 * k3[i]) + k4[i]);
+        double nq = sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6]);
+        for (int i = 3; i < 7; i++) x[i] = x[i] / nq;
+    }
+    if (nd_end) accel(&m, x + 3, x + 7, tau_end, vcn, nd_end);
+}
+
+/* ------------------------------------------------------------------------------------------
+ * mount (mount.py: base_twist, base_acceleration, ned_vector_in_base, wrench_to_body,
+ * inertia_to_body, power): every output of the coupling FMU from its inputs in one call.
+ * model: X (6,6) | R_b0 (3,3) | r (3) | g_n (3)
+ * in: quat (4) nu (6) nu_dot (6) current (3) | wrench_base (6) free (6) free_rate (6) M0 (36)
+ * out: V0 (6) A0 (6) g0 (3) vw0 (3) | tau (6) tau_free (6) tau_free_rate (6) M_b (36) | power
+ * which: bit 0 motion outputs, bit 1 wrench outputs, bit 2 power
+ */
+static void quat_rot(const double *qq, double *R) {
+    double e = qq[0], x = qq[1], y = qq[2], z = qq[3];
+    R[0] = 1.0 - 2.0 * (y * y + z * z); R[1] = 2.0 * (x * y - z * e); R[2] = 2.0 * (x * z + y * e);
+    R[3] = 2.0 * (x * y + z * e); R[4] = 1.0 - 2.0 * (x * x + z * z); R[5] = 2.0 * (y * z - x * e);
+    R[6] = 2.0 * (x * z - y * e); R[7] = 2.0 * (y * z + x * e); R[8] = 1.0 - 2.0 * (x * x + y * y);
+}
+
+static void ned_in_base(const double *Rb0, const double *R, const double *vn, double *out) {
+    double t[3];
+    for (int i = 0; i < 3; i++) t[i] = R[i] * vn[0] + R[3 + i] * vn[1] + R[6 + i] * vn[2];        /* R^T vn */
+    for (int i = 0; i < 3; i++) out[i] = Rb0[i] * t[0] + Rb0[3 + i] * t[1] + Rb0[6 + i] * t[2];   /* R_b0^T t */
+}
+
+void uvms_mount_outputs(const double *model, const double *in_motion, const double *in_wrench, double *out_motion,
+                        double *out_wrench, double *power, int which) {
+    const double *X = model, *Rb0 = model + 36, *rr = model + 45, *gn = model + 48;
+    if (which & 1) {
+        const double *qq = in_motion, *nu = in_motion + 4, *ndt = in_motion + 10, *cur = in_motion + 16;
+        double *V0 = out_motion, *A0 = out_motion + 6;
+        for (int i = 0; i < 6; i++) {
+            double s = 0.0;
+            for (int k = 0; k < 6; k++) s += X[6 * i + k] * nu[k];
+            V0[i] = s;
+        }
+        double u = nu[0], v = nu[1], w = nu[2], p = nu[3], q = nu[4], r = nu[5];
+        double ud = ndt[0], vd = ndt[1], wd = ndt[2], pd = ndt[3], qd = ndt[4], rd = ndt[5];
+        double rx = rr[0], ry = rr[1], rz = rr[2];
+        double cx = q * rz - r * ry, cy = r * rx - p * rz, cz = p * ry - q * rx;
+        double a[6] = {
+            ud + (q * w - r * v) + (qd * rz - rd * ry) + (q * cz - r * cy),
+            vd + (r * u - p * w) + (rd * rx - pd * rz) + (r * cx - p * cz),
+            wd + (p * v - q * u) + (pd * ry - qd * rx) + (p * cy - q * cx),
+            pd, qd, rd};
+        /* R_0b6 @ a with R_0b = R_b0^T */
+        for (int i = 0; i < 3; i++) {
+            A0[i] = Rb0[i] * a[0] + Rb0[3 + i] * a[1] + Rb0[6 + i] * a[2];
+            A0[3 + i] = Rb0[i] * a[3] + Rb0[3 + i] * a[4] + Rb0[6 + i] * a[5];
+        }
+        double R[9];
+        quat_rot(qq, R);
+        ned_in_base(Rb0, R, gn, out_motion + 12);
+        ned_in_base(Rb0, R, cur, out_motion + 15);
+    }
+    if (which & 2) {
+        for (int j = 0; j < 3; j++) {
+            const double *F = in_wrench + 6 * j;
+            double *t = out_wrench + 6 * j;
+            for (int i = 0; i < 6; i++) {
+                double s = 0.0;
+                for (int k = 0; k < 6; k++) s += X[6 * k + i] * F[k];
+                t[i] = s;
+            }
+        }
+        const double *M0 = in_wrench + 18;
+        double *Mb = out_wrench + 18, XtM[36];
+        for (int i = 0; i < 6; i++)
+            for (int j = 0; j < 6; j++) {
+                double s = 0.0;
+                for (int k = 0; k < 6; k++) s += X[6 * k + i] * M0[6 * k + j];
+                XtM[6 * i + j] = s;
+            }
+        for (int i = 0; i < 6; i++)
+            for (int j = 0; j < 6; j++) {
+                double s = 0.0;
+                for (int k = 0; k < 6; k++) s += XtM[6 * i + k] * X[6 * k + j];
+                Mb[6 * i + j] = s;
+            }
+    }
+    if (which & 4) {
+        const double *F = in_wrench, *V0 = out_motion;
+        double s = 0.0;
+        for (int k = 0; k < 6; k++) s += F[k] * V0[k];
+        *power = s;
+    }
+}
