@@ -115,7 +115,7 @@ def main():
         mod = Path(d) / "proto_numba_rne.py"
         mod.write_text(NUMBA_SRC)
         env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(d) / "cache"), PYTHONPATH=d)
-        bench = textwrap.dedent(f'''
+        bench = textwrap.dedent('''
             import time, timeit, numpy as np
             t0 = time.perf_counter()
             import proto_numba_rne as p
@@ -129,7 +129,7 @@ def main():
             args = (A.K, A.offset, A.points, A.mass, A.inertia, A.wet_mass, A.displaced_mass, q, qd, qdd, V0, A0, g0, out)
             t1 = time.perf_counter(); p.rnea(*args); t2 = time.perf_counter()
             us = min(timeit.repeat(lambda: p.rnea(*args), number=2000, repeat=5)) / 2000 * 1e6
-            print(f"{{t1 - t0:.2f}} {{t2 - t1:.2f}} {{us:.2f}}")
+            print(f"{t1 - t0:.2f} {t2 - t1:.2f} {us:.2f}")
         ''')
         runs = [subprocess.run([sys.executable, "-c", bench], env=env, capture_output=True, text=True, check=True).stdout.split()
                 for _ in range(2)]

@@ -42,33 +42,22 @@ class MountCoupling(TableSlave):
     def setup(self):
         ps = parameter_set(self, PARAMS)
         self.mount = mnt.MountModel.from_parameters(ps)
-        self.g_n = np.array([0.0, 0.0, ps["environment.g"]])
-        # the inputs are two contiguous groups in the value array: vehicle motion, arm wrenches;
-        # compute_outputs runs after every set, so it redoes only the group that changed
-        names = [x.name for x in self.VARIABLES if x.causality == "input"]
-        sizes = [x.size for x in self.VARIABLES if x.causality == "input"]
-        edges = np.cumsum([0] + sizes)
-        k = names.index("wrench_base")
-        assert all(x.causality == "input" for x in self.VARIABLES[: len(names)]), "inputs must come first"
-        self._groups = (slice(0, int(edges[k])), slice(int(edges[k]), int(edges[-1])))
+        # the inputs are two contiguous groups in the value array: vehicle motion, arm wrenches,
+        # and so are the outputs; compute_outputs runs after every set, so it redoes only the
+        # group that changed (physics/mount.py MountOutputs: one compiled call, or numpy)
+        reals = [x for x in self.VARIABLES if x.type == "Real"]
+        edges = dict(zip([x.name for x in reals], np.cumsum([0] + [x.size for x in reals]).tolist()))
+        sl = lambda a, b: slice(edges[a], edges[b])  # noqa: E731
+        assert [x.causality for x in reals[:8]] == ["input"] * 8, "inputs must come first"
+        self._groups = (sl("quaternion", "wrench_base"), sl("wrench_base", "base_twist"))
+        self._eval = mnt.MountOutputs(self.mount, [0.0, 0.0, ps["environment.g"]], self.real, *self._groups,
+                                      sl("base_twist", "tau_manipulator"), sl("tau_manipulator", "mount_power"),
+                                      edges["mount_power"])
         self._last = [b"", b""]
 
     def compute_outputs(self):
-        v, m = self.v, self.mount
         now = [self.real[g].tobytes() for g in self._groups]  # cheaper than np.array_equal
-        motion, wrench = now[0] != self._last[0], now[1] != self._last[1]
-        if motion:
-            v.base_twist = mnt.base_twist(m, v.nu)
-            v.base_acceleration = mnt.base_acceleration(m, v.nu, v.nu_dot)
-            v.gravity_base = mnt.ned_vector_in_base(m, v.quaternion, self.g_n)
-            v.water_velocity_base = mnt.ned_vector_in_base(m, v.quaternion, v.current_ned)
-        if wrench:
-            v.tau_manipulator = mnt.wrench_to_body(m, v.wrench_base)
-            v.tau_manipulator_free = mnt.wrench_to_body(m, v.wrench_base_free)
-            v.tau_manipulator_free_rate = mnt.wrench_to_body(m, v.wrench_base_free_rate)
-            v.interface_inertia = mnt.inertia_to_body(m, v.locked_inertia.reshape(6, 6)).ravel()
-        if motion or wrench:
-            v.mount_power = mnt.power(v.wrench_base, v.base_twist)
+        self._eval.evaluate(now[0] != self._last[0], now[1] != self._last[1])
         self._last = now
 
     def restore_hidden_state(self, s):

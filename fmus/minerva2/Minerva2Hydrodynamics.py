@@ -71,7 +71,7 @@ class Minerva2Hydrodynamics(TableSlave):
         # off (None) with both parameters 0, then the input acts directly as before
         self.f_act = np.zeros(7) if (v.thruster_time_constant > 0 or v.thruster_rate_limit > 0) else None
         M_inv = veh.interface_mass_inverse(self.model, v.interface_inertia.reshape(6, 6)) if self.interface else None
-        self._write_outputs(self._tau(self.f_act), M_inv)
+        self._write_outputs(veh.accelerations(self.model, self.x[3:7], self.x[7:13], self._tau(self.f_act), v.current_ned, M_inv))
 
     def _wrench(self):
         return self.v.tau_manipulator_free if self.interface else self.v.tau_manipulator
@@ -82,13 +82,13 @@ class Minerva2Hydrodynamics(TableSlave):
         f = v.thruster_force if f is None else f
         return tau + veh.thrust(self.model, f) if f.any() else tau
 
-    def _write_outputs(self, tau, M_inv):
+    def _write_outputs(self, nu_dot):
         v, x = self.v, self.x
         v.position_ned = x[:3]
         v.quaternion = x[3:7]
         v.euler = quat_to_euler(x[3:7])
         v.nu = x[7:13]
-        v.nu_dot = veh.accelerations(self.model, x[3:7], x[7:13], tau, v.current_ned, M_inv)
+        v.nu_dot = nu_dot
 
     def step(self, t, h):
         v = self.v
@@ -96,12 +96,12 @@ class Minerva2Hydrodynamics(TableSlave):
         if self.f_act is not None:  # lagged, rate-limited thrust; its mean over the step (trapezoid) acts
             f_end = thruster_step(self.f_act, v.thruster_force, h, v.thruster_time_constant, v.thruster_rate_limit or np.inf)
             f, self.f_act = 0.5 * (self.f_act + f_end), f_end
-        self.x, tau_end, M_inv, self.w_prev, self.M_prev = veh.manipulator_coupled_step(
+        self.x, _, nu_dot, self.w_prev, self.M_prev = veh.manipulator_coupled_step(
             self.model, self.x, h, self.n_sub, self._tau(f), self._wrench(), v.current_ned,
             interface=self.interface, extrapolation=self.extrapolation, w_prev=self.w_prev,
             M_b=v.interface_inertia.reshape(6, 6) if self.interface else None, M_prev=self.M_prev,
             w_rate=v.tau_manipulator_free_rate if self.extrapolation == 2 else None)
-        self._write_outputs(tau_end, M_inv)
+        self._write_outputs(nu_dot)
 
     def hidden_state(self):
         return {"x": self.x, "w_prev": self.w_prev, "M_prev": self.M_prev, "f_act": self.f_act}

@@ -184,7 +184,7 @@ def build_all(fmu_dir: Path = FMU_DIR, source_dir: Path = FMU_DIR, verbose: bool
 def ensure_built(fmu_dir: Path = FMU_DIR) -> None:
     """Build the FMUs if any is missing or older than its sources or the physics package."""
     paths = {inst: Path(fmu_dir) / f"{mid}.fmu" for inst, (_, mid) in ALL_FMUS.items()}
-    newest_src = max(p.stat().st_mtime for p in list((REPO / "uvms_fmu").rglob("*.py")) + list((REPO / "uvms_fmu" / "physics").rglob("*.toml")) + list(FMU_DIR.glob("*/*.py")) + list((REPO / "uvms_fmu" / "fmi").glob("*.c")))
+    newest_src = max(p.stat().st_mtime for p in list((REPO / "uvms_fmu").rglob("*.py")) + list((REPO / "uvms_fmu" / "physics").rglob("*.toml")) + list(FMU_DIR.glob("*/*.py")) + list((REPO / "uvms_fmu").rglob("*.c")))
     if all(p.exists() and p.stat().st_mtime >= newest_src for p in paths.values()) and (Path(fmu_dir) / SSD_NAME).exists() \
             and all((Path(fmu_dir) / sys_[2]).exists() for sys_ in SYSTEMS.values()):
         return

@@ -62,7 +62,7 @@ from uvms_fmu.errors import FmuBuildError
 from uvms_fmu.fmi.interface import BASE_UNITS, ScalarInfo, Var, unit_exponents
 
 __all__ = ["build_fmu", "postprocess_model_description", "compile_guard", "GUARD_SOURCE",
-           "PYTHONFMU_RUNTIME", "bundle_name"]
+           "PYTHONFMU_RUNTIME", "bundle_name", "compile_native", "native_library_name"]
 
 GUARD_SOURCE = Path(__file__).with_name("guard.c")
 #: pythonfmu's modules an FMU needs at run time (its builder, deploy and CLI stay out)
@@ -142,6 +142,9 @@ def _stage(slave_script: Path, package: Path, include: Sequence[str], model_iden
         else:
             shutil.copy2(f, out)
     (dst / "__init__.py").touch(exist_ok=True)
+    for f in files:
+        if f.suffix == ".c":  # native kernels of the bundle (uvms_fmu/physics/kernels.c)
+            compile_native(f, (dst / f.relative_to(package)).with_name(native_library_name(f)))
     adapter = f"_adapter_{slave_script.stem.lower()}"
     (dst / f"{adapter}.py").write_text(
         _rewrite_imports(slave_script.read_text(), pkg, str(slave_script)))
@@ -178,6 +181,33 @@ def compile_guard(out: Path, cc: Optional[str] = None) -> Path:
         raise FmuBuildError(f"compiling {GUARD_SOURCE.name} failed: {' '.join(cmd)}: "
                             f"{r.stderr.strip()}")
     return out
+
+
+#: flags of the bundled native kernels (the same as uvms_fmu/physics/kernels.py's run-time build)
+NATIVE_CFLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
+
+
+def native_library_name(source: Path) -> str:
+    """File name under which a bundled C source's compiled library is found at run time:
+    ``<stem>-<first 12 hex digits of the source's SHA-256>-<sys.platform>-<machine><ext>``
+    (the convention of ``uvms_fmu.physics.kernels.library_filename``; tests/test_kernels.py
+    checks that the two agree)."""
+    import platform
+
+    sha = hashlib.sha256(source.read_bytes()).hexdigest()[:12]
+    ext = {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
+    return f"{source.stem}-{sha}-{sys.platform}-{platform.machine()}{ext}"
+
+
+def compile_native(source: Path, out: Path, cc: Optional[str] = None) -> Optional[Path]:
+    """Compile a bundled C source (the physics kernels) beside its copy in the bundle, so the FMU
+    needs no compiler where it runs. Without a compiler, or if it fails, the FMU carries none and
+    its code falls back at run time (a user-cache build, else numpy): returns ``None``."""
+    cc = cc or os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        return None
+    r = subprocess.run([cc, *NATIVE_CFLAGS, "-o", str(out), str(source), "-lm"], capture_output=True, text=True)
+    return out if r.returncode == 0 else None
 
 
 def _guard_platform() -> Optional[str]:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uvms_fmu.physics import kernels
 from uvms_fmu.physics.params import ParameterSet
 from uvms_fmu.physics.rotations import euler_to_rot, quat_to_rot, skew
 
@@ -92,3 +93,51 @@ def inertia_to_body(mount: MountModel, M0: np.ndarray) -> np.ndarray:
 def power(F0: np.ndarray, V0: np.ndarray) -> float:
     """Power (W) flowing through the mount from the arm into the vehicle: ``F0 . V0``."""
     return float(F0 @ V0)
+
+
+class MountOutputs:
+    """Every output of the mount from its inputs, in place in one flat float64 array ``real``
+    (the coupling FMU's value array): ``in_motion`` = [quat (4), nu (6), nu_dot (6), current NED
+    (3)], ``in_wrench`` = [wrench_base (6), wrench_base_free (6), its rate (6), locked inertia
+    (36)], ``out_motion`` = [base_twist (6), base_acceleration (6), gravity (3), water velocity
+    (3)] in frame 0, ``out_wrench`` = [tau, tau_free, tau_free_rate (6 each), interface inertia
+    (36)] at CO in b, ``power`` (an index): the functions above, as one compiled call when the
+    kernels are loaded (physics/kernels.py), else numpy. ``g_n`` (3,): gravity in NED, m/s2.
+
+    Call ``evaluate(motion, wrench)`` with which group of inputs changed; the power is
+    recomputed whenever either did.
+    """
+
+    def __init__(self, mount: MountModel, g_n: np.ndarray, real: np.ndarray, in_motion: slice, in_wrench: slice,
+                 out_motion: slice, out_wrench: slice, power: int):
+        self.mount, self.g_n, self.real = mount, np.asarray(g_n, float), real
+        self.sl = (in_motion, in_wrench, out_motion, out_wrench)
+        if not (real.dtype == np.float64 and real.flags.c_contiguous):
+            raise ValueError("MountOutputs needs a contiguous float64 array")
+        self._blob = kernels.mount_model_blob(mount, self.g_n)
+        base, item = real.ctypes.data, real.itemsize
+        self._addr = [base + s.start * item for s in self.sl] + [base + power * item]
+        self.power = power
+        self._blob_addr = self._blob.ctypes.data
+
+    def evaluate(self, motion: bool, wrench: bool) -> None:
+        which = (1 if motion else 0) | (2 if wrench else 0) | (4 if (motion or wrench) else 0)
+        if not which:
+            return
+        if kernels.LIB is not None:
+            kernels.mount_outputs(self._blob_addr, *self._addr, which)
+            return
+        m, r = self.mount, self.real
+        im, iw, om, ow = (r[s] for s in self.sl)
+        if motion:
+            quat, nu, nu_dot, cur = im[0:4], im[4:10], im[10:16], im[16:19]
+            om[0:6] = base_twist(m, nu)
+            om[6:12] = base_acceleration(m, nu, nu_dot)
+            om[12:15] = ned_vector_in_base(m, quat, self.g_n)
+            om[15:18] = ned_vector_in_base(m, quat, cur)
+        if wrench:
+            ow[0:6] = wrench_to_body(m, iw[0:6])
+            ow[6:12] = wrench_to_body(m, iw[6:12])
+            ow[12:18] = wrench_to_body(m, iw[12:18])
+            ow[18:54] = inertia_to_body(m, iw[18:54].reshape(6, 6)).ravel()
+        r[self.power] = power(iw[0:6], om[0:6])

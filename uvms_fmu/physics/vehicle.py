@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uvms_fmu.physics import thrusters
+from uvms_fmu.physics import kernels, thrusters
 from uvms_fmu.physics.params import ParameterSet
 from uvms_fmu.physics.integration import rk4
 from uvms_fmu.physics.rotations import cross3, normalize_quat, skew
@@ -177,7 +177,10 @@ def accelerations(
     ``C(nu) nu = [w x h1; v x h1 + w x h2]`` with ``h = M nu``, which equals eq. 3.8 resp.
     eq. 3.12-3.14 times the velocity (tests/test_vehicle.py). Written in scalar arithmetic:
     it is the innermost call of every vehicle sub-step (numpy costs ~1 us per call on 3-vectors).
+    Compiled (physics/kernels.py) when the kernels are loaded.
     """
+    if kernels.LIB is not None:
+        return kernels.vehicle_accel(model, quat, nu, tau, v_c_n, M_inv)
     e, x, y, z = quat.tolist()
     u, v, w, p, q, r = nu.tolist()
     # third row of R_nb (the down axis in b) and R_nb^T v_c_n
@@ -273,12 +276,19 @@ def integrate(
     v_c_n: np.ndarray,
     tau_rate: np.ndarray | None = None,
     M_inv: np.ndarray | None = None,
+    M: np.ndarray | None = None,
 ) -> np.ndarray:
     """Advance the state over ``h`` seconds with ``n_sub`` RK4 sub-steps.
 
     ``tau`` (6,) is the generalised force at the start of the interval; with ``tau_rate`` (6,
-    N/s) it varies linearly, ``tau(t0 + s) = tau + s tau_rate`` (wrench extrapolation).
+    N/s) it varies linearly, ``tau(t0 + s) = tau + s tau_rate`` (wrench extrapolation). The mass
+    matrix: ``M`` (6, 6) if given (solved with, not inverted, by the compiled kernels; inverted
+    once for the call by the numpy code), else the inverse ``M_inv``, else the model's.
     """
+    if kernels.LIB is not None:
+        return kernels.vehicle_integrate(model, x, h, n_sub, tau, v_c_n, tau_rate, M_inv, M, None)[0]
+    if M is not None:
+        M_inv = np.linalg.inv(M)
     dt = h / n_sub
     if tau_rate is None:
         def f(s, xx, t0):
@@ -295,10 +305,15 @@ def integrate(
 EXTRAPOLATIONS = ("hold", "linear", "arm-rate", "previous-to-current")
 
 
-def interface_mass_inverse(model: VehicleModel, M_b: np.ndarray) -> np.ndarray:
-    """``(M_RB + M_A + M_b)^-1`` (6, 6): the vehicle's mass matrix with the manipulator's locked
+def interface_mass_matrix(model: VehicleModel, M_b: np.ndarray) -> np.ndarray:
+    """``M_RB + M_A + M_b`` (6, 6): the vehicle's mass matrix with the manipulator's locked
     inertia at CO added (interface-inertia coupling, docs/coupling.md)."""
-    return np.linalg.inv(model.M_RB + model.M_A + M_b)
+    return model.M_RB + model.M_A + M_b
+
+
+def interface_mass_inverse(model: VehicleModel, M_b: np.ndarray) -> np.ndarray:
+    """``(M_RB + M_A + M_b)^-1`` (6, 6) (:func:`interface_mass_matrix` inverted)."""
+    return np.linalg.inv(interface_mass_matrix(model, M_b))
 
 
 def manipulator_coupled_step(
@@ -327,16 +342,18 @@ def manipulator_coupled_step(
     end-of-step value). With ``interface`` the locked inertia ``M_b`` (6, 6) is added to the mass
     matrix, taken at mid-step (``1.5 M_b - 0.5 M_prev``) when extrapolating.
 
-    Returns ``(x_next, tau_end, M_inv, w_prev_next, M_prev_next)``: the state, the force at the
-    end of the step (for the output accelerations), the inverse mass matrix used (or None) and
-    the memory for the next step.
+    Returns ``(x_next, tau_end, nu_dot_end, w_prev_next, M_prev_next)``: the state, the force
+    at the end of the step, the acceleration at the end of the step under it (the FMU's output;
+    computed inside the same compiled call when the kernels are loaded) and the memory for the
+    next step. The mass matrix is solved with once per step (compiled: one Cholesky factor per
+    step; numpy: one inverse per step).
     """
     w = w.copy()
-    rate, M_inv = None, None
+    rate, M = None, None
     extrapolate = extrapolation > 0
     if interface:
         M_b = M_b.copy()
-        M_inv = interface_mass_inverse(
+        M = interface_mass_matrix(
             model, M_b if not (extrapolate and M_prev is not None) else 1.5 * M_b - 0.5 * M_prev)
         M_prev = M_b
     if extrapolation == 2:
@@ -346,13 +363,20 @@ def manipulator_coupled_step(
     elif extrapolation == 3 and w_prev is not None:
         rate = (w - w_prev) / h
         tau = tau - w + w_prev  # start from the previous value, end at the input
-    x = integrate(model, x, h, n_sub, tau, v_c_n, tau_rate=rate, M_inv=M_inv)
-    return x, (tau if rate is None else tau + h * rate), M_inv, w, M_prev
+    tau_end = tau if rate is None else tau + h * rate
+    if kernels.LIB is not None:
+        x, nu_dot = kernels.vehicle_integrate(model, x, h, n_sub, tau, v_c_n, rate, None, M, tau_end)
+    else:
+        M_inv = None if M is None else np.linalg.inv(M)
+        x = integrate(model, x, h, n_sub, tau, v_c_n, tau_rate=rate, M_inv=M_inv)
+        nu_dot = accelerations(model, x[3:7], x[7:13], tau_end, v_c_n, M_inv)
+    return x, tau_end, nu_dot, w, M_prev
 
 
 __all__ = [
     "EXTRAPOLATIONS",
     "interface_mass_inverse",
+    "interface_mass_matrix",
     "manipulator_coupled_step",
     "VehicleModel",
     "rigid_body_mass",

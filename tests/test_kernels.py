@@ -1,0 +1,200 @@
+"""The compiled kernels (uvms_fmu/physics/kernels.c, loaded by physics/kernels.py) against the
+numpy code they replace, on both paths.
+
+Expected values: the numpy implementation (manipulator.py, vehicle.py, mount.py; itself tested
+against Pinocchio, scipy and the thesis in the other test files) for the agreement tests, with a
+tolerance of 1e-12 relative to each result's magnitude (the two paths differ only in the order
+of floating-point operations); analytic properties for the tests parametrised over the two
+paths (the Lagrangian form of eq. 5.4/5.12 computed independently from the link Jacobians; the
+power balance of the rigid mount). The compiled path is skipped, with the loader's reason
+printed, only when no library can be loaded (CI compiles it with gcc).
+"""
+from __future__ import annotations
+
+import json
+import zipfile
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from uvms_fmu.app.reference import UVMSModel
+from uvms_fmu.physics import kernels
+from uvms_fmu.physics import manipulator as arm
+from uvms_fmu.physics import mount as mnt
+from uvms_fmu.physics import vehicle as veh
+
+MODEL = UVMSModel.from_parameters()
+RTOL = 1e-12
+
+
+def _compiled_available() -> bool:
+    before = "c" if kernels.LIB is not None else "numpy"
+    ok = kernels.use("c")
+    kernels.use(before)
+    return ok
+
+
+@pytest.fixture(params=["numpy", "c"])
+def backend(request):
+    """Run the test on the numpy code and on the compiled kernels."""
+    before = "c" if kernels.LIB is not None else "numpy"
+    if not kernels.use(request.param) and request.param == "c":
+        reason = kernels.REASON
+        kernels.use(before)
+        print(f"compiled kernels unavailable: {reason}")
+        pytest.skip(f"compiled kernels unavailable: {reason}")
+    yield request.param
+    kernels.use(before)
+
+
+def both(fn):
+    """``fn()`` on the numpy code and on the compiled kernels (skip if they are unavailable)."""
+    before = "c" if kernels.LIB is not None else "numpy"
+    try:
+        kernels.use("numpy")
+        a = fn()
+        if not kernels.use("c"):
+            print(f"compiled kernels unavailable: {kernels.REASON}")
+            pytest.skip(f"compiled kernels unavailable: {kernels.REASON}")
+        b = fn()
+    finally:
+        kernels.use(before)
+    return a, b
+
+
+def close(a, b):
+    for x, y in zip(np.atleast_1d(a) if not isinstance(a, tuple) else a, np.atleast_1d(b) if not isinstance(b, tuple) else b):
+        x, y = np.asarray(x), np.asarray(y)
+        scale = max(1.0, float(np.max(np.abs(x))))
+        assert np.max(np.abs(x - y)) <= RTOL * scale, (np.max(np.abs(x - y)), scale)
+
+
+def test_library_name_convention_agrees():
+    """The FMU build writes the library under the name the loader looks for."""
+    from uvms_fmu.fmi.build import NATIVE_CFLAGS, native_library_name
+
+    assert native_library_name(kernels.SOURCE) == kernels.library_filename()
+    assert NATIVE_CFLAGS == kernels._CFLAGS
+
+
+@pytest.mark.parametrize("drag", [False, True], ids=["no-drag", "drag"])
+def test_arm_paths_agree(drag):
+    """Forward kinematics, RNE with every input given or None, locked inertia: compiled ==
+    numpy to 1e-12 over random configurations and base motions."""
+    A = replace(MODEL.arm, drag_enabled=drag)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        q, qd, qdd = rng.uniform(A.lower, A.upper), rng.normal(size=6), rng.normal(size=6)
+        V0, A0, Fe = rng.normal(size=6) * 0.3, rng.normal(size=6), rng.normal(size=6) * 20
+        g0 = np.array([0.5, -0.8, -9.75])
+        vw = rng.normal(size=3) * 0.5
+        close(*both(lambda: arm.forward_kinematics(A, q).T))
+        close(*both(lambda: arm.inverse_dynamics_and_locked_inertia(A, q, qd, qdd, V0, A0, g0, vw, Fe)))
+        close(*both(lambda: arm.inverse_dynamics(A, q, qd, qdd)))
+        close(*both(lambda: arm.inverse_dynamics(A, q, qd, qdd, V0=V0, g0=g0)))
+
+
+@pytest.mark.parametrize("interface", [False, True], ids=["constant-M", "interface-M"])
+@pytest.mark.parametrize("current", [False, True], ids=["still", "current"])
+def test_vehicle_paths_agree(interface, current):
+    """RK4 integration (held and ramped force, 1 and 3 sub-steps), end-of-step acceleration,
+    accelerations: compiled == numpy to 1e-12 (the compiled code solves with M by Cholesky where
+    the numpy code inverts it)."""
+    V = MODEL.vehicle
+    rng = np.random.default_rng(3)
+    vc = np.array([0.3, -0.2, 0.05]) if current else np.zeros(3)
+    M_b = MODEL.mount.X.T @ arm.locked_inertia(MODEL.arm, np.radians([0, -60, 60, 0, -90, 0])) @ MODEL.mount.X
+    for k in range(3):
+        x = veh.initial_state(rng.normal(size=3), rng.normal(size=3) * 0.3, rng.normal(size=6) * 0.3)
+        tau, rate = rng.normal(size=6) * 200, rng.normal(size=6) * 50
+        M = veh.interface_mass_matrix(V, M_b) if interface else None
+        close(*both(lambda: veh.integrate(V, x, 0.01, 1 + 2 * (k % 2), tau, vc, tau_rate=rate if k else None, M=M)))
+        close(*both(lambda: veh.manipulator_coupled_step(
+            V, x, 0.01, 1, tau, tau[:6] * 0.1, vc, interface=interface, extrapolation=(0, 1, 3)[k], w_prev=tau * 0.09,
+            M_b=M_b if interface else None, M_prev=M_b * 0.99 if interface else None)[:3]))
+        close(*both(lambda: veh.accelerations(V, x[3:7], x[7:], tau, vc)))
+
+
+def _mount_eval(real):
+    m = MODEL.mount
+    ev = mnt.MountOutputs(m, [0.0, 0.0, 9.81], real, slice(0, 19), slice(19, 73), slice(73, 91), slice(91, 145), 145)
+    ev.evaluate(True, True)
+    return real[73:].copy()
+
+
+def test_mount_paths_agree():
+    """Every coupling FMU output (mount.MountOutputs): compiled == numpy to 1e-12."""
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        real = rng.normal(size=146)
+        real[0:4] /= np.linalg.norm(real[0:4])
+        close(*both(lambda: _mount_eval(real.copy())))
+
+
+def test_rnea_is_the_lagrangian_form(backend):
+    """Fixed base, no gravity: tau = M(q) qdd + C(q, qd) qd (eq. 5.4, 5.12-5.13), M and C from
+    the link Jacobians and complex-step derivatives (independent of the recursion), 1e-9."""
+    A = replace(MODEL.arm, drag_enabled=False)
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        q, qd, qdd = rng.uniform(A.lower, A.upper), rng.normal(size=6), rng.normal(size=6)
+        tau, _ = arm.inverse_dynamics(A, q, qd, qdd)
+        expect = arm.mass_matrix(A, q) @ qdd + arm.coriolis_matrix(A, q, qd) @ qd
+        assert np.allclose(tau, expect, rtol=1e-9, atol=1e-9)
+
+
+def test_mount_power_balance(backend):
+    """The rigid mount transmits power unchanged: tau_manipulator . nu == wrench_base . V0 (the
+    congruence X^T of eq. 4.41 with the twist map X of eq. 4.24), and the interface inertia is
+    symmetric, 1e-12 relative."""
+    rng = np.random.default_rng(2)
+    real = rng.normal(size=146)
+    real[0:4] /= np.linalg.norm(real[0:4])
+    M0 = rng.normal(size=(6, 6))
+    real[37:73] = (M0 + M0.T).ravel()
+    _mount_eval(real)
+    nu, F0, V0, tau = real[4:10], real[19:25], real[73:79], real[91:97]
+    assert abs(tau @ nu - F0 @ V0) <= 1e-12 * max(1.0, abs(F0 @ V0))
+    assert abs(real[145] - F0 @ V0) <= 1e-12 * max(1.0, abs(F0 @ V0))
+    Mb = real[109:145].reshape(6, 6)
+    assert np.allclose(Mb, Mb.T, rtol=0, atol=1e-12 * np.abs(Mb).max())
+
+
+def test_fmus_carry_the_compiled_kernels(uvms_fmus):
+    """Each built FMU's bundle holds the library beside kernels.c, and an FMU loaded in a fresh
+    host with no compiler and an empty cache uses it (not the numpy fallback)."""
+    from test_robustness import result, run_clean
+    from uvms_fmu.app.system import fmu_paths
+
+    if not _compiled_available():
+        print(f"compiled kernels unavailable: {kernels.REASON}")
+        pytest.skip(f"compiled kernels unavailable here: {kernels.REASON}")
+    paths = fmu_paths(uvms_fmus)
+    name = kernels.library_filename()
+    for inst, p in paths.items():
+        with zipfile.ZipFile(p) as z:
+            assert any(n.endswith(f"/physics/{name}") for n in z.namelist()), inst
+    r = run_clean("""
+        p = sys.argv[1]
+        i = Inst(p, "arm")
+        assert i.init() == 0
+        i.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+        k = [m for n, m in sys.modules.items() if n.endswith(".physics.kernels")]
+        out.update(n=len(k), lib=k[0].LIB is not None, reason=k[0].REASON)
+        print(json.dumps(out))
+    """, str(paths["arm"]), env_extra={"UVMS_KERNELS_CACHE": "/nonexistent/uvms_kernels", "CC": "false"})
+    res = result(r)
+    assert res["n"] == 1 and res["lib"], res
+    assert res["reason"].startswith("prebuilt"), res
+
+
+def test_numpy_forced_by_environment():
+    """UVMS_KERNELS=numpy selects the fallback in a fresh process."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", "from uvms_fmu.physics import kernels; print(kernels.LIB is None)"],
+                         env={**__import__("os").environ, "UVMS_KERNELS": "numpy"}, capture_output=True, text=True,
+                         check=True).stdout
+    assert json.loads(out.strip().lower()) is True
