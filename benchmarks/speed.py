@@ -1,0 +1,176 @@
+"""Speed of the co-simulation with the compiled kernels and with the numpy fallback, side by side
+in one run (issue "performance"; figures recorded in docs/benchmarks.md):
+
+* the five thesis scenarios at 10 ms, the scenarios' default coupling, the project's master:
+  wall time, real-time factor, largest attitude error against the monolithic reference
+  (``uvms_fmu/app/reference.py``), compiled kernels vs ``UVMS_KERNELS=numpy``;
+* one macro step of 8.3.2 split into the arm, the vehicle, the coupling (each: raw set + doStep
+  + get of its connected variables through ctypes, ``bench_cosim.raw_fmu_costs``) minus the
+  same for the no-physics floor, and the plumbing: the floor FMUs (copies of the three FMUs
+  with the same variable tables and setup/step/compute_outputs emptied) and the master;
+* ecos and libcosim running the same scenario SSP (8.3.2), compiled kernels;
+* the monolithic reference (in-process, DOP853) of each scenario.
+
+Each backend runs in its own subprocess (an FMU's code reads ``UVMS_KERNELS`` when its bundle is
+first imported in a process). Run: python benchmarks/speed.py [--quick]  (--quick: 8.3.2 only,
+no engines)
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from uvms_fmu.app import scenario as sc
+from uvms_fmu.app.system import FMU_BUNDLE, FMUS, REPO, SSD_NAME, build_all
+from uvms_fmu.fmi.build import build_fmu
+
+THESIS = ("8.1_stowed", "8.2.1_extended_still", "8.2.2_extended_moving", "8.3.1_downwards_still",
+          "8.3.2_downwards_moving")
+FLOOR_PATCH = '''
+
+# ---- no-physics floor (benchmarks/speed.py): the same variable table, nothing computed
+from uvms_fmu.fmi.slave import TableSlave as _FloorBase
+{cls}.setup = _FloorBase.setup
+{cls}.step = lambda self, t, h: None
+{cls}.compute_outputs = _FloorBase.compute_outputs
+{cls}.hidden_state = _FloorBase.hidden_state
+{cls}.restore_hidden_state = _FloorBase.restore_hidden_state
+'''
+
+
+def build_floor(real_dir: Path, floor_dir: Path) -> None:
+    """A copy of the system whose three FMUs keep their tables but compute nothing."""
+    shutil.copytree(real_dir, floor_dir)
+    with tempfile.TemporaryDirectory() as tmp:
+        for inst, (src, cls) in FMUS.items():
+            script = Path(tmp) / Path(src).name
+            script.write_text((REPO / "fmus" / src).read_text() + FLOOR_PATCH.format(cls=cls))
+            out = build_fmu(script, Path(tmp) / "out", REPO / "uvms_fmu", FMU_BUNDLE)
+            shutil.copy2(out, floor_dir / out.name)
+
+
+def attitude_error(res, ref) -> float:
+    return max(float(np.abs(np.asarray(res[f"vehicle.euler.{a}"]) - ref[:len(np.asarray(res[f"vehicle.euler.{a}"])), i]).max())
+               for i, a in enumerate(("roll", "pitch", "yaw")))
+
+
+def worker(fmu_dir: Path, floor_dir: Path, refs: Path, quick: bool) -> dict:
+    """Everything measured with one kernel backend (this process's UVMS_KERNELS)."""
+    import bench_cosim as bc
+
+    from uvms_fmu.physics import kernels
+
+    out = {"backend": "c" if kernels.LIB is not None else "numpy", "reason": kernels.REASON, "scenarios": {}}
+    R = np.load(refs)
+    for name in (THESIS[-1:] if quick else THESIS):
+        scn = sc.load_scenario(sc.SCENARIO_DIR / f"{name}.toml")
+        m, h = bc._master(scn, fmu_dir / SSD_NAME)
+        t0 = time.perf_counter()
+        res = m.run(scn.stop_time, h, progress=False)
+        wall = time.perf_counter() - t0
+        out["scenarios"][name] = {"wall": wall, "rtf": scn.stop_time / wall, "att_err": attitude_error(res, R[name])}
+    scn = sc.load_scenario(sc.SCENARIO_DIR / "8.3.2_downwards_moving.toml")
+    out["raw"] = bc.raw_fmu_costs(scn, fmu_dir / SSD_NAME)
+    out["raw_floor"] = bc.raw_fmu_costs(scn, floor_dir / SSD_NAME)
+    out["step"] = bc.master_step_cost(scn, fmu_dir / SSD_NAME)
+    out["step_floor"] = bc.master_step_cost(scn, floor_dir / SSD_NAME)
+    if not quick and out["backend"] == "c":
+        from uvms_fmu.app.engine_runs import run_scenario, write_scenario_ssp
+
+        out["engines"] = {}
+        with tempfile.TemporaryDirectory() as tmp:
+            archive, _ = write_scenario_ssp(scn, Path(tmp), fmu_dir=fmu_dir)
+            for eng in ("ecos", "libcosim"):
+                try:
+                    t0 = time.perf_counter()
+                    res = run_scenario(scn, eng, archive)
+                    wall = time.perf_counter() - t0
+                    out["engines"][eng] = {"wall": wall, "rtf": scn.stop_time / wall,
+                                           "att_err": attitude_error(res, R["8.3.2_downwards_moving"])}
+                except Exception as e:  # noqa: BLE001 - an engine missing here is reported, not fatal
+                    out["engines"][eng] = {"error": f"{type(e).__name__}: {str(e)[:200]}"}
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="8.3.2 only, no engines")
+    ap.add_argument("--worker", nargs=3, metavar=("FMU_DIR", "FLOOR_DIR", "REFS"), help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.worker:
+        print(json.dumps(worker(Path(args.worker[0]), Path(args.worker[1]), Path(args.worker[2]), args.quick)))
+        return
+    from uvms_fmu.physics import kernels
+
+    d = Path(tempfile.mkdtemp(prefix="uvms_speed_"))
+    t0 = time.perf_counter()
+    build_all(d / "real")
+    build_floor(d / "real", d / "floor")
+    print(f"uvms_fmu speed benchmark, {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()}, {os.cpu_count()} cores, "
+          f"Python {platform.python_version()}, numpy {np.__version__}; build {time.perf_counter() - t0:.0f} s")
+    print(f"compiled kernels in this process: {kernels.REASON}")
+    refs, t_ref = {}, {}
+    for name in THESIS:
+        scn = sc.load_scenario(sc.SCENARIO_DIR / f"{name}.toml")
+        t0 = time.perf_counter()
+        r = sc.reference(scn)
+        t_ref[name] = time.perf_counter() - t0
+        refs[name] = r.euler
+    np.savez(d / "refs.npz", **refs)
+    runs = {}
+    for backend in ("c", "numpy"):
+        env = {k: v for k, v in os.environ.items() if k != "UVMS_KERNELS"}
+        if backend == "numpy":
+            env["UVMS_KERNELS"] = "numpy"
+        cmd = [sys.executable, __file__, "--worker", str(d / "real"), str(d / "floor"), str(d / "refs.npz")]
+        r = subprocess.run(cmd + (["--quick"] if args.quick else []), env=env, capture_output=True, text=True)
+        if r.returncode != 0:
+            sys.exit(f"{backend} worker failed:\n{r.stderr[-3000:]}")
+        runs[backend] = json.loads(r.stdout.strip().splitlines()[-1])
+    c, n = runs["c"], runs["numpy"]
+    print(f"worker backends: {c['backend']} ({c['reason']}); {n['backend']}")
+    print(f"\n{'scenario, 10 ms':26s} {'compiled s':>10s} {'RTF':>6s} {'numpy s':>8s} {'RTF':>6s} {'speed-up':>8s}"
+          f" {'att. err c':>11s} {'att. err np':>11s} {'reference s':>11s}")
+    for name in c["scenarios"]:
+        a, b = c["scenarios"][name], n["scenarios"][name]
+        print(f"{name:26s} {a['wall']:10.2f} {a['rtf']:6.1f} {b['wall']:8.2f} {b['rtf']:6.1f} {b['wall'] / a['wall']:7.2f}x"
+              f" {a['att_err']:11.2e} {b['att_err']:11.2e} {t_ref[name]:11.2f}")
+    print("\none 10 ms macro step of 8.3.2, us (raw = set + doStep + get of the FMU's connected variables;"
+          " physics = raw - raw of its no-physics floor copy):")
+    print(f"  {'part':34s} {'compiled':>9s} {'numpy':>9s}")
+    for inst in ("arm", "vehicle", "coupling"):
+        pc, pn = (x["raw"][inst] - x["raw_floor"][inst] for x in (c, n))
+        print(f"  {inst + ' physics':34s} {pc * 1e6:9.1f} {pn * 1e6:9.1f}")
+    for x in (c, n):
+        x["floor_fmus"] = sum(x["raw_floor"].values())
+        x["master"] = x["step_floor"] - x["floor_fmus"]
+    print(f"  {'plumbing: floor FMUs raw FMI calls':34s} {c['floor_fmus'] * 1e6:9.1f} {n['floor_fmus'] * 1e6:9.1f}")
+    print(f"  {'plumbing: master (floor step - raw)':34s} {c['master'] * 1e6:9.1f} {n['master'] * 1e6:9.1f}")
+    print(f"  {'no-physics floor, whole step':34s} {c['step_floor'] * 1e6:9.1f} {n['step_floor'] * 1e6:9.1f}")
+    print(f"  {'whole step':34s} {c['step'] * 1e6:9.1f} {n['step'] * 1e6:9.1f}   ({n['step'] / c['step']:.2f}x)")
+    if "engines" in c:
+        print("\nthird-party engines, 8.3.2 SSP at 10 ms (compiled kernels; Jacobi with one step of delay):")
+        for eng, e in c["engines"].items():
+            if "error" in e:
+                print(f"  {eng:10s} unavailable: {e['error']}")
+            else:
+                print(f"  {eng:10s} {e['wall']:7.2f} s  RTF {e['rtf']:6.1f}  attitude error {e['att_err']:.2e} rad")
+    print("\nauto step (step=\"auto\" in the master): not measured here (placeholder in docs/benchmarks.md)")
+    shutil.rmtree(d, ignore_errors=True)
+    if math.isnan(c["step"]):
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()
