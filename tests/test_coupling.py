@@ -35,12 +35,12 @@ def test_heavy_arm_delayed_diverges_interface_inertia_stays_accurate(uvms_fmus):
     diverged = False
     try:
         res = scenario.run(scn, system=uvms_fmus / SSD_NAME, stop_time=T, coupling="delayed", progress=False)
-        diverged = np.abs(res["vehicle.euler.pitch"] - ref.euler[:, 1]).max() > 0.1
+        diverged = np.abs(res["vehicle.euler.pitch"] - ref["vehicle.euler.pitch"]).max() > 0.1
     except CoSimulationError as exc:
         diverged = "not finite" in str(exc) or "outside its range" in str(exc)
     assert diverged
     res = scenario.run(scn, system=uvms_fmus / SSD_NAME, stop_time=T, coupling="interface-inertia+extrapolation", progress=False)
-    err = max(np.abs(res[f"vehicle.euler.{a}"] - ref.euler[:, i]).max() for i, a in enumerate(("roll", "pitch", "yaw")))
+    err = max(np.abs(res[f"vehicle.euler.{a}"] - ref[f"vehicle.euler.{a}"]).max() for a in ("roll", "pitch", "yaw"))
     assert err < 1e-3
 
 
@@ -54,7 +54,7 @@ def test_iterated_coupling_converges_and_is_accurate(uvms_fmus):
     errs = {}
     for c in ("delayed", "iterated"):
         res = scenario.run(scn, system=uvms_fmus / SSD_NAME, stop_time=T, coupling=c, progress=False)
-        errs[c] = np.abs(res["vehicle.euler.pitch"] - ref.euler[:, 1]).max()
+        errs[c] = np.abs(res["vehicle.euler.pitch"] - ref["vehicle.euler.pitch"]).max()
     assert errs["iterated"] * 20 < errs["delayed"]
 
 
@@ -85,6 +85,7 @@ def test_energy_balance_reference_and_cosimulation(uvms_fmus, coupling, rel_tol)
     assert np.abs(bc.residual).max() < rel_tol * bc.scale
     # the power through the mount is recorded and its work matches the reference's within 1e-3
     W_mount = np.trapezoid(res["coupling.mount_power"], res["time"])
-    W_ref = np.trapezoid(np.einsum("ij,ij->i", r.tau_arm, r.nu)[::2], r.t[::2])  # tau . nu = F0 . V0
+    W_ref = np.trapezoid(np.einsum("ij,ij->i", r.block("coupling.tau_manipulator"), r.block("vehicle.nu"))[::2],
+                         r.time[::2])  # tau . nu = F0 . V0
     assert W_mount > 100.0
     assert abs(W_mount - W_ref) < 1e-3 * abs(W_ref)

@@ -111,8 +111,7 @@ def runs(uvms_fmus, tmp_path_factory):
             r["jd"] = scenario.run(scn, system=ssd, ordering="jacobi-delayed", progress=False)
             r["gs"] = scenario.run(scn, system=ssd, ordering="gauss-seidel", progress=False)
             ref = scenario.reference(scn, t_eval=r["gs"]["time"])
-            r["ref"] = {**{q: ref.p_n[:, i] for i, q in enumerate(POS)},
-                        **{q: ref.euler[:, i] for i, q in enumerate(ANG)}}
+            r["ref"] = ref   # Results under the master's names (POS, ANG)
         for name in SCENARIOS:
             out[name]["libcosim"], out[name]["libcosim_folder"] = (j.result() for j in jobs[name])
     return out

@@ -82,7 +82,7 @@ def _run(uvms_fmus, path):
     ref = scenario.reference(scn, t_eval=res["time"], stop_time=T)
     cos = np.column_stack([res[f"vehicle.euler.{a}"] for a in ("roll", "pitch", "yaw")]
                           + [res[f"vehicle.position_ned.{c}"] for c in ("north", "east", "down")])
-    return cos, np.column_stack([ref.euler, ref.p_n])
+    return cos, np.column_stack([ref.block("vehicle.euler"), ref.block("vehicle.position_ned")])
 
 
 @pytest.mark.parametrize("key", REFUSED)

@@ -40,10 +40,9 @@ def test_every_scenario_file_loads(name):
 
 
 def _errors(res, ref):
-    eul = ref.euler
-    out = {a: np.abs(res[f"vehicle.euler.{a}"] - eul[:, i]).max() for i, a in enumerate(("roll", "pitch", "yaw"))}
+    out = {a: np.abs(res[f"vehicle.euler.{a}"] - ref[f"vehicle.euler.{a}"]).max() for a in ("roll", "pitch", "yaw")}
     pos = np.column_stack([res[f"vehicle.position_ned.{c}"] for c in ("north", "east", "down")])
-    out["pos"] = np.abs(pos - ref.p_n).max()
+    out["pos"] = np.abs(pos - ref.block("vehicle.position_ned")).max()
     return out
 
 
@@ -76,6 +75,6 @@ def test_error_shrinks_with_the_macro_step(uvms_fmus, coupling, lo, hi):
     for h in (0.04, 0.02, 0.01):
         res = scenario.run(scn, system=uvms_fmus / SSD_NAME, step=h, stop_time=20.0, progress=False, coupling=coupling)
         ref = scenario.reference(scn, t_eval=res["time"], stop_time=20.0)
-        errs.append(np.abs(res["vehicle.euler.pitch"] - ref.euler[:, 1]).max())
+        errs.append(np.abs(res["vehicle.euler.pitch"] - ref["vehicle.euler.pitch"]).max())
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all((orders > lo) & (orders < hi)), (errs, orders)

@@ -357,7 +357,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--record", type=_patterns, action="append", metavar="PATTERN[,PATTERN]",
                         help="glob patterns over 'instance.variable' Real variables to record, e.g. 'vehicle.nu.*,arm.tau.*' (repeatable); "
                              "the summary columns (vehicle position_ned and euler, arm q) are always recorded. Default: those plus arm qd, tau, "
-                             "ee_position and coupling.mount_power")
+                             "ee_position, coupling.mount_power and coupling.tau_manipulator (the arm's wrench on the vehicle)")
         sp.add_argument("--record-every", type=_positive_int, default=1, metavar="N", help="record every N-th macro step (default 1; t = 0 and the last point always)")
         sp.add_argument("--format", choices=("csv", "npz"), default="csv", help="results file: csv (default) or npz (float64 chunks, exact, compact; uvms_fmu.cosim.results.read_results)")
         sp.add_argument("--precision", type=_precision, default=10, metavar="DIGITS|full",

@@ -102,4 +102,8 @@ def from_master(model: UVMSModel, res, breaks=()) -> Balance:
 
 
 def from_reference(model: UVMSModel, r, breaks=()) -> Balance:
+    """Energy balance of the monolithic reference: a :class:`~uvms_fmu.app.reference.ReferenceResult`
+    or the :class:`~uvms_fmu.cosim.results.Results` of ``scenario.reference`` (the master's names)."""
+    if not hasattr(r, "p_n"):
+        return from_master(model, r, breaks=breaks)
     return balance(model, r.t, r.p_n, r.quat, r.nu, r.q, r.qd, r.tau_q, breaks=breaks)

@@ -67,7 +67,7 @@ def write_scenario_ssp(scn, dest_dir, fmu_dir=None, name: Optional[str] = None) 
 
 def run_scenario(scn, engine: str, ssp_path, stop_time: Optional[float] = None,
                  step: Optional[float] = None, variables: Sequence[str] = SCENARIO_VARIABLES,
-                 out_csv=None) -> dict[str, np.ndarray]:
+                 out_csv=None) -> "Results":
     """Run a scenario SSP (from :func:`write_scenario_ssp`) in ``engine`` (one of
     :data:`ENGINES`) for ``stop_time`` (default the scenario's) at ``step``."""
     stop = stop_time or scn.stop_time

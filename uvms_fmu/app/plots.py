@@ -1,5 +1,19 @@
-"""Plots of a scenario run, laid out like the thesis's Figures 8.1-8.5: (a) displacement,
-(b) orientation, (c) joint angles, with the monolithic reference dashed when given."""
+"""Plots of a scenario run, after the thesis's Figures 8.1-8.5 ((a) displacement, (b)
+orientation, (c) joint angles), made to show what they claim:
+
+* the monolithic reference is drawn in black, dotted, with its own legend entry, and a panel
+  shows the difference co-simulation minus reference (position in m, angles in rad), since at
+  1e-5 the two curves cannot be told apart by eye;
+* yaw gets its own axis when it moves far more than roll and pitch (8.2.2 drifts 2.8 rad in yaw
+  while roll and pitch stay within 0.1 rad), so that roll and pitch are not squashed flat;
+* the arm's wrench on the vehicle at CO (``coupling.tau_manipulator``, body frame), the
+  disturbance a station-keeping controller has to reject, has a panel of forces and one of
+  moments when it was recorded;
+* the four-FMU DP system adds the thruster forces.
+
+Panels are laid out in two columns: the response on the left, differences and loads on the
+right.
+"""
 from __future__ import annotations
 
 from pathlib import Path
@@ -7,73 +21,164 @@ from pathlib import Path
 import numpy as np
 
 JOINTS = ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")
+NED = ("north", "east", "down")
+RPY = ("roll", "pitch", "yaw")
+WRENCH = ("X", "Y", "Z", "K", "M", "N")
+#: yaw gets its own panel when its range exceeds this multiple of the larger of the roll and
+#: pitch ranges (otherwise the three share one axis, as in the thesis's figures)
+YAW_OWN_AXIS_RATIO = 5.0
+REF_STYLE = dict(color="black", ls=":", lw=1.2)
+REF_LABEL = "monolithic reference"
+
+
+def _names(res) -> tuple:
+    return tuple(res.dtype.names or ())
+
+
+def _on(ref, name: str, t: np.ndarray):
+    """Reference column ``name`` at the times ``t`` (interpolated if its grid differs)."""
+    if ref is None or name not in _names(ref):
+        return None
+    rt, y = ref["time"], ref[name]
+    if len(rt) == len(t) and np.allclose(rt, t, rtol=0, atol=1e-9):
+        return y
+    return np.interp(t, rt, y)
+
+
+def yaw_needs_own_axis(res) -> bool:
+    """Whether yaw's range exceeds :data:`YAW_OWN_AXIS_RATIO` times roll's and pitch's."""
+    rng = {a: float(np.ptp(res[f"vehicle.euler.{a}"])) if len(res) else 0.0 for a in RPY}
+    return rng["yaw"] > YAW_OWN_AXIS_RATIO * max(rng["roll"], rng["pitch"], 1e-12)
 
 
 def response_figure(res, title: str, path: Path, ref=None) -> Path:
-    """Write a three-panel PNG of a master result (structured array) to ``path``."""
+    """Write the response PNG of a result (:class:`~uvms_fmu.cosim.results.Results` or a
+    structured array with the master's names) to ``path``; ``ref``: the monolithic reference
+    under the same names (``scenario.reference``), drawn dotted and differenced."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    names = _names(res)
     t = res["time"]
-    dp = "dp.thruster_force[1]" in (res.dtype.names or ())   # the four-FMU system: two more panels
-    fig, axes = plt.subplots(5 if dp else 3, 1, figsize=(8, 15 if dp else 9), sharex=True)
-    ax = axes[0]
-    for c, lab in zip(("north", "east", "down"), ("x (surge, north)", "y (sway, east)", "z (heave, down)")):
-        line, = ax.plot(t, res[f"vehicle.position_ned.{c}"], label=lab)
-        if ref is not None:
-            ax.plot(ref.t, ref.p_n[:, ("north", "east", "down").index(c)], "--", color=line.get_color(), lw=1)
+    dp = "dp.thruster_force[1]" in names   # the four-FMU system: thruster forces too
+    wrench = all(f"coupling.tau_manipulator.{c}" in names for c in WRENCH)
+    split_yaw = yaw_needs_own_axis(res)
+    left = ["pos", "att", *(["yaw"] if split_yaw else []), "joints"]
+    right = ([("dpos"), ("datt")] if ref is not None else []) + (["force", "moment"] if wrench else []) + (["thrust"] if dp else [])
+    rows = max(len(left), len(right))
+    ncols = 2 if right else 1
+    fig, axes = plt.subplots(rows, ncols, figsize=(13 if ncols == 2 else 8, 2.7 * rows + 0.8), sharex=True, squeeze=False)
+    letters = iter("abcdefghijklmnop")
+    used = []
+
+    def panel(col, i, heading):
+        ax = axes[i, col]
+        ax.set_title(f"({next(letters)}) {heading}", fontsize=10, loc="left")
+        used.append(ax)
+        return ax
+
+    def with_ref(ax, name):
+        y = _on(ref, name, t)
+        if y is not None:
+            first = REF_LABEL not in ax.get_legend_handles_labels()[1]
+            ax.plot(t, y, **REF_STYLE, label=REF_LABEL if first else "_nolegend_")
+
+    def legend(ax, ncol=1):
+        h, lab = ax.get_legend_handles_labels()
+        order = sorted(range(len(lab)), key=lambda k: lab[k] == REF_LABEL)   # the reference last
+        ax.legend([h[k] for k in order], [lab[k] for k in order], loc="best", fontsize=7, ncol=ncol)
+
+    i = 0
+    ax = panel(0, i, "displacement of CO, NED")
+    for c, lab in zip(NED, ("x (surge, north)", "y (sway, east)", "z (heave, down)")):
+        ax.plot(t, res[f"vehicle.position_ned.{c}"], label=lab)
+        with_ref(ax, f"vehicle.position_ned.{c}")
     ax.set_ylabel("displacement [m]")
-    ax.set_title("(a) displacement of CO, NED")
-    ax.legend(loc="best", fontsize=8)
-    ax = axes[1]
-    eul = ref.euler if ref is not None else None
-    for i, a in enumerate(("roll", "pitch", "yaw")):
-        line, = ax.plot(t, res[f"vehicle.euler.{a}"], label=a)
-        if eul is not None:
-            ax.plot(ref.t, eul[:, i], "--", color=line.get_color(), lw=1)
-    ax.set_ylabel("orientation [rad]")
-    ax.set_title("(b) orientation (ZYX Euler angles)")
-    ax.legend(loc="best", fontsize=8)
-    ax = axes[2]
+    legend(ax)
+    i += 1
+    ax = panel(0, i, "orientation, ZYX Euler angles" + (": roll and pitch" if split_yaw else ""))
+    for k, a in enumerate(RPY[:2] if split_yaw else RPY):
+        ax.plot(t, res[f"vehicle.euler.{a}"], label=a, color=f"C{k}")
+        with_ref(ax, f"vehicle.euler.{a}")
+    ax.set_ylabel("angle [rad]")
+    legend(ax)
+    i += 1
+    if split_yaw:
+        ax = panel(0, i, "orientation: yaw (own axis: it moves far more than roll and pitch)")
+        ax.plot(t, res["vehicle.euler.yaw"], label="yaw", color="C2")
+        with_ref(ax, "vehicle.euler.yaw")
+        ax.set_ylabel("yaw [rad]")
+        legend(ax)
+        i += 1
+    ax = panel(0, i, "joint angles")
     for j in JOINTS:
         ax.plot(t, np.degrees(res[f"arm.q.{j}"]), label=j.replace("_", " "))
     ax.set_ylabel("joint angle [deg]")
-    ax.set_xlabel("time [s]")
-    ax.set_title("(c) joint angles")
-    ax.legend(loc="best", fontsize=8, ncol=2)
-    if dp:
-        _dp_panels(res, t, axes[3], axes[4])
-    for a in axes:
+    ax.legend(loc="best", fontsize=7, ncol=2)
+    last_left = i
+
+    i = 0
+    last_right = -1
+    for kind in right:
+        if kind == "dpos":
+            ax = panel(1, i, "co-simulation minus reference: position")
+            for c, lab in zip(NED, ("x", "y", "z")):
+                ax.plot(t, res[f"vehicle.position_ned.{c}"] - _on(ref, f"vehicle.position_ned.{c}", t), lw=1, label=lab)
+            ax.set_ylabel("difference [m]")
+            ax.legend(loc="best", fontsize=7, ncol=3)
+        elif kind == "datt":
+            ax = panel(1, i, "co-simulation minus reference: orientation")
+            for k, a in enumerate(RPY):
+                ax.plot(t, res[f"vehicle.euler.{a}"] - _on(ref, f"vehicle.euler.{a}", t), lw=1, color=f"C{k}", label=a)
+            ax.set_ylabel("difference [rad]")
+            ax.legend(loc="best", fontsize=7, ncol=3)
+        elif kind == "force":
+            ax = panel(1, i, "arm's wrench on the vehicle at CO, body frame: forces")
+            for k, c in enumerate(WRENCH[:3]):
+                ax.plot(t, res[f"coupling.tau_manipulator.{c}"], lw=1, color=f"C{k}", label=c)
+                with_ref(ax, f"coupling.tau_manipulator.{c}")
+            ax.set_ylabel("force [N]")
+            legend(ax, ncol=4)
+        elif kind == "moment":
+            ax = panel(1, i, "arm's wrench on the vehicle at CO, body frame: moments")
+            for k, c in enumerate(WRENCH[3:]):
+                ax.plot(t, res[f"coupling.tau_manipulator.{c}"], lw=1, color=f"C{k + 3}", label=c)
+                with_ref(ax, f"coupling.tau_manipulator.{c}")
+            ax.set_ylabel("moment [N m]")
+            legend(ax, ncol=4)
+        elif kind == "thrust":
+            ax = panel(1, i, "thruster forces (DP allocation; dots: saturated)")
+            _thrust_panel(res, t, ax)
+        last_right = i
+        i += 1
+    for col, last in ((0, last_left), (1, last_right)):
+        if col < ncols:
+            for r in range(last + 1, rows):
+                axes[r, col].axis("off")
+            if last >= 0:
+                axes[last, col].set_xlabel("time [s]")
+                axes[last, col].xaxis.set_tick_params(labelbottom=True)
+    for a in used:
         a.grid(True, alpha=0.3)
-    note = " (dashed: monolithic reference)" if ref is not None else ""
-    fig.suptitle(title + note)
+    fig.suptitle(title + (" (dotted black: monolithic reference)" if ref is not None else ""))
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
 
 
-def _dp_panels(res, t, ax_f, ax_w) -> None:
-    """(d) the seven thruster forces the DP controller allocates (saturated stretches marked),
-    (e) the arm's wrench on the vehicle at CO (coupling.tau_manipulator), forces and moments."""
+def _thrust_panel(res, t, ax_f) -> None:
+    """The seven thruster forces the DP controller allocates (saturated stretches marked)."""
+    names = _names(res)
     for i in range(1, 8):
         f = res[f"dp.thruster_force[{i}]"]
         line, = ax_f.plot(t, f, lw=1, label=f"thruster {i}")
         sat = f"dp.thruster_saturated[{i}]"
-        if sat in res.dtype.names and np.any(res[sat] > 0.5):
+        if sat in names and np.any(res[sat] > 0.5):
             ax_f.plot(t[res[sat] > 0.5], f[res[sat] > 0.5], ".", ms=2, color=line.get_color())
     ax_f.set_ylabel("thrust [N]")
-    ax_f.set_title("(d) thruster forces (DP allocation; dots: saturated)")
     ax_f.legend(loc="best", fontsize=7, ncol=4)
-    for c in ("X", "Y", "Z", "K", "M", "N"):
-        q = f"coupling.tau_manipulator.{c}"
-        if q in res.dtype.names:
-            ax_w.plot(t, res[q], lw=1, ls="-" if c in "XYZ" else "--", label=c + (" [N]" if c in "XYZ" else " [N m]"))
-    ax_w.set_ylabel("arm wrench at CO")
-    ax_w.set_xlabel("time [s]")
-    ax_w.set_title("(e) wrench of the arm on the vehicle, body frame (coupling.tau_manipulator)")
-    ax_w.legend(loc="best", fontsize=7, ncol=3)

@@ -60,7 +60,7 @@ def generate(docs: Path) -> Path:
             scn = dataclasses.replace(base, parameter_set=pset)
             res = sc.run(scn, progress=False)
             ref = sc.reference(scn, t_eval=res["time"])
-            err = max(np.abs(res[f"vehicle.euler.{a}"] - ref.euler[:, i]).max() for i, a in enumerate(("roll", "pitch", "yaw")))
+            err = max(np.abs(res[f"vehicle.euler.{a}"] - ref[f"vehicle.euler.{a}"]).max() for i, a in enumerate(("roll", "pitch", "yaw")))
             png = plots.response_figure(res, f"{scn.name}, parameter set '{pset}'", figs / f"{scn.slug}_{pset}.png", ref)
             rows.append((scn.slug, pset, _metrics(res), err, png.name))
     lines = [

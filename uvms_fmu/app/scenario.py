@@ -422,6 +422,7 @@ RECORD = (
     + [f"arm.tau.{c}" for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
     + [f"arm.ee_position.{c}" for c in "xyz"]
     + ["coupling.mount_power"]
+    + [f"coupling.tau_manipulator.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]   # the response plot's wrench panels
 )
 
 
@@ -431,7 +432,6 @@ RECORD_DP = (
     + [f"dp.thruster_saturated[{i}]" for i in range(1, 8)]
     + [f"dp.tau_cmd.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]
     + [f"dp.tau_feedforward.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]
-    + [f"coupling.tau_manipulator.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]
     + [f"dp.reference_pose.{c}" for c in ("north", "east", "down", "roll", "pitch", "yaw")]
 )
 
@@ -524,14 +524,18 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
 
 
 def reference(scn: Scenario, t_eval: np.ndarray | None = None, stop_time: float | None = None):
-    """The monolithic reference (``uvms_fmu.app.reference``) of the same scenario."""
+    """The monolithic reference (``uvms_fmu.app.reference``) of the same scenario, as
+    :class:`~uvms_fmu.cosim.results.Results` under the co-simulation's names (``time``,
+    ``vehicle.position_ned.*``, ``vehicle.quaternion.*``, ``vehicle.euler.*``, ``vehicle.nu.*``,
+    ``vehicle.nu_dot.*``, ``arm.q.*``, ``arm.qd.*``, ``arm.tau.*``, ``coupling.tau_manipulator.*``)
+    at ``t_eval`` (default: every macro step of the scenario up to ``stop_time``)."""
     from uvms_fmu.app.reference import MonolithicUVMS, UVMSModel
 
     model = UVMSModel.from_parameters(scn.parameter_set_obj())
     T = stop_time or scn.stop_time
     if t_eval is None:
         t_eval = np.linspace(0.0, T, int(round(T / scn.step)) + 1)
-    return MonolithicUVMS(model, scn.trajectory).simulate(T, t_eval=t_eval)
+    return MonolithicUVMS(model, scn.trajectory).simulate(T, t_eval=t_eval).to_results()
 
 
 def summary_row(name: str, res) -> dict[str, float]:

@@ -108,7 +108,7 @@ def run_study(out_dir: Path, steps=STEPS, case_names=None, workers: int = 2, pro
             for h in steps:
                 if coupling == "iterated" and h < ITERATED_MIN_STEP:
                     continue
-                jobs.append((name, scn, coupling, ordering, h, ref.euler, ref.p_n, ref_dt, system))
+                jobs.append((name, scn, coupling, ordering, h, ref.block("vehicle.euler"), ref.block("vehicle.position_ned"), ref_dt, system))
         progress(f"reference of {name} done")
     rows = []
     with ProcessPoolExecutor(max_workers=workers) as ex:
@@ -175,30 +175,72 @@ def write(rows: list[dict], out_dir: Path) -> None:
     _plot(rows, out_dir / "convergence.png", case_names)
 
 
+#: per variant: marker and size (hollow markers of decreasing size, so coinciding variants
+#: stay visible one inside the other); Gauss-Seidel solid lines, Jacobi dashed
+STYLES = {
+    ("delayed", "gauss-seidel"): ("o", 9),
+    ("delayed", "jacobi"): ("s", 8),
+    ("interface-inertia", "gauss-seidel"): ("^", 9),
+    ("interface-inertia", "jacobi"): ("v", 8),
+    ("interface-inertia+extrapolation", "gauss-seidel"): ("D", 6),
+    ("interface-inertia+extrapolation", "jacobi"): ("P", 7),
+    ("iterated", "jacobi"): ("h", 5),
+}
+
+
 def _plot(rows, path, case_names):
+    """Max attitude error against the macro step per case (log-log): one colour, marker and
+    line style per variant, reference slopes of order 1 and 2 through the middle of the data
+    at 10 ms, unstable runs as crosses on the top edge at their step, one legend below the
+    panels."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+    from matplotlib.transforms import blended_transform_factory
 
     n = len(case_names)
     cols = 3
-    fig, axes = plt.subplots(math.ceil(n / cols), cols, figsize=(14, 3.6 * math.ceil(n / cols)), squeeze=False)
-    colors = dict(zip(VARIANTS, plt.rcParams["axes.prop_cycle"].by_key()["color"]))  # fixed per variant
+    nrows = math.ceil(n / cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(14, 3.4 * nrows + 0.9), squeeze=False)
+    palette = plt.get_cmap("tab10").colors
+    colors = {v: palette[i] for i, v in enumerate(VARIANTS)}   # fixed per variant
+    err = lambda r: max(r["err_roll"], r["err_pitch"], r["err_yaw"])
     for ax, case in zip(axes.flat, case_names):
-        for coupling, ordering in VARIANTS:
-            pts = sorted((r["step_s"], max(r["err_roll"], r["err_pitch"], r["err_yaw"])) for r in rows
-                         if r["case"] == case and r["coupling"] == coupling and r["ordering"] == ordering and r["stable"])
-            ax.loglog([p[0] for p in pts], [p[1] for p in pts], "o-" if ordering == "gauss-seidel" else "s--", ms=3,
-                      color=colors[(coupling, ordering)], label=f"{coupling}, {ordering}")
+        top = blended_transform_factory(ax.transData, ax.transAxes)
+        mid = []
+        for iv, (coupling, ordering) in enumerate(VARIANTS):
+            mine = [r for r in rows if r["case"] == case and r["coupling"] == coupling and r["ordering"] == ordering]
+            pts = sorted((r["step_s"], err(r)) for r in mine if r["stable"] and err(r) > 0)
+            marker, size = STYLES.get((coupling, ordering), ("o", 6))
+            c = colors[(coupling, ordering)]
+            ax.loglog([p[0] for p in pts], [p[1] for p in pts], ls="-" if ordering == "gauss-seidel" else "--",
+                      marker=marker, ms=size, mfc="none", mew=1.2, lw=1.1, color=c)
+            mid += [e for h, e in pts if abs(h - 0.01) < 1e-12]
+            bad = sorted(r["step_s"] for r in mine if not r["stable"])
+            if bad:   # unstable: a cross in the variant's colour near the top edge, one row per variant
+                ax.plot(bad, [0.97 - 0.035 * iv] * len(bad), "x", ms=7, mew=1.6, color=c, transform=top, clip_on=False)
+        if mid:
+            h = np.array([min(r["step_s"] for r in rows), max(r["step_s"] for r in rows)])
+            e0 = float(np.exp(np.mean(np.log(mid))))
+            ax.loglog(h, e0 * (h / 0.01), color="0.55", lw=0.9, ls=(0, (1, 2)))
+            ax.loglog(h, e0 * (h / 0.01) ** 2, color="0.55", lw=0.9, ls=(0, (5, 2, 1, 2)))
         ax.set_title(case, fontsize=9)
         ax.set_xlabel("macro step [s]")
         ax.set_ylabel("max attitude error [rad]")
         ax.grid(True, which="both", alpha=0.3)
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
-    axes.flat[0].legend(fontsize=6)
-    fig.suptitle(f"Coupling error against the monolithic reference over {DURATION:g} s (unstable runs omitted)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    handles = [Line2D([], [], color=colors[v], ls="-" if v[1] == "gauss-seidel" else "--", marker=STYLES[v][0],
+                      ms=STYLES[v][1], mfc="none", mew=1.2, label=f"{v[0]}, {v[1]}") for v in VARIANTS]
+    handles += [Line2D([], [], color="0.55", ls=(0, (1, 2)), label="order 1 (error ~ h)"),
+                Line2D([], [], color="0.55", ls=(0, (5, 2, 1, 2)), label="order 2 (error ~ h^2)"),
+                Line2D([], [], color="0.2", ls="none", marker="x", ms=7, mew=1.6,
+                       label=f"unstable run at that step (error > {STABLE_BOUND:g} rad or FMU error), near the top edge")]
+    fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8, frameon=False)
+    fig.suptitle(f"Coupling error against the monolithic reference over {DURATION:g} s "
+                 "(reference slopes through the geometric mean of the errors at 10 ms)")
+    fig.tight_layout(rect=(0, 0.75 / (3.4 * nrows + 0.9), 1, 1))
+    fig.savefig(path, dpi=90)
     plt.close(fig)

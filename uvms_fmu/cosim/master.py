@@ -5,7 +5,7 @@ Usage::
     from uvms_fmu.cosim.master import simulate, IterationOptions
     res = simulate(spec, stop_time=10.0, step=0.01, ordering="gauss-seidel",
                    record=["vehicle.nu.u"], progress=False)
-    res["time"], res["mass1.x"]            # numpy structured array, one row per point
+    res["time"], res["mass1.x"]            # uvms_fmu.cosim.results.Results, one row per point
 
 Semantics (``t_k = start_time + k*step``; all values in the FMUs' units, SI here):
 
@@ -75,6 +75,7 @@ import numpy as np
 from uvms_fmu.errors import (CoSimulationError, InitializationError, IterationNotConvergedError,
                      ResourceLimitError, RunInterrupted, SystemDefinitionError)
 from uvms_fmu.cosim.ssp import SystemSpec, read_ssd
+from uvms_fmu.cosim.results import Results
 
 __all__ = ["simulate", "Master", "IterationOptions", "to_csv", "ORDERINGS", "INITIALIZATIONS"]
 
@@ -947,10 +948,7 @@ class Master:
 
     def _results(self, rec: np.ndarray, n: int) -> np.ndarray:
         names = ["time"] + [col[0] for col in self.columns]
-        out = np.zeros(n, dtype=[(nm, "f8") for nm in names])
-        for j, nm in enumerate(names):
-            out[nm] = rec[:n, j]
-        return out
+        return Results.from_matrix(names, rec[:n])
 
     def _error(self, c: _Comp, f: _Fail, phase: str, results: np.ndarray) -> CoSimulationError:
         msgs = [m for (st, _, m) in self._messages.get(c.name, ()) if st >= 1]

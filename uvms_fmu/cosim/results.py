@@ -20,8 +20,22 @@ Formats (:data:`FORMATS`):
 * ``'npz'``: a zip of float64 ``.npy`` chunks (``chunk_00000.npy`` ...) and ``columns.json``,
   exact, about 8 bytes per value; ``numpy.load`` opens it, :func:`read_results` joins it.
 
-:func:`read_results` reads either back as a numpy structured array (or a pandas DataFrame
-with ``frame=True``, if pandas is installed).
+:func:`read_results` reads either back as :class:`Results` (or a pandas DataFrame with
+``frame=True``, if pandas is installed).
+
+:class:`Results` is the one result type of the package: the master
+(:func:`uvms_fmu.cosim.master.simulate`), the monolithic reference
+(:func:`uvms_fmu.app.scenario.reference`), the engine runners (:mod:`uvms_fmu.cosim.engines`) and
+:func:`read_results` all return it, with the co-simulation's names (``'time'`` first, then
+``'instance.variable'``, e.g. ``'vehicle.euler.pitch'``). It is a numpy structured array (every
+column float64), so ``res["vehicle.euler.pitch"]``, ``res.dtype.names``, ``len(res)`` (rows)
+and ``res[::10]`` (rows) work as on a structured array, plus ``res.time``, ``res.names``,
+``res.keys()``/``items()`` and ``name in res`` (as on a dict of columns), ``res.block(prefix)``
+(the columns under a prefix as an (n, k) array), ``res.to_pandas()`` and ``res.save(path)``.
+
+Beside a complete result file the writer leaves ``<stem>.stats.json`` (:func:`stats_path`): the
+per-column min/max/last of the summary columns, which ``uvms summary`` reads instead of the
+result file (a few hundred bytes instead of megabytes of CSV to parse).
 
 The writer also keeps, in bounded memory, what the command line needs afterwards: per-column
 min/max/last (:attr:`ResultWriter.stats`, for the summary table) and a decimated copy of at
@@ -34,20 +48,167 @@ import os
 import shutil
 import zipfile
 from pathlib import Path
-from typing import Any, Optional, Sequence, Union
+from typing import Any, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
 from uvms_fmu.errors import ResourceLimitError, UvmsFmuError
 
-__all__ = ["ResultWriter", "read_results", "partial_paths", "estimate_bytes", "FORMATS",
-           "DEFAULT_PRECISION", "CHUNK_ROWS"]
+__all__ = ["Results", "ResultWriter", "read_results", "read_stats", "stats_path", "partial_paths",
+           "estimate_bytes", "FORMATS", "DEFAULT_PRECISION", "CHUNK_ROWS"]
 
 FORMATS = ("csv", "npz")
 SUFFIX = {"csv": ".csv", "npz": ".npz"}
 DEFAULT_PRECISION = 10
 CHUNK_ROWS = 4096
 PREVIEW_ROWS = 20000
+
+
+class Results(np.ndarray):
+    """Time series of a run: a numpy structured array of float64 columns, ``'time'`` (s) first,
+    then ``'instance.variable'`` (the FMUs' units, SI), one row per recorded point.
+
+    Build one with :meth:`from_columns` (a mapping of equal-length arrays), :meth:`from_matrix`
+    (names and a 2-D array) or ``Results(structured_array)``. Selecting one column gives a plain
+    float64 array; selecting rows gives :class:`Results`.
+    """
+
+    def __new__(cls, data) -> "Results":
+        arr = np.asarray(data)
+        if arr.dtype.names is None or arr.ndim != 1:
+            raise ValueError("Results needs a 1-D structured array (use Results.from_columns or from_matrix)")
+        if arr.dtype.names[0] != "time":
+            raise ValueError(f"Results: the first column must be 'time', got {arr.dtype.names[0]!r}")
+        if any(arr.dtype[n] != np.float64 for n in arr.dtype.names):
+            arr = arr.astype([(n, "f8") for n in arr.dtype.names])
+        return arr.view(cls)
+
+    @classmethod
+    def from_matrix(cls, names: Sequence[str], data) -> "Results":
+        """From column names (``'time'`` first) and a 2-D array, one column per name."""
+        names = list(names)
+        data = np.asarray(data, dtype=np.float64).reshape(-1, len(names)) if len(names) else np.zeros((0, 0))
+        out = np.zeros(len(data), dtype=[(n, "f8") for n in names])
+        for j, n in enumerate(names):
+            out[n] = data[:, j]
+        return cls(out)
+
+    @classmethod
+    def from_columns(cls, columns: Mapping[str, Any]) -> "Results":
+        """From ``{'time': t, 'inst.var': values, ...}`` (``'time'`` is moved first)."""
+        if "time" not in columns:
+            raise ValueError("Results.from_columns needs a 'time' column")
+        names = ["time"] + [k for k in columns if k != "time"]
+        cols = [np.asarray(columns[n], dtype=np.float64).ravel() for n in names]
+        if len({len(c) for c in cols}) > 1:
+            raise ValueError("Results.from_columns: columns of different lengths "
+                             + ", ".join(f"{n}: {len(c)}" for n, c in zip(names, cols)))
+        return cls.from_matrix(names, np.column_stack(cols) if cols else np.zeros((0, 0)))
+
+    def __getitem__(self, key):
+        out = super().__getitem__(key)
+        if isinstance(out, np.ndarray) and out.dtype.names is None:
+            return out.view(np.ndarray)          # one column: a plain float64 array
+        if isinstance(key, list) and isinstance(out, np.ndarray) and "time" not in (out.dtype.names or ()):
+            return out.view(np.ndarray)          # a column selection without time
+        return out
+
+    def __repr__(self) -> str:
+        names = self.dtype.names or ()
+        shown = ", ".join(names[:4]) + (f", ... ({len(names) - 4} more)" if len(names) > 4 else "")
+        span = f", t = {self['time'][0]:g} .. {self['time'][-1]:g} s" if len(self) else ""
+        return f"Results({len(self)} rows x {len(names)} columns: {shown}{span})"
+
+    __str__ = __repr__
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Column names, ``'time'`` first."""
+        return tuple(self.dtype.names or ())
+
+    @property
+    def time(self) -> np.ndarray:
+        """Time of each row, s."""
+        return self["time"]
+
+    def keys(self) -> tuple[str, ...]:
+        return self.names
+
+    def values(self) -> list[np.ndarray]:
+        return [self[n] for n in self.names]
+
+    def items(self) -> list[tuple[str, np.ndarray]]:
+        return [(n, self[n]) for n in self.names]
+
+    def __contains__(self, name) -> bool:
+        if isinstance(name, str):
+            return name in self.names
+        return super().__contains__(name)
+
+    def block(self, prefix: str, components: Optional[Sequence[str]] = None) -> np.ndarray:
+        """The columns ``prefix.<c>`` (or ``prefix[<i>]``) as an (n, k) float64 array, in
+        ``components`` order or, without it, in column order; e.g. ``res.block("vehicle.euler")``
+        is (n, 3) roll, pitch, yaw."""
+        if components is not None:
+            cols = [f"{prefix}.{c}" for c in components]
+        else:
+            cols = [n for n in self.names if n.startswith(prefix + ".") or n.startswith(prefix + "[")]
+        missing = [c for c in cols if c not in self.names]
+        if missing or not cols:
+            raise KeyError(f"no column {missing[0] if missing else prefix + '.*'!r} in the results "
+                           f"(columns: {', '.join(self.names[:8])}{', ...' if len(self.names) > 8 else ''})")
+        return np.column_stack([self[c] for c in cols])
+
+    def to_numpy(self) -> np.ndarray:
+        """All columns as one (n, k) float64 array, in :attr:`names` order."""
+        return np.column_stack([self[n] for n in self.names]) if len(self.names) else np.zeros((len(self), 0))
+
+    def to_pandas(self, index: Optional[str] = None):
+        """A pandas DataFrame with the same column names (``index='time'`` makes time the
+        index)."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise UvmsFmuError("Results.to_pandas() needs pandas (pip install pandas)") from None
+        df = pd.DataFrame(self.to_numpy(), columns=list(self.names))
+        return df.set_index(index) if index else df
+
+    def save(self, path: Union[str, Path], fmt: Optional[str] = None,
+             precision: Union[int, str] = "full") -> Path:
+        """Write as a result file (CSV or npz by the suffix, :func:`read_results` reads it back);
+        CSV at ``precision`` significant digits (default 17, exact)."""
+        path = Path(path)
+        fmt = fmt or ("npz" if path.suffix == ".npz" else "csv")
+        w = ResultWriter(path, fmt, precision=precision, summary=(), stats=False)
+        w.open(self.names)
+        try:
+            w.write(self.to_numpy())
+        except BaseException:
+            w.discard()
+            raise
+        return w.commit()
+
+
+def stats_path(path: Union[str, Path]) -> Path:
+    """``<stem>.stats.json`` beside a result file ``<stem>.<ext>``."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.stats.json")
+
+
+def read_stats(path: Union[str, Path]) -> Optional[dict]:
+    """The summary sidecar of a result file (:func:`stats_path`) as written with it, or
+    ``None`` when there is none or it is older than the result file (then read the file)."""
+    path = Path(path)
+    sp = stats_path(path)
+    try:
+        if not sp.is_file() or sp.stat().st_mtime_ns < path.stat().st_mtime_ns:
+            return None
+        info = json.loads(sp.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if info.get("file") != path.name or not isinstance(info.get("stats"), dict):
+        return None
+    return info
 
 
 def _digits(precision: Union[int, str]) -> int:
@@ -86,6 +247,7 @@ class ResultWriter:
         stop_time: s, recorded in the partial marker.
         summary: column names whose min/max/last are tracked (default: all).
         preview_rows: bound of the decimated in-memory copy (every 2**j-th row).
+        stats: write the summary sidecar ``<stem>.stats.json`` when the run completes.
     """
 
     #: the last writer whose run ended as partial (the command line names its file)
@@ -94,7 +256,8 @@ class ResultWriter:
 
     def __init__(self, path: Union[str, Path], fmt: str = "csv", *,
                  precision: Union[int, str] = DEFAULT_PRECISION, stop_time: Optional[float] = None,
-                 summary: Optional[Sequence[str]] = None, preview_rows: int = PREVIEW_ROWS):
+                 summary: Optional[Sequence[str]] = None, preview_rows: int = PREVIEW_ROWS,
+                 stats: bool = True):
         if fmt not in FORMATS:
             raise ValueError(f"result format {fmt!r} is not one of {', '.join(FORMATS)}")
         self.path = Path(path)
@@ -104,6 +267,7 @@ class ResultWriter:
         self.tmp = self.path.with_name(f"{self.path.name}.{os.getpid()}.tmp")
         self.partial, self.marker = partial_paths(self.path)
         self._summary = summary
+        self._write_stats = bool(stats)
         self._preview_rows = max(2, int(preview_rows))
         self.names: list[str] = []
         self.rows = 0
@@ -196,10 +360,19 @@ class ResultWriter:
     def commit(self) -> Path:
         """Complete run: rename the temporary file to the target, remove stale partials."""
         self._close_file()
+        sp = stats_path(self.path)
+        if sp.exists():
+            sp.unlink()
         os.replace(self.tmp, self.path)
         for p in (self.partial, self.marker):
             if p.exists():
                 p.unlink()
+        if self._write_stats:
+            info = {"file": self.path.name, "format": self.fmt, "rows": self.rows,
+                    "t_last": self.t_last, "columns": self.names, "stats": self.stats}
+            tmp = sp.with_name(sp.name + f".{os.getpid()}.tmp")
+            tmp.write_text(json.dumps(info, indent=0) + "\n", encoding="utf-8")
+            os.replace(tmp, sp)
         self.state = "complete"
         self.final_path = self.path
         return self.path
@@ -244,24 +417,21 @@ class ResultWriter:
                                   "last": float(self._last[i])}
         return out
 
-    def preview(self) -> np.ndarray:
-        """Every ``stride``-th row written (at most ``preview_rows``) plus the last row, as a
-        structured array (for plots)."""
+    def preview(self) -> Results:
+        """Every ``stride``-th row written (at most ``preview_rows``) plus the last row, as
+        :class:`Results` (for plots)."""
         rows = self._prev[: self._prev_n]
         if self.rows and (not self._prev_n or rows[-1, 0] != self._last[0]):
             rows = np.vstack([rows, self._last[None, :]])
-        out = np.zeros(len(rows), dtype=[(n, "f8") for n in self.names])
-        for j, n in enumerate(self.names):
-            out[n] = rows[:, j]
-        return out
+        return Results.from_matrix(self.names, rows)
 
 
 def read_results(path: Union[str, Path], *, frame: bool = False):
     """Read a result file (CSV or npz, complete or partial) written by :class:`ResultWriter`
     or :func:`uvms_fmu.cosim.master.to_csv`.
 
-    Returns a numpy structured array (float64 columns named as in the header, ``time``
-    first), or a pandas DataFrame with ``frame=True``.
+    Returns :class:`Results` (float64 columns named as in the header, ``time`` first), or a
+    pandas DataFrame with ``frame=True``.
 
     Raises:
         UvmsFmuError: missing or malformed file (the message names it).
@@ -287,6 +457,8 @@ def read_results(path: Union[str, Path], *, frame: bool = False):
                 data = np.zeros((0, len(names)))
         if data.shape[1] != len(names):
             raise ValueError(f"{data.shape[1]} values per row for {len(names)} columns")
+        if not names or names[0] != "time":
+            raise ValueError(f"the first column must be 'time', got {names[0] if names else None!r}")
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, UnicodeDecodeError) as e:
         raise UvmsFmuError(f"{path}: not a readable result file: {e}") from None
     if frame:
@@ -296,7 +468,4 @@ def read_results(path: Union[str, Path], *, frame: bool = False):
             raise UvmsFmuError(f"{path}: read_results(frame=True) needs pandas "
                                "(pip install pandas)") from None
         return pd.DataFrame(data, columns=names)
-    out = np.zeros(len(data), dtype=[(n, "f8") for n in names])
-    for j, n in enumerate(names):
-        out[n] = data[:, j]
-    return out
+    return Results.from_matrix(names, data)

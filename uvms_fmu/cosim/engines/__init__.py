@@ -1,8 +1,8 @@
 """Run an SSP system in third-party co-simulation engines (one module per engine), and the environment a
 non-Python FMI host needs to load these (pythonfmu) FMUs.
 
-Engines (all return ``dict[str, numpy.ndarray]``: ``"time"`` plus one array per requested
-variable ``"instance.var"``; sample 0 is the state after initialisation at t = 0, sample k
+Engines (all return :class:`uvms_fmu.cosim.results.Results`, the master's result type:
+``"time"`` plus one column per requested variable ``"instance.var"``; sample 0 is the state after initialisation at t = 0, sample k
 the state after k macro steps):
 
 * :func:`run_libcosim` -- OSP libcosim through libcosimpy (``CosimExecution.from_ssp_file``).
@@ -38,7 +38,7 @@ __all__ = ["ENGINES", "python_host_env", "host_environ", "find_libpython", "find
            "HostEnvironmentError"]
 
 #: the engines, by the name the command line and the docs use -> the runner
-#: ``runner(ssp_path, stop, step, variables) -> dict[str, ndarray]``
+#: ``runner(ssp_path, stop, step, variables) -> Results``
 ENGINES = {
     "libcosim": run_libcosim,
     "ecos": run_ecos,

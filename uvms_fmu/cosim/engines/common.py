@@ -67,9 +67,10 @@ def ssp_parameter_sets(ssp_path) -> dict[str, dict[str, float]]:
 
 
 def write_csv(res: Mapping[str, np.ndarray], path) -> Path:
-    """Write an engine result (``time`` first) as CSV with 17 significant digits."""
+    """Write an engine result (:class:`~uvms_fmu.cosim.results.Results` or a mapping of columns,
+    ``time`` first) as CSV with 17 significant digits."""
     path = Path(path)
-    names = ["time"] + [k for k in res if k != "time"]
+    names = ["time"] + [k for k in res.keys() if k != "time"]
     np.savetxt(path, np.column_stack([res[n] for n in names]), delimiter=",",
                header=",".join(names), comments="", fmt="%.17g")
     return path

@@ -15,12 +15,13 @@ import numpy as np
 
 from uvms_fmu.cosim.engines.common import _n_steps, _split, ssp_parameter_sets
 from uvms_fmu.cosim.engines.hostenv import _preload_tbb, host_environ
+from uvms_fmu.cosim.results import Results
 
 # ------------------------------------------------------------------------------------------
 # ecos (in-process)
 # ------------------------------------------------------------------------------------------
 def run_ecos(ssp_path, stop: float, step: float, variables: Sequence[str],
-             parameter_set: Optional[str] = "default", log_level: str = "warn") -> dict[str, np.ndarray]:
+             parameter_set: Optional[str] = "default", log_level: str = "warn") -> Results:
     """Simulate an SSP (archive or folder) in ecos through ecospy, in this process.
 
     ecos applies SSP parameters ONLY from the set named in ``init(0, parameter_set)``; with
@@ -57,10 +58,7 @@ def run_ecos(ssp_path, stop: float, step: float, variables: Sequence[str],
         sim.terminate()
     finally:
         sim.free()
-    out = {"time": data[:, 0]}
-    for j, q in enumerate(variables):
-        out[q] = data[:, j + 1]
-    return out
+    return Results.from_matrix(["time", *variables], data)
 
 
 # ------------------------------------------------------------------------------------------
@@ -91,7 +89,7 @@ def ecos_binary() -> str:
     return str(cache / "ecos")
 
 
-def read_ecos_csv(path, variables: Optional[Sequence[str]] = None) -> dict[str, np.ndarray]:
+def read_ecos_csv(path, variables: Optional[Sequence[str]] = None) -> Results:
     """Parse an ecos CSV (``iterations, time, inst::var[REAL], ...``; values printed with
     ``%f``, 6 decimals) into ``{"time", "inst.var"}`` arrays."""
     with open(path, newline="") as f:
@@ -100,7 +98,7 @@ def read_ecos_csv(path, variables: Optional[Sequence[str]] = None) -> dict[str, 
     data = np.array([[float(x) for x in r] for r in rows[1:] if r])
     cols = {h: data[:, i] for i, h in enumerate(header)}
     keys = list(variables) if variables else [h for h in header if h not in ("time", "iterations")]
-    return {"time": cols["time"], **{k: cols[k] for k in keys}}
+    return Results.from_columns({"time": cols["time"], **{k: cols[k] for k in keys}})
 
 
 def ecos_cli_command(ssp_path, stop: float, step: float, parameter_set: Optional[str] = "default",
@@ -117,7 +115,7 @@ def ecos_cli_command(ssp_path, stop: float, step: float, parameter_set: Optional
 def run_ecos_cli(ssp_path, stop: float, step: float, out_csv=None,
                  variables: Optional[Sequence[str]] = None,
                  parameter_set: Optional[str] = "default", env: Optional[Mapping[str, str]] = None,
-                 timeout: float = 1200) -> dict[str, np.ndarray]:
+                 timeout: float = 1200) -> Results:
     """Run ``ecos simulate`` (a non-Python host) in a subprocess with :func:`host_environ`
     and return its CSV (6 decimals) as arrays; ``out_csv`` keeps a copy of the CSV.
 

@@ -12,6 +12,7 @@ from typing import Sequence
 import numpy as np
 
 from uvms_fmu.cosim.engines.common import _n_steps, _split
+from uvms_fmu.cosim.results import Results
 
 # ------------------------------------------------------------------------------------------
 # libcosim
@@ -64,7 +65,7 @@ def _libcosim_inprocess(ssp_path: str, stop: float, step: float, names: Sequence
 
 
 def run_libcosim(ssp_path, stop: float, step: float, variables: Sequence[str],
-                 timeout: float = 1200) -> dict[str, np.ndarray]:
+                 timeout: float = 1200) -> Results:
     """Simulate an SSP (archive, folder or .ssd) in libcosim, in a fresh subprocess.
 
     libcosim applies, per component, the FIRST inline ``ParameterBinding`` whatever its set
@@ -87,6 +88,6 @@ def run_libcosim(ssp_path, stop: float, step: float, variables: Sequence[str],
             raise RuntimeError(f"libcosim subprocess failed (exit {r.returncode}):\n"
                                f"{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
         with np.load(out) as z:
-            return {"time": z["time"], **{q: z[q] for q in variables}}
+            return Results.from_columns({"time": z["time"], **{q: z[q] for q in variables}})
 
 
