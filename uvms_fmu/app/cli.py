@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import csv
+import dataclasses
 import math
 import os
 import re
@@ -122,6 +123,36 @@ def _patterns(text):
     return pats
 
 
+def _assignment(text):
+    """``--param KEY=VALUE`` (the value read as TOML); a malformed one is a usage error."""
+    from uvms_fmu.app.scenario import parse_assignment
+    from uvms_fmu.errors import ScenarioError
+
+    try:
+        return parse_assignment(text)
+    except ScenarioError as e:
+        raise argparse.ArgumentTypeError(f"{e.field}: {e.problem}") from None
+
+
+def num(x, decimals: int = 4) -> str:
+    """A number for a table: ``decimals`` decimals, no negative zero (``-0.0000`` -> ``0.0000``),
+    ``nan`` for a missing value."""
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "nan"
+    s = f"{x:.{decimals}f}"
+    return s[1:] if s.startswith("-") and float(s) == 0 else s
+
+
+def _scenario(path, args):
+    """The scenario file with the command line's --stop-time, --set and --param applied."""
+    from uvms_fmu.app import scenario
+
+    scn = scenario.load_scenario(path)
+    params = dict(getattr(args, "param", None) or ())
+    return scenario.with_overrides(scn, stop_time=getattr(args, "stop_time", None),
+                                   parameter_set=getattr(args, "set", None), params=params)
+
+
 def _cmd_build(args) -> int:
     from uvms_fmu.app.system import FMU_DIR, build_all
 
@@ -152,7 +183,12 @@ def _run_one(path, args) -> dict:
 
     scn = scenario.load_scenario(path)
     step = args.step if args.step is not None else scn.step
-    scenario.check_step(scn.stop_time, step, scn.path, "[scenario] stop_time", "--step" if args.step is not None else "[scenario] step")
+    scenario.check_step(args.stop_time if args.stop_time is not None else scn.stop_time, step, scn.path,
+                        "--stop-time" if args.stop_time is not None else "[scenario] stop_time",
+                        "--step" if args.step is not None else
+                        ("--stop-time (with [scenario] step)" if args.stop_time is not None else "[scenario] step"))
+    scn = scenario.with_overrides(dataclasses.replace(scn, step=step), stop_time=args.stop_time,
+                                  parameter_set=args.set, params=dict(args.param or ()))
     out = _out_folder(args.out, scn.slug)
     target = out / f"results{SUFFIX[args.format]}"
     if target.exists() and not target.is_file():
@@ -164,7 +200,9 @@ def _run_one(path, args) -> dict:
     coupling = args.coupling or scn.coupling
     ordering = "jacobi" if scenario.COUPLINGS[coupling][2] else (args.ordering or scn.ordering)
     every = f", every {args.record_every} steps" if args.record_every > 1 else ""
-    print(f"{scn.name}: {scn.stop_time:g} s at a {step:g} s macro step ({ordering}, {coupling} coupling{every})", flush=True)
+    extra = f", parameter set {scn.parameter_set!r}" if args.set else ""
+    extra += "".join(f", {k} = {v}" for k, v in (args.param or ()))
+    print(f"{scn.name}: {scn.stop_time:g} s at a {step:g} s macro step ({ordering}, {coupling} coupling{every}{extra})", flush=True)
     writer = ResultWriter(target, args.format, precision=args.precision, stop_time=scn.stop_time,
                           summary=scenario.SUMMARY_RECORD)
     try:
@@ -200,7 +238,7 @@ def _print_summary(rows, path: Path | None):
     cols = ["scenario", "final_depth_m", "min_roll_rad", "max_roll_rad", "min_pitch_rad", "max_pitch_rad", "min_yaw_rad", "max_yaw_rad"]
     print("  ".join(f"{c:>14s}" if i else f"{c:24s}" for i, c in enumerate(cols)))
     for r in rows:
-        print("  ".join(f"{r[c]:14.4f}" if i else f"{r[c]:24s}" for i, c in enumerate(cols)))
+        print("  ".join(f"{num(r[c]):>14s}" if i else f"{r[c]:24s}" for i, c in enumerate(cols)))
     if path:
         with open(path, "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=cols)
@@ -224,13 +262,17 @@ def _cmd_run_all(args) -> int:
 
 
 def _cmd_summary(args) -> int:
-    from uvms_fmu.cosim.results import read_results
-    from uvms_fmu.app.scenario import summary_row
+    from uvms_fmu.cosim.results import read_results, read_stats
+    from uvms_fmu.app.scenario import SUMMARY_RECORD, summary_row
 
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise OutputPathError(f"--out {args.out}: exists and is not a folder")
     rows = []
     for p in sorted(list(Path(args.out).glob("*/results.csv")) + list(Path(args.out).glob("*/results.npz"))):
+        info = read_stats(p)   # the sidecar `uvms run` wrote with the file: no re-parsing
+        if info is not None and info.get("rows") and all(c in info["stats"] for c in SUMMARY_RECORD[:6]):
+            rows.append(summary_row(p.parent.name, info["stats"]))
+            continue
         data = read_results(p)
         for col in ("vehicle.position_ned.down", "vehicle.euler.roll", "vehicle.euler.pitch", "vehicle.euler.yaw"):
             if col not in data.dtype.names:
@@ -245,13 +287,17 @@ def _cmd_summary(args) -> int:
 
 
 def _cmd_params(args) -> int:
-    from uvms_fmu.app.paramdoc import markdown, update_file
+    import shutil
+
+    from uvms_fmu.app.paramdoc import markdown, text, update_file
 
     if args.update:
         changed = update_file(args.update)
         print(f"{args.update}: {'updated' if changed else 'up to date'}")
-    else:
+    elif args.markdown:
         print(markdown(args.set))
+    else:
+        print(text(args.set, width=shutil.get_terminal_size((100, 24)).columns))
     return 0
 
 
@@ -259,7 +305,8 @@ def _cmd_calibrate(args) -> int:
     from uvms_fmu.app import calibration
 
     r = calibration.calibrate_thesis() if args.set == "thesis" else calibration.calibrate_default()
-    print(f"r_b z = {r.r_b_z:.4f} m, mount x = {r.mount_x:.4f} m: steady pitch stowed {r.pitch_stowed:.4f} rad, extended {r.pitch_extended:.4f} rad")
+    print(f"r_b z = {num(r.r_b_z)} m, mount x = {num(r.mount_x)} m: steady pitch stowed {num(r.pitch_stowed)} rad, "
+          f"extended {num(r.pitch_extended)} rad")
     print("record these values in uvms_fmu/data (minerva2.toml r_b; thesis_calibrated.toml) with the date")
     return 0
 
@@ -286,19 +333,16 @@ def _cmd_env(args) -> int:
 
 
 def _cmd_engines(args) -> int:
-    from uvms_fmu.app import scenario
     from uvms_fmu.app.engine_runs import run_scenario, write_scenario_ssp
     from uvms_fmu.cosim.engines import write_csv
 
-    scn = scenario.load_scenario(args.scenario)
-    if args.stop_time is not None:
-        scenario.check_step(args.stop_time, scn.step, scn.path, "--stop-time", "[scenario] step")
+    scn = _scenario(args.scenario, args)
     out = _out_folder(args.out, scn.slug)
     archive, folder = write_scenario_ssp(scn, out)
     ssp = folder if args.folder else archive
     csv_path = out / f"{args.engine}.csv"
-    print(f"{scn.name}: {args.stop_time or scn.stop_time:g} s at {scn.step:g} s in {args.engine} from {ssp}")
-    res = run_scenario(scn, args.engine, ssp, stop_time=args.stop_time, out_csv=csv_path if args.engine == "ecos-cli" else None)
+    print(f"{scn.name}: {scn.stop_time:g} s at {scn.step:g} s in {args.engine} from {ssp}")
+    res = run_scenario(scn, args.engine, ssp, stop_time=scn.stop_time, out_csv=csv_path if args.engine == "ecos-cli" else None)
     if args.engine != "ecos-cli":
         write_csv(res, csv_path)
     print(f"  wrote {csv_path}")
@@ -346,9 +390,20 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", help="output folder (default: the repository's fmus/)")
     b.set_defaults(fn=_cmd_build)
 
+    def scenario_opts(sp, stop_time=True):
+        if stop_time:
+            sp.add_argument("--stop-time", type=_positive_float("--stop-time"), metavar="T",
+                            help="stop time in s (default: the scenario's); the macro step must divide it")
+        sp.add_argument("--set", choices=tuple(PARAMETER_SETS), help="parameter set (default: the scenario's; docs/parameters.md)")
+        sp.add_argument("--param", type=_assignment, action="append", metavar="KEY=VALUE",
+                        help="override one parameter (repeatable): a physics key a scenario's [parameters] may set, e.g. "
+                             "orion7r.mass_air=60 or environment.current_ned=[0.2,0,0] (uvms params lists them with units), "
+                             "or an FMU parameter instance.variable, e.g. vehicle.n_substeps=2; the value is read as TOML")
+
     def run_opts(sp):
         sp.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default: results/); one sub-folder per scenario")
         sp.add_argument("--step", type=_positive_float("--step"), help="macro step in s, positive and dividing the stop time (default: the scenario's)")
+        scenario_opts(sp)
         sp.add_argument("--ordering", choices=ORDERINGS, help="master ordering (default: the scenario's)")
         sp.add_argument("--coupling", choices=tuple(COUPLINGS), help="vehicle-arm coupling variant (default: the scenario's; docs/coupling.md)")
         sp.add_argument("--reference", action="store_true", help="also compute the monolithic reference and draw it dashed")
@@ -377,8 +432,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default: results/)")
     s.set_defaults(fn=_cmd_summary)
 
-    pa = sub.add_parser("params", help="print the parameter tables (value, unit, source) as Markdown")
+    pa = sub.add_parser("params", help="print every parameter with value, unit and source (--markdown: as Markdown tables)")
     pa.add_argument("--set", default="default", choices=tuple(PARAMETER_SETS), help="parameter set")
+    pa.add_argument("--markdown", action="store_true", help="Markdown tables (as in docs/parameters.md) instead of the terminal layout")
     pa.add_argument("--update", metavar="FILE", help="rewrite the generated section of FILE (docs/parameters.md)")
     pa.set_defaults(fn=_cmd_params)
 
@@ -409,7 +465,7 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("scenario", help="scenario file, e.g. scenarios/8.3.2_downwards_moving.toml (or its file name)")
     en.add_argument("--engine", choices=tuple(ENGINES), default="libcosim", help="engine (default: libcosim)")
     en.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default: results/); the scenario SSP is written there too")
-    en.add_argument("--stop-time", type=_positive_float("--stop-time"), help="stop time in s (default: the scenario's)")
+    scenario_opts(en)
     en.add_argument("--folder", action="store_true", help="run the folder form of the SSP instead of the .ssp archive")
     en.set_defaults(fn=_cmd_engines)
 
@@ -460,6 +516,10 @@ def main(argv=None) -> int:
     except MemoryError:
         print(f"{prog}: error: out of memory", file=sys.stderr)
         return 2
+    except BrokenPipeError:   # `uvms params | head`: the reader left; not an error
+        with contextlib.suppress(OSError):
+            sys.stdout = open(os.devnull, "w")
+        return 0
     except OSError as exc:
         name = f"{exc.filename}: " if exc.filename else ""
         print(f"{prog}: error: {name}{exc.strerror or _one_line(exc)}", file=sys.stderr)

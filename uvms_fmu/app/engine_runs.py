@@ -5,9 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence
 
-import numpy as np
-
 from uvms_fmu.cosim.engines import ENGINES
+from uvms_fmu.cosim.results import Results
 
 #: the variables compared across engines: vehicle position and Euler angles, arm joint torques
 SCENARIO_VARIABLES: tuple[str, ...] = tuple(
@@ -67,7 +66,7 @@ def write_scenario_ssp(scn, dest_dir, fmu_dir=None, name: Optional[str] = None) 
 
 def run_scenario(scn, engine: str, ssp_path, stop_time: Optional[float] = None,
                  step: Optional[float] = None, variables: Sequence[str] = SCENARIO_VARIABLES,
-                 out_csv=None) -> "Results":
+                 out_csv=None) -> Results:
     """Run a scenario SSP (from :func:`write_scenario_ssp`) in ``engine`` (one of
     :data:`ENGINES`) for ``stop_time`` (default the scenario's) at ``step``."""
     stop = stop_time or scn.stop_time

@@ -261,6 +261,74 @@ def load_scenario(path: str | Path) -> Scenario:
     )
 
 
+def parse_assignment(text: str, option: str = "--param") -> tuple[str, Any]:
+    """``'KEY=VALUE'`` -> ``(KEY, value)``, the value read as a TOML value (a number,
+    ``true``/``false``, a list such as ``[0.1, 0, 0]``); :class:`ScenarioError` naming the
+    option otherwise."""
+    key, sep, value = text.partition("=")
+    key, value = key.strip(), value.strip()
+    if not sep or not key or not value:
+        raise ScenarioError("<command line>", f"{option} {text!r}", "expected KEY=VALUE, e.g. orion7r.mass_air=60 "
+                            "or environment.current_ned=[0.2,0,0] or vehicle.n_substeps=2")
+    try:
+        return key, tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        raise ScenarioError("<command line>", f"{option} {key}", f"value {value!r} is not a number, true/false "
+                            "or a list of numbers such as [0.2, 0, 0]") from None
+
+
+def with_overrides(scn: Scenario, *, stop_time: float | None = None, parameter_set: str | None = None,
+                   params: dict[str, Any] | None = None, option: str = "--param") -> Scenario:
+    """A copy of ``scn`` with the command line's overrides, checked as the scenario file's
+    keys are: ``stop_time`` (s; the step must divide it), ``parameter_set``, and ``params``,
+    each either a physics key a scenario may set (``[parameters]``, e.g. ``orion7r.mass_air``,
+    :func:`uvms_fmu.boundary.scenario_settable_keys`) or a raw FMU parameter
+    ``instance.variable`` (``[fmu_parameters]``, e.g. ``vehicle.n_substeps``). Errors are
+    :class:`ScenarioError` naming the option, the key and the value with its unit."""
+    import dataclasses
+
+    from uvms_fmu.physics.params import PARAMETER_SETS
+
+    changes: dict[str, Any] = {}
+    if stop_time is not None:
+        check_step(stop_time, scn.step, scn.path, "--stop-time", "[scenario] step")
+        changes["stop_time"] = float(stop_time)
+    pset = scn.parameter_set
+    if parameter_set is not None:
+        if parameter_set not in PARAMETER_SETS:
+            raise ScenarioError(scn.path, "--set", f"{parameter_set!r} is not one of {', '.join(PARAMETER_SETS)}")
+        changes["parameter_set"] = pset = parameter_set
+    physics, raw = dict(scn.parameters), dict(scn.fmu_parameters)
+    settable = scenario_settable_keys()
+    instances = {**FMU_PARAM_MAPS, **OPTIONAL_PARAM_MAPS}
+    for key, value in (params or {}).items():
+        if key in settable:
+            physics[key] = value
+        elif key.split(".", 1)[0] in instances and "." in key:
+            raw[key] = value
+        else:
+            close = difflib.get_close_matches(key, list(settable), n=1)
+            hint = f"did you mean {close[0]!r}? " if close else ""
+            raise ScenarioError(scn.path, f"{option} {key}", f"not a parameter a scenario may set; {hint}physics keys: "
+                                f"{', '.join(settable)}; or an FMU parameter 'instance.variable' of "
+                                f"{', '.join(instances)}")
+    if params:
+        try:
+            load_parameters(pset, overrides=physics)
+        except ParameterError as exc:
+            if exc.key in params:
+                unit = load_parameters(pset).entries[exc.key].unit
+                raise ScenarioError(scn.path, f"{option} {exc.key}", f"{exc.reason}{f' ({unit})' if unit else ''}") from None
+            raise ScenarioError(scn.path, "--set", f"{exc.key}: {exc.reason}") from None
+        changes["parameters"], changes["fmu_parameters"] = physics, raw
+    elif parameter_set is not None:
+        try:
+            load_parameters(pset, overrides=physics)
+        except ParameterError as exc:
+            raise ScenarioError(scn.path, "--set", f"{exc.key}: {exc.reason}") from None
+    return dataclasses.replace(scn, **changes) if changes else scn
+
+
 def list_scenarios(directory: Path = SCENARIO_DIR) -> list[Path]:
     return sorted(Path(directory).glob("*.toml"))
 
@@ -539,10 +607,11 @@ def reference(scn: Scenario, t_eval: np.ndarray | None = None, stop_time: float 
 
 
 def summary_row(name: str, res) -> dict[str, float]:
-    """Final depth and min/max roll, pitch, yaw (rad) of a master result: a structured array,
-    or a :class:`uvms_fmu.cosim.results.ResultWriter` (its running min/max/last over every row)."""
-    if hasattr(res, "stats"):
-        st = res.stats
+    """Final depth and min/max roll, pitch, yaw (rad) of a master result: :class:`Results`,
+    a :class:`uvms_fmu.cosim.results.ResultWriter` (its running min/max/last over every row),
+    or the ``stats`` mapping of its sidecar (:func:`uvms_fmu.cosim.results.read_stats`)."""
+    if hasattr(res, "stats") or (isinstance(res, dict) and "vehicle.position_ned.down" in res):
+        st = res.stats if hasattr(res, "stats") else res
         row = {"scenario": name, "final_depth_m": st["vehicle.position_ned.down"]["last"]}
         for a in ("roll", "pitch", "yaw"):
             x = st[f"vehicle.euler.{a}"]

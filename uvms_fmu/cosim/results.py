@@ -371,7 +371,7 @@ class ResultWriter:
             info = {"file": self.path.name, "format": self.fmt, "rows": self.rows,
                     "t_last": self.t_last, "columns": self.names, "stats": self.stats}
             tmp = sp.with_name(sp.name + f".{os.getpid()}.tmp")
-            tmp.write_text(json.dumps(info, indent=0) + "\n", encoding="utf-8")
+            tmp.write_text(json.dumps(info) + "\n", encoding="utf-8")
             os.replace(tmp, sp)
         self.state = "complete"
         self.final_path = self.path
