@@ -60,6 +60,18 @@ def response_figure(res, title: str, path: Path, ref=None) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    fig = response_axes(res, title, ref)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+def response_axes(res, title: str, ref=None):
+    """The matplotlib figure of :func:`response_figure` (not saved, not closed)."""
+    import matplotlib.pyplot as plt
+
     names = _names(res)
     t = res["time"]
     dp = "dp.thruster_force[1]" in names   # the four-FMU system: thruster forces too
@@ -144,7 +156,7 @@ def response_figure(res, title: str, path: Path, ref=None) -> Path:
         elif kind == "moment":
             ax = panel(1, i, "arm's wrench on the vehicle at CO, body frame: moments")
             for k, c in enumerate(WRENCH[3:]):
-                ax.plot(t, res[f"coupling.tau_manipulator.{c}"], lw=1, color=f"C{k + 3}", label=c)
+                ax.plot(t, res[f"coupling.tau_manipulator.{c}"], lw=1, color=f"C{k}", label=c)
                 with_ref(ax, f"coupling.tau_manipulator.{c}")
             ax.set_ylabel("moment [N m]")
             legend(ax, ncol=4)
@@ -164,11 +176,7 @@ def response_figure(res, title: str, path: Path, ref=None) -> Path:
         a.grid(True, alpha=0.3)
     fig.suptitle(title + (" (dotted black: monolithic reference)" if ref is not None else ""))
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return fig
 
 
 def _thrust_panel(res, t, ax_f) -> None:

@@ -189,13 +189,22 @@ STYLES = {
 
 
 def _plot(rows, path, case_names):
+    """Write :func:`convergence_figure` to ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = convergence_figure(rows, case_names)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def convergence_figure(rows, case_names):
     """Max attitude error against the macro step per case (log-log): one colour, marker and
     line style per variant, reference slopes of order 1 and 2 through the middle of the data
     at 10 ms, unstable runs as crosses on the top edge at their step, one legend below the
     panels."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
     from matplotlib.transforms import blended_transform_factory
@@ -242,5 +251,4 @@ def _plot(rows, path, case_names):
     fig.suptitle(f"Coupling error against the monolithic reference over {DURATION:g} s "
                  "(reference slopes through the geometric mean of the errors at 10 ms)")
     fig.tight_layout(rect=(0, 0.75 / (3.4 * nrows + 0.9), 1, 1))
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    return fig
