@@ -60,7 +60,7 @@ def generate(docs: Path) -> Path:
             scn = dataclasses.replace(base, parameter_set=pset)
             res = sc.run(scn, progress=False)
             ref = sc.reference(scn, t_eval=res["time"])
-            err = max(np.abs(res[f"vehicle.euler.{a}"] - ref.euler[:, i]).max() for i, a in enumerate(("roll", "pitch", "yaw")))
+            err = max(np.abs(res[f"vehicle.euler.{a}"] - ref[f"vehicle.euler.{a}"]).max() for i, a in enumerate(("roll", "pitch", "yaw")))
             png = plots.response_figure(res, f"{scn.name}, parameter set '{pset}'", figs / f"{scn.slug}_{pset}.png", ref)
             rows.append((scn.slug, pset, _metrics(res), err, png.name))
     lines = [
@@ -70,8 +70,10 @@ def generate(docs: Path) -> Path:
         "Each scenario of thesis ch. 8 is co-simulated through the three FMUs with the project's master",
         "(10 ms macro step, Gauss-Seidel ordering, interface-inertia coupling with wrench extrapolation,",
         "link drag off as in the thesis) for both parameter sets (docs/parameters.md); the figures show",
-        "the co-simulation solid and the monolithic reference dashed, laid out like the thesis's Fig.",
-        "8.1-8.5. Sign convention: Fossen's (z down, y starboard), so the bow-down pitch the arm causes is",
+        "the co-simulation solid and the monolithic reference dotted black, laid out like the thesis's Fig.",
+        "8.1-8.5 (yaw on its own axis where it moves far more than roll and pitch), with the difference",
+        "co-simulation minus reference and the arm's wrench on the vehicle at CO in the right column.",
+        "Sign convention: Fossen's (z down, y starboard), so the bow-down pitch the arm causes is",
         "negative here; the thesis plots it positive, and the comparison is in magnitude.",
         "",
         "| scenario | the thesis reports | this package, set `default` | this package, set `thesis` | co-simulation vs reference (rad) |",
