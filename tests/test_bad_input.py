@@ -48,7 +48,7 @@ def scenario_run_with(uvms_fmus, override):
 @pytest.mark.parametrize("override,param", [
     ({"vehicle.mass": -1.0}, "mass"),
     ({"vehicle.volume": -0.5}, "volume"),
-    ({f"vehicle.added_mass[{i}]": (-1.0 if i == 1 else 0.0) for i in range(1, 37)}, "added_mass"),
+    ({f"vehicle.added_mass[{i},{j}]": (-1.0 if i == j == 1 else 0.0) for i in range(1, 7) for j in range(1, 7)}, "added_mass"),
     ({"arm.q_start.shoulder_pitch": 1.5}, "q_start"),  # 86 deg, outside Table 1.2's +-60 deg
     ({"arm.mass_air": 0.0}, "mass_air"),
 ])

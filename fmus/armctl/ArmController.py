@@ -59,7 +59,7 @@ class ArmController(TableSlave):
         Var("tracking_error", "output", "continuous", "rad", "q_ref - q, rad", [0.0] * 6, JOINTS, depends_on=("q",), init_depends=("*",)),
         Var("wrench_ee_model", "output", "continuous", U_WRENCH, "end-effector wrench in the controller's model (commanded contact wrench + measured if use_measured_wrench), N and N.m, frame 0", [0.0] * 6, WR, depends_on=("wrench_ee",), init_depends=("*",)),
         # ---- control law (defaults: uvms_fmu/physics/intervention/data/intervention.toml, with sources)
-        Var("controller", "parameter", "fixed", "1", "control law: 0 computed torque on the moving base, 1 PD with gravity and buoyancy compensation", 0, type="Integer", min=0, max=1),
+        Var("controller", "parameter", "fixed", "1", "control law: 0 computed torque on the moving base, 1 PD with gravity and buoyancy compensation", 0, type="Integer", enum=(("computed_torque", "computed torque on the moving base"), ("pd_gravity", "PD with gravity and buoyancy compensation")), enum_type="ControlLaw"),
         Var("omega_n", "parameter", "fixed", "rad/s", "closed-loop bandwidth per joint of the tuning rule, rad/s (intervention.toml control_omega_n)", _l(IP["control_omega_n"]), JOINTS, min=0.0),
         Var("zeta", "parameter", "fixed", "1", "closed-loop damping ratio per joint (intervention.toml control_zeta)", _l(IP["control_zeta"]), JOINTS, min=0.0),
         Var("tuning_configuration", "parameter", "fixed", "rad", "configuration whose inertia diagonal scales the PD gains, rad (intervention.toml control_tuning_configuration_deg)", _l(np.radians(IP["control_tuning_configuration_deg"])), JOINTS),
@@ -72,12 +72,12 @@ class ArmController(TableSlave):
         Var("wrench_command_stop", "parameter", "fixed", "s", "time at which wrench_command stops, s", 0.0, min=0.0),
         Var("wrench_command_ramp", "parameter", "fixed", "s", "linear ramp of wrench_command on and off, s (0: a step)", 0.0, min=0.0),
         # ---- reference
-        Var("reference_source", "parameter", "fixed", "1", "0: trajectory q_start -> q_end (the arm FMU's form), 1: smooth plan through the waypoints under the rate and acceleration limits (planning.py)", 0, type="Integer", min=0, max=1),
+        Var("reference_source", "parameter", "fixed", "1", "0: trajectory q_start -> q_end (the arm FMU's form), 1: smooth plan through the waypoints under the rate and acceleration limits (planning.py)", 0, type="Integer", enum=(("trajectory", "q_start -> q_end with profile"), ("waypoints", "smooth plan through the waypoints")), enum_type="ReferenceSource"),
         Var("q_start", "parameter", "fixed", "rad", "trajectory start configuration / first waypoint, rad", np.radians([0, 0, 0, 0, -90, 0]).tolist(), JOINTS),
         Var("q_end", "parameter", "fixed", "rad", "trajectory end configuration, rad (reference_source = 0)", np.radians([0, 0, 0, 0, -90, 0]).tolist(), JOINTS),
         Var("t_start", "parameter", "fixed", "s", "start time of the trajectory or plan, s", 0.0, min=0.0),
         Var("duration", "parameter", "fixed", "s", "trajectory duration, s (reference_source = 0)", 10.0, min=0.0),
-        Var("profile", "parameter", "fixed", "1", "trajectory profile: 0 hold, 1 constant rate (thesis 8.2.2, 8.3.2), 2 quintic rest-to-rest (reference_source = 0)", 0, type="Integer", min=0, max=2),
+        Var("profile", "parameter", "fixed", "1", "trajectory profile: 0 hold, 1 constant rate (thesis 8.2.2, 8.3.2), 2 quintic rest-to-rest (reference_source = 0)", 0, type="Integer", enum=("hold", "constant_rate", "quintic"), enum_type="TrajectoryProfile"),
         Var("n_waypoints", "parameter", "fixed", "1", f"number of waypoints after q_start used from the table waypoints (0..{N_WAYPOINTS}; reference_source = 1)", 0, type="Integer", min=0, max=N_WAYPOINTS),
         Var("waypoints", "parameter", "fixed", "rad", f"waypoint table, {N_WAYPOINTS} x 6 joint angles row by row, rad (reference_source = 1)", [0.0] * (6 * N_WAYPOINTS), WAYPOINT_NAMES),
         Var("joint_velocity_max", "parameter", "fixed", "rad/s", "rate limits of the plan, rad/s (intervention.toml joint_velocity_max)", _l(IP["joint_velocity_max"]), JOINTS, min=0.0),

@@ -27,11 +27,7 @@ def slave_class(instance: str):
 
 
 def _vname(v) -> str:
-    if v.is_vector and v.components is not None:
-        return f"`{v.name}.{{{','.join(v.components)}}}`"
-    if v.is_vector:
-        return f"`{v.name}[1..{v.size}]`"
-    return f"`{v.name}`"
+    return f"`{v.display_name()}`"
 
 
 def compact_tables() -> str:

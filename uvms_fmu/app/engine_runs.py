@@ -24,17 +24,22 @@ SCENARIO_VARIABLES: tuple[str, ...] = tuple(
 def _typed_parameters(params: Mapping[str, Any], fmu_paths: Mapping[str, Path]) -> dict[str, dict[str, Any]]:
     """``{'inst.var': v}`` -> ``{inst: {var: v}}`` with the Python type of the FMU variable's
     type (Real -> float, Integer/Enumeration -> int, Boolean -> bool), so the SSP carries
-    ``ssv:Real`` for a Real parameter given as an int."""
+    ``ssv:Real`` for a Real parameter given as an int. An Enumeration parameter (``arm.mode``)
+    is written under its Integer alias (``arm.mode_code``, same value reference; see
+    :func:`uvms_fmu.cosim.ssp.integer_aliases`): libcosim and ecos skip Enumeration values."""
     from fmpy import read_model_description
+
+    from uvms_fmu.cosim.ssp import integer_aliases
 
     types = {inst: {v.name: v.type for v in read_model_description(str(p)).modelVariables}
              for inst, p in fmu_paths.items()}
+    aliases = {inst: integer_aliases(p) for inst, p in fmu_paths.items()}
     out: dict[str, dict[str, Any]] = {}
     for q, v in params.items():
         inst, var = q.split(".", 1)
         t = types[inst][var]
         conv = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool}.get(t, str)
-        out.setdefault(inst, {})[var] = conv(v)
+        out.setdefault(inst, {})[aliases[inst].get(var, var)] = conv(v)
     return out
 
 

@@ -25,7 +25,7 @@ from xml.etree import ElementTree as ET
 from uvms_fmu.errors import SystemFileError
 
 __all__ = ["SystemSpec", "ParamValue", "write_ssd", "write_ssp_archive", "write_ssp_folder",
-           "read_ssd", "SSD_NAME"]
+           "read_ssd", "SSD_NAME", "integer_aliases"]
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -102,6 +102,20 @@ def _variable_info(fmu: Path) -> dict[str, tuple[str, str, Optional[str]]]:
     except Exception as e:
         raise SystemFileError(str(fmu), "modelDescription.xml", f"unreadable: {e}") from None
     return {v.name: (v.causality, v.type, v.unit) for v in md.modelVariables}
+
+
+def integer_aliases(fmu: Path) -> dict[str, str]:
+    """Enumeration variable -> an Integer variable with the same value reference (its alias,
+    FMI 2.0 section 2.2.7), for the FMU's Enumerations that have one.
+
+    Engines that cannot set Enumerations (libcosim 0.11, ecos 0.7: they skip such a parameter
+    with a warning) get the value through the alias."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmu), validate=False)
+    ints = {v.valueReference: v.name for v in md.modelVariables if v.type == "Integer"}
+    return {v.name: ints[v.valueReference] for v in md.modelVariables
+            if v.type == "Enumeration" and v.valueReference in ints}
 
 
 def _unit_defs(fmus: Mapping[str, Path]) -> dict[str, dict[str, str]]:

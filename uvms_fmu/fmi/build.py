@@ -32,9 +32,13 @@ unguarded) the FMU keeps pythonfmu's behaviour.
 
 modelDescription.xml
 --------------------
-* ``<UnitDefinitions>`` with SI ``<BaseUnit>`` exponents, and a ``unit`` (plus ``min``/``max``)
-  attribute on every ``<Real>``;
-* descriptions, ``<DefaultExperiment>``, ``variableNamingConvention="structured"``;
+* ``<UnitDefinitions>`` with SI ``<BaseUnit>`` exponents (and a ``<DisplayUnit>`` in degrees for
+  angles and angular rates, ``interface.DISPLAY_UNITS``), and a ``unit`` (plus ``displayUnit``,
+  ``min``/``max``) attribute on every ``<Real>``;
+* ``<TypeDefinitions>``: one ``<SimpleType><Enumeration>`` per Integer variable with ``enum``
+  items; the variable's ``<Integer>`` becomes ``<Enumeration declaredType=...>``;
+* one short description per scalar (``ScalarInfo.description``), ``<DefaultExperiment>``,
+  ``variableNamingConvention="structured"``;
 * ``<ModelStructure>``: ``<Outputs>`` with the declared ``dependencies`` (indices of the input
   scalars of ``depends_on``; empty = no direct feedthrough) and ``<InitialUnknowns>`` for the
   ``calculated`` outputs with the dependencies of ``init_depends`` and ``depends_on``.
@@ -59,12 +63,14 @@ from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
 from uvms_fmu.errors import FmuBuildError
-from uvms_fmu.fmi.interface import BASE_UNITS, ScalarInfo, Var, unit_exponents
+from uvms_fmu.fmi.interface import BASE_UNITS, DISPLAY_UNITS, ScalarInfo, Var, unit_exponents
 
-__all__ = ["build_fmu", "postprocess_model_description", "compile_guard", "GUARD_SOURCE",
+__all__ = ["build_fmu", "postprocess_model_description", "compile_guard", "GUARD_SOURCE", "ENUM_ALIAS_SUFFIX",
            "PYTHONFMU_RUNTIME", "bundle_name"]
 
 GUARD_SOURCE = Path(__file__).with_name("guard.c")
+#: name suffix of the Integer alias written for every Enumeration variable (``mode_code``)
+ENUM_ALIAS_SUFFIX = "_code"
 #: pythonfmu's modules an FMU needs at run time (its builder, deploy and CLI stay out)
 PYTHONFMU_RUNTIME = ("_version.py", "default_experiment.py", "enums.py", "fmi2slave.py",
                      "logmsg.py", "variables.py")
@@ -353,13 +359,14 @@ def postprocess_model_description(
     mv = root.find("ModelVariables")
     svs = list(mv.findall("ScalarVariable"))
     index: dict[str, int] = {}
+    enums: dict[str, Var] = {}
     for i, sv in enumerate(svs, start=1):
         name = sv.get("name")
         if name not in info:
             raise FmuBuildError(f"{fmu_path}: ScalarVariable {name!r} is not in the table")
         index[name] = i
         s = info[name]
-        sv.set("description", s.var.description)
+        sv.set("description", s.description)
         init = initial_of(s.var)
         if init is None:
             sv.attrib.pop("initial", None)
@@ -370,6 +377,14 @@ def postprocess_model_description(
             raise FmuBuildError(f"{fmu_path}: {name!r} has no <{s.var.type}> element")
         if s.var.type == "Real":
             typ.set("unit", s.unit)
+            if s.unit in DISPLAY_UNITS:
+                typ.set("displayUnit", DISPLAY_UNITS[s.unit][0])
+        if s.var.enum:
+            typ.tag = "Enumeration"
+            typ.set("declaredType", s.var.enum_type)
+            if enums.setdefault(s.var.enum_type, s.var).enum != s.var.enum:
+                raise FmuBuildError(f"{fmu_path}: two Enumeration types named "
+                                    f"{s.var.enum_type!r} with different items")
         if s.min is not None:
             typ.set("min", _fmt(s.min) if s.var.type == "Real" else str(int(s.min)))
         if s.max is not None:
@@ -379,6 +394,27 @@ def postprocess_model_description(
     missing = set(info) - set(index)
     if missing:
         raise FmuBuildError(f"{fmu_path}: table variables {sorted(missing)} not in the XML")
+    # each Enumeration gets an Integer alias <name>_code (same valueReference; FMI 2.0 section
+    # 2.2.7: value references are unique per base type Real, Integer/Enumeration, Boolean,
+    # String, except for aliases) for hosts that cannot set Enumerations: libcosim 0.11 and ecos
+    # 0.7 skip an Enumeration parameter of an SSP or OspSystemStructure with a warning.
+    # Appended after every table variable, so the ModelStructure indices stay as they are.
+    for sv in svs:
+        s = info[sv.get("name")]
+        if not s.var.enum:
+            continue
+        alias_name = f"{s.name}{ENUM_ALIAS_SUFFIX}"
+        if alias_name in info:
+            raise FmuBuildError(f"{fmu_path}: {alias_name!r} is a table variable and the Integer "
+                                f"alias of the Enumeration {s.name!r}")
+        items = ", ".join(f"{k} {n}" for k, (n, _) in enumerate(s.var.enum))
+        alias = ET.SubElement(mv, "ScalarVariable", {
+            "name": alias_name, "valueReference": sv.get("valueReference"),
+            "description": f"{s.name} as its integer code ({items}); alias of {s.name}",
+            "causality": sv.get("causality"), "variability": sv.get("variability"),
+            **({"initial": sv.get("initial")} if sv.get("initial") else {})})
+        src = sv.find("Enumeration")
+        ET.SubElement(alias, "Integer", {k: v for k, v in src.attrib.items() if k != "declaredType"})
 
     # UnitDefinitions: after CoSimulation/ModelExchange, before everything else
     for old in root.findall("UnitDefinitions"):
@@ -389,11 +425,30 @@ def postprocess_model_description(
         ue = ET.SubElement(ud, "Unit", name=u)
         exps = unit_exponents(u)
         ET.SubElement(ue, "BaseUnit", {b: str(exps[b]) for b in BASE_UNITS if b in exps})
+        if u in DISPLAY_UNITS:
+            ET.SubElement(ue, "DisplayUnit", name=DISPLAY_UNITS[u][0],
+                          factor=_fmt(DISPLAY_UNITS[u][1]))
     children = list(root)
     pos = max((i + 1 for i, c in enumerate(children)
                if c.tag in ("CoSimulation", "ModelExchange")), default=0)
     if units:
         root.insert(pos, ud)
+        pos += 1
+
+    # TypeDefinitions (after UnitDefinitions, before LogCategories / DefaultExperiment)
+    for old in root.findall("TypeDefinitions"):
+        root.remove(old)
+    if enums:
+        td = ET.Element("TypeDefinitions")
+        for tname, var in sorted(enums.items()):
+            st = ET.SubElement(td, "SimpleType", name=tname)
+            en = ET.SubElement(st, "Enumeration")
+            for value, (item, desc) in enumerate(var.enum):
+                attrs = {"name": item, "value": str(value)}
+                if desc:
+                    attrs["description"] = desc
+                ET.SubElement(en, "Item", attrs)
+        root.insert(pos, td)
 
     if default_experiment is not None:
         for old in root.findall("DefaultExperiment"):

@@ -2,7 +2,15 @@
 
 An FMU's interface is a tuple of :class:`Var`. A vector variable (``nu``, 6 components) is
 expanded into scalar FMI variables with structured names: ``nu.u, nu.v, ...`` when
-``components`` are given, otherwise ``nu[1] .. nu[n]`` (FMI 2.0 structured naming, 1-based).
+``components`` are given, otherwise ``nu[1] .. nu[n]``; a matrix (``shape=(6, 6)``, start value
+row-major) into ``added_mass[1,1] .. added_mass[6,6]`` (FMI 2.0 section 2.2.9 structured naming,
+1-based). Each scalar gets a short description of its own (:attr:`ScalarInfo.description`: the
+head of the variable's description, the element and the frame), not the whole text.
+
+An Integer parameter with ``enum`` items is written as an FMI 2.0 Enumeration (a
+``<TypeDefinitions><SimpleType>`` of its own, ``<Enumeration declaredType=...>``; values 0, 1,
+...; hosts still use fmi2Get/SetInteger). Angles and angular rates (``rad``, ``rad/s``,
+``rad/s2``) get a display unit in degrees (:data:`DISPLAY_UNITS`).
 
 Units are SI strings (``'m/s'``, ``'rad'``, ``'N.m'``, ``'kg.m2'``, ``'m/s2'``, ``'1'``):
 factors are separated by ``.`` (product) or ``/`` (everything after the first ``/`` is in the
@@ -45,6 +53,15 @@ _NAMED_UNITS: dict[str, dict[str, int]] = {
     "V": {"kg": 1, "m": 2, "s": -3, "A": -1},
 }
 
+#: display units written into ``<UnitDefinitions>``: unit -> (display unit, factor); a tool shows
+#: ``factor * value`` (FMI 2.0 section 2.2.2: value_display = factor * value + offset)
+DISPLAY_UNITS: dict[str, tuple[str, float]] = {
+    "rad": ("deg", 180.0 / math.pi),
+    "rad/s": ("deg/s", 180.0 / math.pi),
+    "rad/s2": ("deg/s2", 180.0 / math.pi),
+}
+
+_REMARK_RE = re.compile(r"\s+(\([^()\[\]]*\)|\[[^()\[\]]*\])")
 _FACTOR_RE = re.compile(r"^([A-Za-z]+)(-?\d+)?$")
 
 
@@ -100,6 +117,8 @@ class ScalarInfo:
         unit: unit of this component.
         start: start value of this component.
         min, max: bounds of this component, or ``None``.
+        description: the description written for this scalar (the whole description for a
+            scalar Var; for an element of a vector or matrix, see :meth:`Var.element_description`).
     """
 
     name: str
@@ -109,6 +128,7 @@ class ScalarInfo:
     start: Any
     min: Optional[float]
     max: Optional[float]
+    description: str = ""
 
 
 Number = Union[int, float, bool, str]
@@ -144,6 +164,12 @@ class Var:
             ``initial="calculated"``, has no start value and is listed in
             ``ModelStructure/InitialUnknowns`` with these dependencies; ``("*",)`` = all
             knowns, written without a ``dependencies`` attribute).
+        shape: ``(rows, cols)`` of a matrix (start value row-major, length rows * cols): the
+            scalars are named ``name[i,j]`` (1-based), without ``components``.
+        enum: for an Integer variable: its items, ``(name, ...)`` or ``((name, description),
+            ...)``, values 0, 1, ... (an FMI 2.0 Enumeration type; ``min``/``max`` default to
+            the first and last value).
+        enum_type: name of the Enumeration type (default: the variable name in CamelCase).
     """
 
     name: str
@@ -158,6 +184,9 @@ class Var:
     depends_on: tuple[str, ...] = ()
     type: VarType = "Real"
     init_depends: Optional[tuple[str, ...]] = None
+    shape: Optional[tuple[int, int]] = None
+    enum: Optional[tuple[Any, ...]] = None
+    enum_type: Optional[str] = None
     size: int = field(init=False, default=1)
     is_vector: bool = field(init=False, default=False)
 
@@ -187,6 +216,30 @@ class Var:
             if self.causality != "output":
                 raise InterfaceError(f"{where}: init_depends is only allowed on outputs")
             object.__setattr__(self, "init_depends", tuple(self.init_depends))
+        if self.enum is not None:
+            if self.type != "Integer":
+                raise InterfaceError(f"{where}: enum items are only allowed on Integer variables")
+            items = tuple((it, "") if isinstance(it, str) else (str(it[0]), str(it[1]))
+                          for it in self.enum)
+            if not items or len({n for n, _ in items}) != len(items) \
+                    or not all(n.isidentifier() for n, _ in items):
+                raise InterfaceError(f"{where}: enum items {self.enum!r} must be distinct "
+                                     "identifiers")
+            object.__setattr__(self, "enum", items)
+            if self.min is None:
+                object.__setattr__(self, "min", 0)
+            if self.max is None:
+                object.__setattr__(self, "max", len(items) - 1)
+            if not (0 <= self.min <= self.max <= len(items) - 1):
+                raise InterfaceError(f"{where}: min/max {self.min}/{self.max} outside the enum "
+                                     f"values 0..{len(items) - 1}")
+            if self.enum_type is None:
+                object.__setattr__(self, "enum_type",
+                                   "".join(w.capitalize() for w in self.name.split("_")))
+            if not self.enum_type.isidentifier():
+                raise InterfaceError(f"{where}: enum_type {self.enum_type!r} is not an identifier")
+        elif self.enum_type is not None:
+            raise InterfaceError(f"{where}: enum_type without enum items")
 
         is_vector = isinstance(self.start, (list, tuple)) or (
             hasattr(self.start, "__len__") and not isinstance(self.start, str))
@@ -215,6 +268,14 @@ class Var:
                 raise InterfaceError(f"{where}: component names {comps} must be distinct "
                                      "identifiers")
             object.__setattr__(self, "components", comps)
+        if self.shape is not None:
+            shape = tuple(int(x) for x in self.shape)
+            if len(shape) != 2 or min(shape) < 1 or shape[0] * shape[1] != n or not is_vector:
+                raise InterfaceError(f"{where}: shape {self.shape} does not fit a start value "
+                                     f"of length {n}")
+            if self.components is not None:
+                raise InterfaceError(f"{where}: a matrix (shape) takes no component names")
+            object.__setattr__(self, "shape", shape)
         units = self.unit if isinstance(self.unit, tuple) else (self.unit,) * n
         if isinstance(self.unit, list):
             units = tuple(self.unit)
@@ -259,7 +320,51 @@ class Var:
             return (self.name,)
         if self.components is not None:
             return tuple(f"{self.name}.{c}" for c in self.components)
+        if self.shape is not None:
+            return tuple(f"{self.name}[{i + 1},{j + 1}]" for i in range(self.shape[0])
+                         for j in range(self.shape[1]))
         return tuple(f"{self.name}[{i + 1}]" for i in range(self.size))
+
+    def display_name(self) -> str:
+        """The name of the whole variable in a table: ``nu.{u,v,...}``, ``q[1..6]``,
+        ``added_mass[1..6,1..6]`` or ``m``."""
+        if not self.is_vector:
+            return self.name
+        if self.components is not None:
+            return f"{self.name}.{{{','.join(self.components)}}}"
+        if self.shape is not None:
+            return f"{self.name}[1..{self.shape[0]},1..{self.shape[1]}]"
+        return f"{self.name}[1..{self.size}]"
+
+    def element_description(self, i: int) -> str:
+        """Description of scalar ``i`` (0-based): the whole description for a scalar Var; for
+        an element, the head of the description (without parenthesised or bracketed remarks, up
+        to its first ``', '``), the element (``'u'``, ``'element 3'``, ``'row 1, column 2'``)
+        and the frame (the last ``', '``-separated part when it names one), e.g. ``'body
+        velocity [u v w p q r], m/s and rad/s, body frame b at CO'`` -> ``'body velocity, u;
+        body frame b at CO'``."""
+        if not self.is_vector:
+            return self.description
+        d = self.description
+        while True:
+            plain = _REMARK_RE.sub("", d)
+            if plain == d:
+                break
+            d = plain
+        parts = [p.strip() for p in d.split(", ")]
+        head = parts[0].split("; ")[0]
+        if self.components is not None:
+            elem = self.components[i]
+            if head.endswith(" " + self.components[0]):     # 'Euler angles roll, pitch, yaw'
+                head = head[: -len(self.components[0]) - 1]
+        elif self.shape is not None:
+            elem = f"row {i // self.shape[1] + 1}, column {i % self.shape[1] + 1}"
+        else:
+            elem = f"element {i + 1}"
+        frame = parts[-1].split("; ")[0].rstrip(" .") if len(parts) > 1 else ""
+        if not re.search(r"\bframe\b|\bNED\b|\baxes\b", frame) or frame in head:
+            frame = ""
+        return f"{head.rstrip(' :;,.')}, {elem}" + (f"; {frame}" if frame else "")
 
     def scalars(self) -> list[ScalarInfo]:
         """Expand into :class:`ScalarInfo` records (one per FMI scalar variable)."""
@@ -272,7 +377,8 @@ class Var:
             return b[i] if isinstance(b, tuple) else b
 
         return [ScalarInfo(names[i], self, i, units[i], starts[i], bound(self.min, i),
-                           bound(self.max, i)) for i in range(self.size)]
+                           bound(self.max, i), self.element_description(i))
+                for i in range(self.size)]
 
 
 def check_table(variables: Sequence[Var], owner: str = "FMU") -> None:
@@ -329,19 +435,15 @@ def markdown_table(variables: Iterable[Var], *, expand: bool = False) -> str:
 
     for v in variables:
         deps = ", ".join(f"`{d}`" for d in v.depends_on) or "-"
+        typ = f"Enumeration {v.enum_type}" if v.enum else v.type
         if expand:
             for s in v.scalars():
-                rows.append(f"| `{s.name}` | {v.causality} | {v.variability} | {v.type} | "
-                            f"{s.unit} | {fmt(s.start)} | {deps} | {esc(v.description)} |")
+                rows.append(f"| `{s.name}` | {v.causality} | {v.variability} | {typ} | "
+                            f"{s.unit} | {fmt(s.start)} | {deps} | {esc(s.description)} |")
         else:
-            if v.is_vector and v.components is not None:
-                name = f"`{v.name}.{{{','.join(v.components)}}}`"
-            elif v.is_vector:
-                name = f"`{v.name}[1..{v.size}]`"
-            else:
-                name = f"`{v.name}`"
+            name = f"`{v.display_name()}`"
             units = v.units()
             unit = units[0] if len(set(units)) == 1 else ", ".join(units)
-            rows.append(f"| {name} | {v.causality} | {v.variability} | {v.type} | {unit} | "
+            rows.append(f"| {name} | {v.causality} | {v.variability} | {typ} | {unit} | "
                         f"{fmt(v.start)} | {deps} | {esc(v.description)} |")
     return "\n".join(rows) + "\n"

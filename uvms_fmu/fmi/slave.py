@@ -383,7 +383,7 @@ class TableSlave(Fmi2Slave):
                     causality=_CAUSALITY[v.causality],
                     variability=_VARIABILITY[v.variability],
                     initial=Fmi2Initial[init] if init else None,
-                    description=v.description,
+                    description=s.description,
                     getter=(lambda i=k: real[i]),
                     setter=(lambda x, i=k: real.__setitem__(i, x)),
                 )
