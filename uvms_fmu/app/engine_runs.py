@@ -48,8 +48,10 @@ def write_scenario_ssp(scn, dest_dir, fmu_dir=None, name: Optional[str] = None) 
     the UVMS system over the FMUs of ``fmu_dir`` (default: the repository's ``fmus/``, built
     on demand) with one inline parameter set ``'default'`` holding exactly
     ``scenario.fmu_parameters(scn, spec)`` (what :func:`uvms_fmu.app.scenario.run` passes to the
-    master as ``parameter_overrides``). Returns ``(archive, folder)``."""
+    master as ``parameter_overrides``); the folder also holds ``OspSystemStructure.xml`` with the
+    same values as initial values and the scenario's step. Returns ``(archive, folder)``."""
     from uvms_fmu.app import scenario as scenario_mod
+    from uvms_fmu.cosim.osp import write_osp_folder
     from uvms_fmu.cosim.ssp import write_ssp_archive, write_ssp_folder
     from uvms_fmu.app.system import FMU_DIR, ensure_built, fmu_paths, system_spec
 
@@ -67,6 +69,7 @@ def write_scenario_ssp(scn, dest_dir, fmu_dir=None, name: Optional[str] = None) 
     archive = write_ssp_archive(spec, paths, dest / f"{name}.ssp")
     folder = dest / name
     write_ssp_folder(spec, paths, folder)
+    write_osp_folder(spec, paths, folder, scn.step)
     return archive, folder
 
 

@@ -2,7 +2,8 @@
 
 ``build_all()`` regenerates ``fmus/*.fmu`` from the sources in ``fmus/<name>/`` and writes the SSP
 system in the three forms tools expect: ``fmus/SystemStructure.ssd`` (next to the FMUs),
-``fmus/uvms.ssp`` (an archive with the FMUs inside) and ``fmus/ssp/`` (the same, unzipped).
+``fmus/uvms.ssp`` (an archive with the FMUs inside) and ``fmus/ssp/`` (the same, unzipped, with an
+``OspSystemStructure.xml`` beside the SSD for OSP's tools: libcosim's ``cosim``, Vico).
 
 Wiring (instance names ``vehicle``, ``coupling``, ``arm``)::
 
@@ -22,6 +23,7 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from uvms_fmu.errors import SystemDefinitionError
+from uvms_fmu.cosim.osp import write_osp_folder
 from uvms_fmu.cosim.ssp import SystemSpec, write_ssd, write_ssp_archive, write_ssp_folder
 
 REPO = Path(__file__).resolve().parents[2]
@@ -159,6 +161,14 @@ def system_spec(fmu_dir: Path = FMU_DIR, parameters: dict | None = None, system:
     )
 
 
+def default_step(paths: dict[str, Path]) -> float:
+    """The smallest ``DefaultExperiment`` step size of the FMUs ``paths`` (s; 0.01 s for the
+    UVMS FMUs), the communication step of the system files that need one (OspSystemStructure)."""
+    steps = [md.defaultExperiment.stepSize for md in (read_model_description(str(p)) for p in paths.values())
+             if md.defaultExperiment is not None and md.defaultExperiment.stepSize]
+    return min(float(s) for s in steps) if steps else 0.01
+
+
 def build_all(fmu_dir: Path = FMU_DIR, source_dir: Path = FMU_DIR, verbose: bool = False) -> dict[str, Path]:
     """Build the three FMUs from ``source_dir`` into ``fmu_dir`` and write the SSP system files."""
     from uvms_fmu.fmi.build import build_fmu
@@ -176,8 +186,9 @@ def build_all(fmu_dir: Path = FMU_DIR, source_dir: Path = FMU_DIR, verbose: bool
         write_ssd(spec, fmu_dir / ssd, fmu_paths=arch)
         write_ssp_archive(spec, arch, fmu_dir / archive)
         write_ssp_folder(spec, arch, fmu_dir / folder)
+        osp = write_osp_folder(spec, arch, fmu_dir / folder, default_step(arch))
         if verbose:
-            print(f"wrote {fmu_dir / ssd}, {fmu_dir / archive}, {fmu_dir / folder}/")
+            print(f"wrote {fmu_dir / ssd}, {fmu_dir / archive}, {fmu_dir / folder}/ (SSP and {osp.name})")
     return {inst: out[inst] for inst in FMUS}
 
 

@@ -28,7 +28,13 @@ def _libcosim_inprocess(ssp_path: str, stop: float, step: float, names: Sequence
     log_output_level(CosimLogLevel[log_level])
     n = _n_steps(stop, step)
     read = _split(names)
-    ex = CosimExecution.from_ssp_file(str(ssp_path), step_size=int(round(step * 1e9)))
+    if str(ssp_path).endswith(".xml"):         # an OspSystemStructure.xml: its BaseStepSize is the step
+        osp_step = _osp_base_step(ssp_path)
+        if abs(osp_step - step) > 1e-12 * max(1.0, step):
+            raise ValueError(f"{ssp_path}: BaseStepSize {osp_step} s, but the run asks for {step} s")
+        ex = CosimExecution.from_osp_config_file(str(ssp_path))
+    else:
+        ex = CosimExecution.from_ssp_file(str(ssp_path), step_size=int(round(step * 1e9)))
     index = {s.name.decode(): s.index for s in ex.slave_infos()}
     refs = []
     for inst, var in read:
@@ -63,9 +69,19 @@ def _libcosim_inprocess(ssp_path: str, stop: float, step: float, names: Sequence
     return out
 
 
+def _osp_base_step(path) -> float:
+    import xml.etree.ElementTree as ET
+
+    e = ET.parse(path).getroot().find("{http://opensimulationplatform.com/MSMI/OSPSystemStructure}BaseStepSize")
+    if e is None or not e.text:
+        raise ValueError(f"{path}: no BaseStepSize")
+    return float(e.text)
+
+
 def run_libcosim(ssp_path, stop: float, step: float, variables: Sequence[str],
                  timeout: float = 1200) -> dict[str, np.ndarray]:
-    """Simulate an SSP (archive, folder or .ssd) in libcosim, in a fresh subprocess.
+    """Simulate an SSP (archive, folder or .ssd) or an ``OspSystemStructure.xml`` (its
+    ``BaseStepSize`` must equal ``step``) in libcosim, in a fresh subprocess.
 
     libcosim applies, per component, the FIRST inline ``ParameterBinding`` whatever its set
     name (libcosimc cannot choose a set); the SSPs of this package have one, ``'default'``.
