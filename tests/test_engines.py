@@ -235,3 +235,34 @@ def test_uvms_engines_command_writes_the_engine_csv(uvms_fmus, tmp_path):
     for q in V:
         k = ECOS_START["tau"] if ".tau." in q else 0
         assert np.abs(data[q][k:] - jd[q][k:]).max() < ENGINE_TOL, q
+
+
+def test_ecos_cli_csv_uses_the_cosimulation_names(uvms_fmus, tmp_path):
+    """The CSV ``run_ecos_cli`` keeps (what `uvms engines --engine ecos-cli` writes) is named
+    like every other engine's: ``time`` then ``vehicle.position_ned.north, ...``, not ecos's
+    ``vehicle::position_ned.north[REAL]``; its values are ecos's 6 decimals, equal to ecospy
+    in-process to the rounding, 5e-7 (0.1 s of 8.3.1)."""
+    scn = scenario.load_scenario("8.3.1_downwards_still.toml")
+    archive, _ = engine_runs.write_scenario_ssp(scn, tmp_path, uvms_fmus)
+    csv_path = tmp_path / "ecos-cli.csv"
+    res = engines.run_ecos_cli(archive, 0.1, scn.step, csv_path, V)
+    assert csv_path.read_text().splitlines()[0] == ",".join(("time",) + V)
+    data = np.genfromtxt(csv_path, delimiter=",", names=True, deletechars="")
+    inproc = engines.run_ecos(archive, 0.1, scn.step, V)
+    assert len(data) == 11
+    for q in V:
+        np.testing.assert_array_equal(data[q], res[q])
+        assert np.abs(data[q] - inproc[q]).max() <= 5e-7 + 1e-9, q
+
+
+def test_ecos_header_keeps_structured_names_whole():
+    """ecos writes ``inst::var[TYPE]`` unquoted (seen in its v0.7.2 CSVs): a matrix element's
+    comma splits it in two tokens, which the reader joins again."""
+    from uvms_fmu.cosim.engines.ecos import _ecos_header
+
+    tokens = ["iterations", " time", " vehicle::added_mass[4", "1][REAL]", " vehicle::thruster_force[4][REAL]",
+              " vehicle::coupling_code[INT]", " arm::tau.base_yaw[REAL]"]
+    assert _ecos_header(tokens) == ["iterations", "time", "vehicle.added_mass[4,1]", "vehicle.thruster_force[4]",
+                                    "vehicle.coupling_code", "arm.tau.base_yaw"]
+    with pytest.raises(ValueError, match="no \\[TYPE\\] suffix"):
+        _ecos_header(["time", " vehicle::added_mass[4"])

@@ -298,9 +298,8 @@ def _cmd_engines(args) -> int:
     ssp = folder if args.folder else archive
     csv_path = out / f"{args.engine}.csv"
     print(f"{scn.name}: {args.stop_time or scn.stop_time:g} s at {scn.step:g} s in {args.engine} from {ssp}")
-    res = run_scenario(scn, args.engine, ssp, stop_time=args.stop_time, out_csv=csv_path if args.engine == "ecos-cli" else None)
-    if args.engine != "ecos-cli":
-        write_csv(res, csv_path)
+    res = run_scenario(scn, args.engine, ssp, stop_time=args.stop_time)
+    write_csv(res, csv_path)   # every engine: time, then the co-simulation's names (vehicle.euler.pitch, ...)
     print(f"  wrote {csv_path}")
     return 0
 

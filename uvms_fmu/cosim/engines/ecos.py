@@ -5,6 +5,7 @@ import csv
 import hashlib
 import importlib.util
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -13,7 +14,7 @@ from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
-from uvms_fmu.cosim.engines.common import _n_steps, _split, ssp_parameter_sets
+from uvms_fmu.cosim.engines.common import _n_steps, _split, ssp_parameter_sets, write_csv
 from uvms_fmu.cosim.engines.hostenv import _preload_tbb, host_environ
 
 # ------------------------------------------------------------------------------------------
@@ -91,12 +92,32 @@ def ecos_binary() -> str:
     return str(cache / "ecos")
 
 
+_ECOS_TYPE_RE = re.compile(r"\[(REAL|INT|INTEGER|BOOL|BOOLEAN|STRING|ENUM)\]$")
+
+
+def _ecos_header(tokens: Sequence[str]) -> list[str]:
+    """Column names of an ecos CSV header, as ``inst.var``: ecos writes ``inst::var[TYPE]``
+    unquoted, so a structured name with a comma (``vehicle::added_mass[4,1][REAL]``) spans two
+    comma-separated tokens, which are joined again until the ``[TYPE]`` suffix."""
+    out: list[str] = []
+    acc: Optional[str] = None
+    for tok in tokens:
+        acc = tok.strip() if acc is None else f"{acc},{tok.strip()}"
+        if acc in ("iterations", "time") or _ECOS_TYPE_RE.search(acc):
+            out.append(_ECOS_TYPE_RE.sub("", acc).replace("::", "."))
+            acc = None
+    if acc is not None:
+        raise ValueError(f"ecos CSV header: column {acc!r} has no [TYPE] suffix")
+    return out
+
+
 def read_ecos_csv(path, variables: Optional[Sequence[str]] = None) -> dict[str, np.ndarray]:
     """Parse an ecos CSV (``iterations, time, inst::var[REAL], ...``; values printed with
-    ``%f``, 6 decimals) into ``{"time", "inst.var"}`` arrays."""
+    ``%f``, 6 decimals) into ``{"time", "inst.var"}`` arrays (structured names such as
+    ``added_mass[4,1]`` kept whole, see :func:`_ecos_header`)."""
     with open(path, newline="") as f:
         rows = list(csv.reader(f, skipinitialspace=True))
-    header = [h.split("[")[0].strip().replace("::", ".") for h in rows[0]]
+    header = _ecos_header(rows[0])
     data = np.array([[float(x) for x in r] for r in rows[1:] if r])
     cols = {h: data[:, i] for i, h in enumerate(header)}
     keys = list(variables) if variables else [h for h in header if h not in ("time", "iterations")]
@@ -119,7 +140,9 @@ def run_ecos_cli(ssp_path, stop: float, step: float, out_csv=None,
                  parameter_set: Optional[str] = "default", env: Optional[Mapping[str, str]] = None,
                  timeout: float = 1200) -> dict[str, np.ndarray]:
     """Run ``ecos simulate`` (a non-Python host) in a subprocess with :func:`host_environ`
-    and return its CSV (6 decimals) as arrays; ``out_csv`` keeps a copy of the CSV.
+    and return its CSV (6 decimals) as arrays; ``out_csv`` keeps a copy of the CSV, with the
+    co-simulation's column names (``time, arm.rho, ...``, as :func:`write_csv` writes the other
+    engines' results), not ecos's (``iterations, time, arm::rho[REAL], ...``).
 
     Workarounds for the ecos v0.7.2 CLI: it writes ``<ssp stem>.csv`` into the current
     folder (run in a temporary one); it loops on an accumulated float time, so the last step
@@ -142,8 +165,13 @@ def run_ecos_cli(ssp_path, stop: float, step: float, out_csv=None,
         rows = produced.read_text().splitlines()
         if len(rows) != n_run + 2:
             raise RuntimeError(f"ecos CSV has {len(rows) - 1} rows, expected {n_run + 1}")
-        target = Path(out_csv) if out_csv is not None else Path(cwd) / "trimmed.csv"
-        target.write_text("\n".join(rows[: n + 2]) + "\n")
-        return read_ecos_csv(target, variables)
+        trimmed = Path(cwd) / "trimmed.csv"
+        trimmed.write_text("\n".join(rows[: n + 2]) + "\n")
+        res = read_ecos_csv(trimmed, variables)
+    if out_csv is not None:
+        # the co-simulation's names ('arm.rho', time first), like the other engines' CSVs,
+        # not ecos's own ('arm::rho[REAL]'); the values keep ecos's 6 decimals
+        write_csv(res, out_csv)
+    return res
 
 
