@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Literal, Optional, Sequence, Union
+from typing import Any, Literal, Optional, Sequence, Union
 
 from uvms_fmu.errors import InterfaceError
 
@@ -411,7 +411,7 @@ def check_table(variables: Sequence[Var], owner: str = "FMU") -> None:
                                      "not an input or parameter of the table")
 
 
-def markdown_table(variables: Iterable[Var], *, expand: bool = False) -> str:
+def markdown_table(variables: Sequence[Var], *, expand: bool = False) -> str:
     """Render a Markdown table of an FMU's variables (for the README).
 
     One row per :class:`Var` (``expand=False``, FMI names shown as ``nu.{u,v,...}``) or per
@@ -443,7 +443,15 @@ def markdown_table(variables: Iterable[Var], *, expand: bool = False) -> str:
         else:
             name = f"`{v.display_name()}`"
             units = v.units()
-            unit = units[0] if len(set(units)) == 1 else ", ".join(units)
+            unit = ", ".join(dict.fromkeys(units))
             rows.append(f"| {name} | {v.causality} | {v.variability} | {typ} | {unit} | "
                         f"{fmt(v.start)} | {deps} | {esc(v.description)} |")
+    enums = [v for v in variables if v.enum]
+    if enums:
+        rows.append("")
+        for v in enums:
+            items = ", ".join(f"{k} `{n}`" for k, (n, _) in enumerate(v.enum))
+            rows.append(f"`{v.name}` is the Enumeration `{v.enum_type}` ({items}); the Integer alias "
+                        f"`{v.name}_code` (same value reference) carries the same value for hosts that cannot "
+                        "set Enumerations (libcosim, ecos).  ")
     return "\n".join(rows) + "\n"
