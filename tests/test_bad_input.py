@@ -2,13 +2,13 @@
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from toy_fmus.build_toys import cached_toys
 from uvms_fmu.app import scenario
 from uvms_fmu.errors import CoSimulationError, InitializationError, ScenarioError
 from uvms_fmu.cosim.master import simulate
+from uvms_fmu.cosim.results import read_results
 from uvms_fmu.cosim.ssp import read_ssd
 from uvms_fmu.app.system import SSD_NAME
 
@@ -33,7 +33,7 @@ def test_nan_input_stops_naming_fmu_variable_time_and_keeps_results(uvms_fmus, t
     assert (err.instance, err.variable) == ("signal", "F")
     assert err.time == pytest.approx(0.29, abs=1e-9)
     assert "signal" in str(err) and "'F' = nan" in str(err)
-    data = np.genfromtxt(csv, delimiter=",", names=True)
+    data = read_results(csv)      # its header quotes the structured names with commas (added_mass[1,2])
     assert len(data) == 30 and data["time"][-1] == pytest.approx(0.29)
 
 

@@ -188,3 +188,32 @@ def test_fmus_carry_the_win64_binary_of_pythonfmu_and_the_guard_for_linux64(uvms
             names = set(z.namelist())
         assert {f"binaries/win64/{mid}.dll", f"binaries/linux64/{mid}.so",
                 f"binaries/linux64/{mid}.pythonfmu.so"} <= names, mid
+
+
+def test_result_csv_quotes_structured_names_with_commas(tmp_path):
+    """A CSV of the master (to_csv, ResultWriter) and of the engines (write_csv) quotes a name
+    with a comma (RFC 4180), so that read_results, pandas and the csv module see one column
+    ``vehicle.added_mass[1,2]``, not two."""
+    import pandas as pd
+
+    from uvms_fmu.cosim.engines import write_csv
+    from uvms_fmu.cosim.master import to_csv
+    from uvms_fmu.cosim.results import ResultWriter, read_results
+
+    names = ["time", "vehicle.added_mass[1,2]", "vehicle.nu.u"]
+    rows = np.array([[0.0, 1.5, -2.0], [0.01, 2.5, 3.0]])
+    arr = np.zeros(2, dtype=[(n, "f8") for n in names])
+    for j, n in enumerate(names):
+        arr[n] = rows[:, j]
+    w = ResultWriter(tmp_path / "w.csv", precision="full")
+    w.open(names)
+    w.write(rows)
+    w.commit()
+    paths = [to_csv(arr, tmp_path / "m.csv"), write_csv({n: rows[:, j] for j, n in enumerate(names)}, tmp_path / "e.csv"),
+             tmp_path / "w.csv"]
+    for p in paths:
+        assert p.read_text().splitlines()[0] == 'time,"vehicle.added_mass[1,2]",vehicle.nu.u', p
+        back = read_results(p)
+        assert back.dtype.names == tuple(names)
+        np.testing.assert_array_equal(np.column_stack([back[n] for n in names]), rows)
+        assert list(pd.read_csv(p).columns) == names

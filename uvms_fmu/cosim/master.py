@@ -74,6 +74,7 @@ import numpy as np
 
 from uvms_fmu.errors import (CoSimulationError, InitializationError, IterationNotConvergedError,
                      ResourceLimitError, RunInterrupted, SystemDefinitionError)
+from uvms_fmu.cosim.results import csv_header
 from uvms_fmu.cosim.ssp import SystemSpec, read_ssd
 
 __all__ = ["simulate", "Master", "IterationOptions", "to_csv", "ORDERINGS", "INITIALIZATIONS"]
@@ -213,7 +214,7 @@ def to_csv(results: np.ndarray, path: Union[str, Path]) -> Path:
     names = results.dtype.names or ()
     data = np.column_stack([results[n] for n in names]) if len(results) else \
         np.zeros((0, len(names)))
-    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
+    np.savetxt(path, data, delimiter=",", header=csv_header(names), comments="", fmt="%.17g")
     return path
 
 

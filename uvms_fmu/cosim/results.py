@@ -14,7 +14,8 @@ A :class:`ResultWriter` receives the master's rows in chunks of at most :data:`C
 
 Formats (:data:`FORMATS`):
 
-* ``'csv'``: header row of ``'instance.variable'`` names, ``time`` first; values with
+* ``'csv'``: header row of ``'instance.variable'`` names, ``time`` first (a name with a comma,
+  ``vehicle.added_mass[1,2]``, in double quotes: :func:`csv_header`); values with
   ``precision`` significant digits (default :data:`DEFAULT_PRECISION` = 10, about 1e-10
   relative; ``'full'`` = 17 digits, ``'%.17g'``, which round-trips every float64 exactly);
 * ``'npz'``: a zip of float64 ``.npy`` chunks (``chunk_00000.npy`` ...) and ``columns.json``,
@@ -29,6 +30,7 @@ most ``preview_rows`` rows (:meth:`ResultWriter.preview`, for the plots).
 """
 from __future__ import annotations
 
+import csv
 import json
 import os
 import shutil
@@ -57,6 +59,18 @@ def _digits(precision: Union[int, str]) -> int:
         raise ValueError(f"precision {precision!r} must be 'full' or an integer 1..17 "
                          "(significant digits)")
     return precision
+
+
+def csv_header(names) -> str:
+    """The CSV header row of ``names`` (no newline): comma-separated, a name that contains a
+    comma or a quote (an FMI structured name such as ``vehicle.added_mass[1,2]``) quoted as
+    RFC 4180 says (``"vehicle.added_mass[1,2]"``), every other name as it is."""
+    return ",".join('"' + n.replace('"', '""') + '"' if ("," in n or '"' in n) else n for n in names)
+
+
+def parse_csv_header(line: str) -> list[str]:
+    """The names of a header row written by :func:`csv_header` (the csv module's parsing)."""
+    return next(csv.reader([line.rstrip("\r\n")]))
 
 
 def estimate_bytes(rows: int, columns: int, fmt: str = "csv",
@@ -145,7 +159,7 @@ class ResultWriter:
         self._row_fmt = ",".join([f"%.{self.digits}g"] * n) + "\n"
         if self.fmt == "csv":
             self._fh = open(self.tmp, "w", encoding="ascii", newline="")
-            self._fh.write(",".join(self.names) + "\n")
+            self._fh.write(csv_header(self.names) + "\n")
         else:
             self._zip = zipfile.ZipFile(self.tmp, "w", zipfile.ZIP_STORED, allowZip64=True)
             self._zip.writestr("columns.json", json.dumps(self.names))
@@ -281,7 +295,7 @@ def read_results(path: Union[str, Path], *, frame: bool = False):
             data = np.vstack(blocks) if blocks else np.zeros((0, len(names)))
         else:
             with open(path, encoding="ascii") as fh:
-                names = fh.readline().strip().split(",")
+                names = parse_csv_header(fh.readline())
                 data = np.loadtxt(fh, delimiter=",", ndmin=2, dtype=np.float64)
             if data.size == 0:
                 data = np.zeros((0, len(names)))

@@ -10,6 +10,7 @@ from typing import Iterable, Mapping
 
 import numpy as np
 
+from uvms_fmu.cosim.results import csv_header
 from uvms_fmu.errors import UvmsFmuError
 
 _SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
@@ -71,7 +72,7 @@ def write_csv(res: Mapping[str, np.ndarray], path) -> Path:
     path = Path(path)
     names = ["time"] + [k for k in res if k != "time"]
     np.savetxt(path, np.column_stack([res[n] for n in names]), delimiter=",",
-               header=",".join(names), comments="", fmt="%.17g")
+               header=csv_header(names), comments="", fmt="%.17g")
     return path
 
 
