@@ -98,6 +98,16 @@ class IterationNotConvergedError(CoSimulationError):
         self.threshold = threshold
 
 
+class StepSizeError(CoSimulationError):
+    """The error-controlled macro step (``step='auto'``) failed its tolerance at the smallest
+    step allowed (``AdaptiveStep.h_min``). Extra attributes: ``step`` (s, the step tried) and
+    ``variable`` (the checked variable furthest from its tolerance)."""
+
+    def __init__(self, message: str, *, step: float, **kwargs: Any):
+        super().__init__(message, **kwargs)
+        self.step = step
+
+
 class RunInterrupted(UvmsFmuError):
     """A run was stopped on request (SIGINT/SIGTERM) between two macro steps.
 
