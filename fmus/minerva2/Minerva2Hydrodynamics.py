@@ -67,6 +67,7 @@ class Minerva2Hydrodynamics(TableSlave):
             raise ValueError("parameter 'extrapolation' = 2 (arm-provided rate) needs 'coupling' = 1 (interface inertia)")
         self.w_prev = None  # manipulator wrench exchanged at the previous communication point
         self.M_prev = None  # interface inertia exchanged at the previous communication point
+        self.h_prev = None  # length of the previous step, s (the step may vary: step='auto')
         # thruster dynamics (physics/control/thruster_dynamics.py): the delivered forces, from zero;
         # off (None) with both parameters 0, then the input acts directly as before
         self.f_act = np.zeros(7) if (v.thruster_time_constant > 0 or v.thruster_rate_limit > 0) else None
@@ -100,11 +101,13 @@ class Minerva2Hydrodynamics(TableSlave):
             self.model, self.x, h, self.n_sub, self._tau(f), self._wrench(), v.current_ned,
             interface=self.interface, extrapolation=self.extrapolation, w_prev=self.w_prev,
             M_b=v.interface_inertia.reshape(6, 6) if self.interface else None, M_prev=self.M_prev,
-            w_rate=v.tau_manipulator_free_rate if self.extrapolation == 2 else None)
+            w_rate=v.tau_manipulator_free_rate if self.extrapolation == 2 else None,
+            h_prev=None if self.h_prev is None else float(self.h_prev[0]))
+        self.h_prev = np.array([h], dtype=float)
         self._write_outputs(tau_end, M_inv)
 
     def hidden_state(self):
-        return {"x": self.x, "w_prev": self.w_prev, "M_prev": self.M_prev, "f_act": self.f_act}
+        return {"x": self.x, "w_prev": self.w_prev, "M_prev": self.M_prev, "f_act": self.f_act, "h_prev": self.h_prev}
 
     def restore_hidden_state(self, s):
-        self.x, self.w_prev, self.M_prev, self.f_act = s["x"], s["w_prev"], s["M_prev"], s["f_act"]
+        self.x, self.w_prev, self.M_prev, self.f_act, self.h_prev = s["x"], s["w_prev"], s["M_prev"], s["f_act"], s.get("h_prev")

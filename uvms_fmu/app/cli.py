@@ -93,6 +93,11 @@ def _positive_float(option):
     return conv
 
 
+def _step_or_auto(text):
+    """--step: a positive number of seconds or 'auto' (the error-controlled step)."""
+    return "auto" if text == "auto" else _positive_float("--step")(text)
+
+
 def _positive_int(text):
     try:
         v = int(text)
@@ -152,7 +157,17 @@ def _run_one(path, args) -> dict:
 
     scn = scenario.load_scenario(path)
     step = args.step if args.step is not None else scn.step
-    scenario.check_step(scn.stop_time, step, scn.path, "[scenario] stop_time", "--step" if args.step is not None else "[scenario] step")
+    tol = getattr(args, "tolerance", None)
+    auto = step == "auto" or (args.step is None and scn.tolerance is not None)
+    if auto:   # the error-controlled step, rows on the AUTO_OUTPUT_INTERVAL grid
+        if tol is None and scn.tolerance is None:
+            raise scenario.ScenarioError(scn.path, "--tolerance", "missing: --step auto needs a tolerance on roll and pitch, rad (e.g. 1e-5)")
+        tol = scenario.check_tolerance(tol, scn.path, "--tolerance") if tol is not None else scn.tolerance
+        step = "auto"
+    elif tol is not None:
+        raise scenario.ScenarioError(scn.path, "--tolerance", "only with --step auto (or a scenario with step = \"auto\")")
+    else:
+        scenario.check_step(scn.stop_time, step, scn.path, "[scenario] stop_time", "--step" if args.step is not None else "[scenario] step")
     out = _out_folder(args.out, scn.slug)
     target = out / f"results{SUFFIX[args.format]}"
     if target.exists() and not target.is_file():
@@ -164,12 +179,13 @@ def _run_one(path, args) -> dict:
     coupling = args.coupling or scn.coupling
     ordering = "jacobi" if scenario.COUPLINGS[coupling][2] else (args.ordering or scn.ordering)
     every = f", every {args.record_every} steps" if args.record_every > 1 else ""
-    print(f"{scn.name}: {scn.stop_time:g} s at a {step:g} s macro step ({ordering}, {coupling} coupling{every})", flush=True)
+    what = f"an error-controlled macro step (tolerance {tol:g} rad)" if auto else f"a {step:g} s macro step"
+    print(f"{scn.name}: {scn.stop_time:g} s at {what} ({ordering}, {coupling} coupling{every})", flush=True)
     writer = ResultWriter(target, args.format, precision=args.precision, stop_time=scn.stop_time,
                           summary=scenario.SUMMARY_RECORD)
     try:
         with SIGNALS.defer():
-            scenario.run(scn, step=step, ordering=args.ordering, coupling=args.coupling,
+            scenario.run(scn, step=step, ordering=args.ordering, coupling=args.coupling, tolerance=tol if auto else None,
                          progress=None if not args.quiet else False, record=record,
                          record_connections=False, sink=writer, record_every=args.record_every,
                          interrupt=SIGNALS.poll)
@@ -348,7 +364,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     def run_opts(sp):
         sp.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default: results/); one sub-folder per scenario")
-        sp.add_argument("--step", type=_positive_float("--step"), help="macro step in s, positive and dividing the stop time (default: the scenario's)")
+        sp.add_argument("--step", type=_step_or_auto, help="macro step in s, positive and dividing the stop time, or 'auto' (error-controlled, with --tolerance; rows every 10 ms) (default: the scenario's)")
+        sp.add_argument("--tolerance", type=float, metavar="RAD", help="with --step auto: the bound on the roll and pitch error over the run, rad, in (0, 0.1] (default: the scenario's)")
         sp.add_argument("--ordering", choices=ORDERINGS, help="master ordering (default: the scenario's)")
         sp.add_argument("--coupling", choices=tuple(COUPLINGS), help="vehicle-arm coupling variant (default: the scenario's; docs/coupling.md)")
         sp.add_argument("--reference", action="store_true", help="also compute the monolithic reference and draw it dashed")

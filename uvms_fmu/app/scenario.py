@@ -9,7 +9,10 @@ A scenario file::
     thesis_section = "8.3.2"              # where the case comes from
     parameter_set = "default"             # or "thesis" (docs/parameters.md)
     stop_time = 60.0                      # s
-    step = 0.01                           # macro (communication) step, s
+    step = 0.01                           # macro (communication) step, s; or "auto": the
+                                          # error-controlled step (uvms_fmu.cosim.adaptive) with
+    # tolerance = 1e-5                    # its bound on roll and pitch per macro step, rad;
+                                          # results on the AUTO_OUTPUT_INTERVAL grid
     ordering = "gauss-seidel"             # master ordering (uvms_fmu.cosim.master.ORDERINGS)
     coupling = "interface-inertia+extrapolation"  # or "delayed", "interface-inertia",
                                           # "delayed+extrapolation", "iterated" (docs/coupling.md)
@@ -75,7 +78,12 @@ COUPLINGS = {
 }
 DEFAULT_COUPLING = "interface-inertia+extrapolation"
 SCENARIO_KEYS = ("name", "system", "thesis_section", "parameter_set", "stop_time", "step",
-                 "ordering", "coupling", "current_ned")
+                 "ordering", "coupling", "current_ned", "tolerance")
+#: step = "auto": the output grid (s), the variables the tolerance bounds (rad) and its range
+AUTO_OUTPUT_INTERVAL = 0.01
+AUTO_VARS = ("vehicle.euler.roll", "vehicle.euler.pitch")
+AUTO_SCALES = None
+AUTO_TOLERANCE_RANGE = (0.0, 0.1)   # rad, exclusive .. inclusive: above 0.1 rad (5.7 deg) it bounds nothing useful
 TRAJECTORY_KEYS = ("q_start_deg", "q_end_deg", "t_start", "duration", "profile")
 #: a run of more macro steps is refused before it starts: at the measured ~0.65 ms of wall
 #: time per step of the three UVMS FMUs (2-core machine, 2026-12-14) that is about 18 hours;
@@ -89,6 +97,14 @@ def _did_you_mean(key: str, known) -> str:
     close = difflib.get_close_matches(key, list(known), n=1, cutoff=0.6)
     return f"unknown key; did you mean {close[0]!r}?" if close else \
         f"unknown key (known: {', '.join(known)})"
+
+
+def check_tolerance(tol, file, field: str) -> float:
+    """The ``step = "auto"`` tolerance (rad) or :class:`ScenarioError` naming ``field``."""
+    lo, hi = AUTO_TOLERANCE_RANGE
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not math.isfinite(tol) or not lo < tol <= hi:
+        raise ScenarioError(file, field, f"{tol!r} rad: the step = \"auto\" tolerance on roll and pitch per macro step must be a number in ({lo:g}, {hi:g}] rad")
+    return float(tol)
 
 
 def check_step(stop_time: float, step: float, file, stop_field: str, step_field: str) -> int:
@@ -127,6 +143,8 @@ class Scenario:
     system: Path
     parameters: dict[str, Any] = field(default_factory=dict)
     fmu_parameters: dict[str, Any] = field(default_factory=dict)
+    #: step = "auto": the tolerance (rad; ``step`` is then the output grid)
+    tolerance: float | None = None
 
     @property
     def slug(self) -> str:
@@ -174,7 +192,16 @@ def load_scenario(path: str | Path) -> Scenario:
         if key not in SCENARIO_KEYS:
             raise ScenarioError(path, f"[scenario] {key}", _did_you_mean(key, SCENARIO_KEYS))
     stop = _get(s, "stop_time", float, path, "scenario")
-    step = _get(s, "step", float, path, "scenario")
+    tolerance = None
+    if s.get("step") == "auto":
+        if "tolerance" not in s:
+            raise ScenarioError(path, "[scenario] tolerance", 'missing: step = "auto" needs a tolerance on roll and pitch, rad (e.g. 1e-5)')
+        tolerance = check_tolerance(s["tolerance"], path, "[scenario] tolerance")
+        step = AUTO_OUTPUT_INTERVAL
+    else:
+        if "tolerance" in s:
+            raise ScenarioError(path, "[scenario] tolerance", 'only with step = "auto"')
+        step = _get(s, "step", float, path, "scenario")
     if not stop > 0:
         raise ScenarioError(path, "[scenario] stop_time", f"{stop} s must be > 0")
     if not 0 < step <= stop:
@@ -258,6 +285,7 @@ def load_scenario(path: str | Path) -> Scenario:
         trajectory=JointTrajectory(qs[0], qs[1], t_start, duration, profile),
         parameters=params,
         fmu_parameters=fmu_params,
+        tolerance=tolerance,
     )
 
 
@@ -452,7 +480,7 @@ SUMMARY_RECORD = RECORD[:12]
 def run(scn: Scenario, system: Path | None = None, step: float | None = None, ordering: str | None = None,
         progress: bool | None = None, output_csv: Path | None = None, stop_time: float | None = None,
         coupling: str | None = None, iterate=None, record=None, record_connections: bool = True,
-        sink=None, record_every: int = 1, interrupt=None, **master_kw):
+        sink=None, record_every: int = 1, interrupt=None, tolerance: float | None = None, **master_kw):
     """Co-simulate a scenario with the project's master; returns the master's structured array
     (or ``sink``, a :class:`uvms_fmu.cosim.results.ResultWriter`, when given: results streamed).
 
@@ -462,8 +490,10 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
     ``stop_time`` replace the scenario's (``None``: the scenario's; a given value is checked
     as the file's are, :func:`check_step`). ``record``: qualified names to record (default
     :data:`RECORD`); ``record_connections``, ``sink``, ``record_every``, ``interrupt``: see
-    :meth:`uvms_fmu.cosim.master.Master.run`. An ``.ssp`` archive is extracted into a temporary
-    folder removed afterwards."""
+    :meth:`uvms_fmu.cosim.master.Master.run`. ``step='auto'`` (or the scenario's ``step =
+    "auto"`` when ``step`` is None): the error-controlled step with ``tolerance`` (rad, default
+    the scenario's) on :data:`AUTO_VARS`, rows every :data:`AUTO_OUTPUT_INTERVAL`. An ``.ssp``
+    archive is extracted into a temporary folder removed afterwards."""
     from uvms_fmu.errors import SystemDefinitionError
     from uvms_fmu.cosim.master import simulate
     from uvms_fmu.cosim.ssp import read_ssd
@@ -471,7 +501,16 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
 
     system = Path(system) if system else scn.system
     T = stop_time if stop_time is not None else scn.stop_time
-    h = step if step is not None else scn.step
+    auto = step == "auto" or (step is None and scn.tolerance is not None)
+    if auto:
+        tol = tolerance if tolerance is not None else scn.tolerance
+        if tol is None:
+            raise ScenarioError(scn.path, "tolerance", 'missing: step = "auto" needs a tolerance on roll and pitch, rad')
+        tol = check_tolerance(tol, scn.path, "tolerance" if tolerance is not None else "[scenario] tolerance")
+        step = None
+    elif tolerance is not None:
+        raise ScenarioError(scn.path, "tolerance", 'only with step = "auto"')
+    h = step if step is not None else (AUTO_OUTPUT_INTERVAL if auto else scn.step)
     check_step(T, h, scn.path, "stop_time" if stop_time is not None else "[scenario] stop_time",
                "step" if step is not None else "[scenario] step")
     if system.resolve() in {(DEFAULT_SYSTEM.parent / f).resolve() for f in SYSTEM_FILES.values()}:
@@ -494,11 +533,18 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
         if COUPLINGS[coupling][2]:
             ordering = "jacobi"  # the iterated step is a repeated Jacobi step (uvms_fmu.cosim.master)
             iterate = iterate or default_iteration()
+            if auto:
+                raise ScenarioError(scn.path, "coupling", f'{coupling!r} (an iterated step) cannot be combined with step = "auto"')
+        if auto:
+            from uvms_fmu.cosim.adaptive import AdaptiveStep
+
+            master_kw["adaptive"] = AdaptiveStep(tolerance=tol, vars=tuple(AUTO_VARS), output_interval=h,
+                                                 scales=None if AUTO_SCALES is None else tuple(x if x else 1.0 / T for x in AUTO_SCALES))
         try:
             return simulate(
                 spec,
                 stop_time=T,
-                step=h,
+                step="auto" if auto else h,
                 ordering=ordering or scn.ordering,
                 iterate=iterate,
                 record=(RECORD + (RECORD_DP if "dp" in spec.components else [])

@@ -6,14 +6,19 @@ Each macro step from ``t`` with a candidate length ``H``:
 2. one step of ``H`` gives the checked variables ``y_H``;
 3. the state is restored (``fmi2SetFMUstate``) and two steps of ``H/2`` give ``y_H/2`` (and
    the values at the midpoint);
-4. the error estimate is ``e = max_i |y_H/2,i - y_H,i| / (tolerance + rel_tol |y_H/2,i|)``
-   (the difference of the two solutions, which for a scheme of global order p is
-   ``(2^p - 1)`` times the error of the finer one, so it bounds that error: conservative);
+4. the error estimate is ``e = max_i |y_H/2,i - y_H,i| / (tol_H + rel_tol |y_H/2,i|)``: the
+   difference of the two solutions, which for a scheme of global order p is ``(2^p - 1)``
+   times the local error of the finer one (3 for p = 2), so it bounds that error
+   conservatively. With ``control='global'`` (default) the bound is the tolerance's share of
+   the step, ``tol_H = tolerance * H / (t_stop - t_0)`` (error per unit step): the local
+   errors, summed over the run, stay within ``tolerance``, which is then a bound on the
+   accumulated error (where the dynamics do not amplify it); with ``control='local'``,
+   ``tol_H = tolerance`` per step;
 5. ``e <= 1``: accepted, the system continues from the two half steps; else rejected: the
    state is restored and the step retried shorter. Either way the next length is
-   ``H * min(grow, max(shrink, safety * e^(-1/(p+1))))`` (local error ~ H^(p+1)), kept within
-   ``[h_min, h_max]`` and not beyond the stop time. A step that fails at ``h_min`` raises
-   :class:`~uvms_fmu.errors.StepSizeError`.
+   ``H * min(grow, max(shrink, safety * e^(-1/q)))`` (``e ~ H^q``: ``q = p`` with 'global',
+   ``p + 1`` with 'local'), kept within ``[h_min, h_max]`` and not beyond the stop time. A step
+   that fails at ``h_min`` raises :class:`~uvms_fmu.errors.StepSizeError`.
 
 Rows are recorded on the fixed output grid ``t_0 + k*output_interval`` (so they compare with a
 fixed-step run): a grid point inside an accepted step is the quadratic through the values at the
@@ -48,8 +53,13 @@ class AdaptiveStep:
     """Options of the error-controlled macro step (module docstring).
 
     Attributes:
-        tolerance: the bound on the estimated error per macro step of every checked variable,
-            in that variable's unit (for the scenarios: rad, on roll and pitch); > 0.
+        tolerance: the bound on the estimated error of every checked variable, in that
+            variable's unit (for the scenarios: rad, on roll and pitch); > 0; over the whole run
+            (``control='global'``) or per macro step (``'local'``).
+        control: ``'global'`` (error per unit step, default) or ``'local'`` (module docstring).
+        scales: per checked variable, a factor on its bound (``tolerance*scale`` in its unit; for
+            a rate whose error integrates into the checked angle over the run, ``1/(t_stop -
+            t_0)``); ``None``: all 1.
         vars: qualified names of the checked variables (connected or recorded); ``None``:
             every connection source.
         output_interval: the output grid, s (rows at ``t_0 + k*output_interval``); > 0 and
@@ -59,12 +69,17 @@ class AdaptiveStep:
         h_min, h_max: limits of the macro step, s (default ``h_max``: 50 ``output_interval``).
         safety: factor on the predicted step, in (0, 1].
         grow, shrink: limits of the step ratio between two steps (``grow`` > 1, 0 < ``shrink`` < 1).
+        replay: the ``accepted`` steps ``(t, H)`` of an earlier run: taken as they are (two
+            half steps each, no error estimate, no rollback), to reproduce that run or to check
+            that its rejected attempts left no trace (tests/test_auto_step.py).
         order: global order p of the coupling scheme (the exponent of the controller is 1/(p+1));
             2 for the scenarios' default coupling (tests/test_scenarios.py measures it).
     """
 
     tolerance: float
     vars: Optional[tuple[str, ...]] = None
+    control: str = "global"
+    scales: Optional[tuple[float, ...]] = None
     output_interval: float = 0.01
     rel_tol: float = 0.0
     h_initial: Optional[float] = None
@@ -74,6 +89,7 @@ class AdaptiveStep:
     grow: float = 2.0
     shrink: float = 0.2
     order: int = 2
+    replay: Optional[tuple[tuple[float, float], ...]] = None
 
     def __post_init__(self) -> None:
         def bad(name: str, value, need: str) -> ValueError:
@@ -82,6 +98,11 @@ class AdaptiveStep:
         num = lambda x: isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)  # noqa: E731
         if not (num(self.tolerance) and self.tolerance > 0):
             raise bad("tolerance", self.tolerance, "a positive finite number (the unit of the checked variables)")
+        if self.scales is not None and (self.vars is None or len(self.scales) != len(self.vars)
+                                        or not all(num(x) and x > 0 for x in self.scales)):
+            raise bad("scales", self.scales, "positive numbers, one per variable of vars")
+        if self.control not in ("global", "local"):
+            raise ValueError(f"AdaptiveStep.control = {self.control!r} not 'global' or 'local'")
         if not (num(self.output_interval) and self.output_interval > 0):
             raise bad("output_interval", self.output_interval, "a positive finite number")
         if not (num(self.rel_tol) and self.rel_tol >= 0):
@@ -123,7 +144,9 @@ class AutoStep:
         self.stop_time = stop_time
         self.t = start_time                       # time the FMUs have reached
         self.h = min(options.h_initial or options.output_interval, options.max_step)
-        self.expo = -1.0 / (options.order + 1)
+        self.expo = -1.0 / (options.order + (1 if options.control == "local" else 0))
+        self.span = stop_time - start_time
+        self.scale = np.ones(len(check_idx)) if options.scales is None else np.asarray(options.scales, float)
         n = len(vals)
         # the last accepted step: times and value arrays at start, midpoint, end
         self.t0 = self.tm = self.t1 = start_time
@@ -150,7 +173,25 @@ class AutoStep:
         self.out += l1 * self.y1
         return self.out
 
+    def _replay_step(self) -> None:
+        t, h = self.opt.replay[len(self.accepted)]
+        if t != self.t:
+            raise ValueError(f"AdaptiveStep.replay: step {len(self.accepted)} starts at t = {t!r} s, "
+                             f"the run is at {self.t!r} s")
+        y_start = self.vals.copy()
+        execute(self.ops, t, 0.5 * h, 0)
+        mid = self.vals.copy()
+        execute(self.ops, t + 0.5 * h, 0.5 * h, 0)
+        self.accepted.append((t, h))
+        self.y0, self.ym, self.y1 = y_start, mid, self.vals.copy()
+        self.t0, self.tm, self.t1 = t, t + 0.5 * h, t + h
+        self.t = t + h
+        if abs(self.t - self.stop_time) <= 1e-9 * max(1.0, abs(self.stop_time)):
+            self.t = self.t1 = self.stop_time
+
     def _macro_step(self) -> None:
+        if self.opt.replay is not None:
+            return self._replay_step()
         opt, vals, inst, ops = self.opt, self.vals, self.instances, self.ops
         t = self.t
         left = self.stop_time - t
@@ -168,7 +209,8 @@ class AutoStep:
             mid = vals.copy()
             execute(ops, t + 0.5 * h, 0.5 * h, 0)
             fine = vals[self.check_idx]
-            ratio = np.abs(fine - big) / (opt.tolerance + opt.rel_tol * np.abs(fine))
+            tol_h = opt.tolerance * h / self.span if opt.control == "global" else opt.tolerance
+            ratio = np.abs(fine - big) / (tol_h * self.scale + opt.rel_tol * np.abs(fine))
             err = float(ratio.max()) if len(ratio) else 0.0
             factor = opt.grow if err == 0.0 else min(opt.grow, max(opt.shrink, opt.safety * err ** self.expo))
             if err <= 1.0:
@@ -188,7 +230,8 @@ class AutoStep:
                     f"step='auto': the macro step from t = {t:.9g} s fails its tolerance even at "
                     f"h_min = {opt.h_min:g} s: {self.check_names[worst]} differs by "
                     f"{abs(fine[worst] - big[worst]):.3g} between one step and two half steps "
-                    f"(tolerance {opt.tolerance:g} + rel_tol {opt.rel_tol:g} * |x|)",
+                    f"(bound {tol_h:.3g} = tolerance {opt.tolerance:g}"
+                    f"{f' * h / {self.span:g} s' if opt.control == 'global' else ''} + rel_tol {opt.rel_tol:g} * |x|)",
                     time=t, step=h, variable=self.check_names[worst])
             inst.restore_states("auto", t)
             vals[:] = y_start

@@ -62,6 +62,7 @@ and the step strategies that plug into it (:class:`PlainStep`, :class:`IteratedS
 """
 from __future__ import annotations
 
+import logging
 import math
 import sys
 from dataclasses import dataclass
@@ -80,6 +81,8 @@ from uvms_fmu.cosim.ssp import SystemSpec, read_ssd
 
 __all__ = ["simulate", "Master", "IterationOptions", "AdaptiveStep", "to_csv", "ORDERINGS",
            "INITIALIZATIONS", "PlainStep", "IteratedStep", "AutoStep"]
+
+log = logging.getLogger(__name__)
 
 Ordering = Literal["gauss-seidel", "jacobi", "jacobi-delayed"]
 ORDERINGS: tuple[str, ...] = ("gauss-seidel", "jacobi", "jacobi-delayed")
@@ -381,8 +384,14 @@ class Master:
             rec.add(start_time, self.vals)
             self._t_done = start_time
             phase = "step"
-            self._loop(self._strategy(ops, auto, start_time, stop_time), rec, start_time, stop_time, step, n_steps,
-                                every, progress, interrupt)
+            self._loop(self._strategy(ops, auto, start_time, stop_time), rec, start_time, stop_time, step,
+                       n_steps, every, progress, interrupt)
+            if auto:
+                a_ = self.auto_step
+                hs = [h for _, h in a_.accepted]
+                log.info("step='auto' (%s): %d steps accepted (h %.4g .. %.4g s, mean %.4g s), %d rejected; "
+                         "largest accepted error %.3g of the tolerance", self.system.name, len(hs), min(hs),
+                         max(hs), (stop_time - start_time) / len(hs), len(a_.rejected), a_.max_error)
             rec.flush()
         except Fail as f:
             c = inst.items[f.index]

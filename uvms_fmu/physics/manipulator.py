@@ -564,13 +564,21 @@ def wrench_rate_three_point(t: float, F: np.ndarray, prev, prev2) -> np.ndarray:
     """Slope of a wrench over the coming step from its last values ``prev = (t_k-1, F_k-1)``
     and ``prev2`` (or None): the slope whose linear wrench over the step has the impulse of the
     quadratic through the three values, ``(11 F_k - 16 F_k-1 + 5 F_k-2) / 6h`` on an even
-    grid, else the two-point slope; zero without history (units of F per second)."""
+    grid; on an uneven one (``step='auto'``), with ``h1 = t_k - t_k-1``, ``h2 = t_k-1 - t_k-2``
+    and the coming step taken as ``h1``, ``d1 + 5/3 h1 (d1 - d2)/(h1 + h2)`` (``d1``, ``d2`` the
+    two slopes; the even formula when ``h2 = h1``); the two-point slope without ``prev2``; zero
+    without history (units of F per second)."""
     if prev is None or t <= prev[0]:
         return np.zeros(6)
     h = t - prev[0]
     if prev2 is not None and abs((prev[0] - prev2[0]) - h) < 1e-9 * h:
         return (11.0 * F - 16.0 * prev[1] + 5.0 * prev2[1]) / (6.0 * h)
-    return (F - prev[1]) / h
+    d1 = (F - prev[1]) / h
+    if prev2 is not None and prev[0] > prev2[0]:
+        h2 = prev[0] - prev2[0]
+        d2 = (prev[1] - prev2[1]) / h2
+        return d1 + (5.0 / 3.0) * h * (d1 - d2) / (h + h2)
+    return d1
 
 
 def crossed_breakpoint(t_prev: float | None, t: float, breakpoints) -> bool:

@@ -312,6 +312,7 @@ def manipulator_coupled_step(
     M_b: np.ndarray | None = None,
     M_prev: np.ndarray | None = None,
     w_rate: np.ndarray | None = None,
+    h_prev: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray, np.ndarray | None]:
     """Advance the vehicle over one macro step with the manipulator's wrench (docs/coupling.md).
 
@@ -322,6 +323,9 @@ def manipulator_coupled_step(
     communication point's value to the input (iterated coupling, whose input is the
     end-of-step value). With ``interface`` the locked inertia ``M_b`` (6, 6) is added to the mass
     matrix, taken at mid-step (``1.5 M_b - 0.5 M_prev``) when extrapolating.
+    ``h_prev`` (s): the previous step's length, where the step varies (``step='auto'``): the
+    slopes from the previous values (extrapolation 1, the mid-step inertia) are taken over it,
+    ``M_b + h/(2 h_prev) (M_b - M_prev)``; ``None`` or equal to ``h``: the formulas above.
 
     Returns ``(x_next, tau_end, M_inv, w_prev_next, M_prev_next)``: the state, the force at the
     end of the step (for the output accelerations), the inverse mass matrix used (or None) and
@@ -332,13 +336,18 @@ def manipulator_coupled_step(
     extrapolate = extrapolation > 0
     if interface:
         M_b = M_b.copy()
-        M_inv = interface_mass_inverse(
-            model, M_b if not (extrapolate and M_prev is not None) else 1.5 * M_b - 0.5 * M_prev)
+        if not (extrapolate and M_prev is not None):
+            M_mid = M_b
+        elif h_prev is None or h_prev == h:
+            M_mid = 1.5 * M_b - 0.5 * M_prev
+        else:
+            M_mid = M_b + (0.5 * h / h_prev) * (M_b - M_prev)
+        M_inv = interface_mass_inverse(model, M_mid)
         M_prev = M_b
     if extrapolation == 2:
         rate = w_rate.copy()
     elif extrapolation == 1 and w_prev is not None:
-        rate = (w - w_prev) / h
+        rate = (w - w_prev) / (h if h_prev is None else h_prev)
     elif extrapolation == 3 and w_prev is not None:
         rate = (w - w_prev) / h
         tau = tau - w + w_prev  # start from the previous value, end at the input
