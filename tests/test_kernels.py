@@ -80,8 +80,9 @@ def test_library_name_convention_agrees():
 
 @pytest.mark.parametrize("drag", [False, True], ids=["no-drag", "drag"])
 def test_arm_paths_agree(drag):
-    """Forward kinematics, RNE with every input given or None, locked inertia: compiled ==
-    numpy to 1e-12 over random configurations and base motions."""
+    """Forward kinematics, RNE with every input given or None, locked inertia, the arm FMU's
+    outputs (free wrench, end-effector twist): compiled == numpy to 1e-12 over random
+    configurations and base motions."""
     A = replace(MODEL.arm, drag_enabled=drag)
     rng = np.random.default_rng(7)
     for _ in range(5):
@@ -91,6 +92,7 @@ def test_arm_paths_agree(drag):
         vw = rng.normal(size=3) * 0.5
         close(*both(lambda: arm.forward_kinematics(A, q).T))
         close(*both(lambda: arm.inverse_dynamics_and_locked_inertia(A, q, qd, qdd, V0, A0, g0, vw, Fe)))
+        close(*both(lambda: arm.arm_outputs(A, q, qd, qdd, V0, A0, g0, vw, Fe)[1:]))
         close(*both(lambda: arm.inverse_dynamics(A, q, qd, qdd)))
         close(*both(lambda: arm.inverse_dynamics(A, q, qd, qdd, V0=V0, g0=g0)))
 

@@ -111,11 +111,11 @@ class Orion7RDynamics(TableSlave):
         v = self.v
         t = snap_to_breakpoint(t, self.traj.breakpoints)
         q, qd, qdd = self._joint_motion(t)
-        kin = arm.forward_kinematics(self.model, q)
+        contact = self._contact() is not None
+        kin = arm.forward_kinematics(self.model, q) if contact else None
         V0, A0 = v.base_twist, v.base_acceleration
         F_ee = self._ee_wrench(q, qd, kin)
-        tau, F0, M0 = arm.inverse_dynamics_and_locked_inertia(self.model, q, qd, qdd, V0, A0, v.gravity_base, v.water_velocity_base, F_ee, kin)
-        F_free, A0_free = arm.free_wrench(F0, M0, V0, A0)
+        kin, tau, F0, M0, F_free, A0_free, ee_twist = arm.arm_outputs(self.model, q, qd, qdd, V0, A0, v.gravity_base, v.water_velocity_base, F_ee, kin)
         v.q, v.qd, v.qdd, v.tau, v.wrench_base = q, qd, qdd, tau, F0
         v.wrench_base_free = F_free
         v.locked_inertia = M0.ravel()
@@ -129,7 +129,7 @@ class Orion7RDynamics(TableSlave):
         self.prev = (t, F_free)
         v.ee_position = kin.o[6]
         v.ee_euler_zyz = arm.zyz_euler(kin.R[6])
-        v.ee_velocity = ct.end_effector_twist(self.model, q, qd, V0, kin)
+        v.ee_velocity = ee_twist
         v.ee_z_axis = kin.R[6][:, 2]
         v.contact_wrench = F_ee - v.wrench_ee if F_ee is not v.wrench_ee else np.zeros(6)
 

@@ -28,8 +28,8 @@ static inline void cross(const double *a, const double *b, double *out) {
  *   K (6,4,4) | offset (6) | mass (6) | inertia (6,3,3) | wet_mass (6) | displaced_mass (6) |
  *   drag_axis (6,3) | points (6,4,2+n) | drag_coef (6,n)
  * in (42): q qd qdd V0 A0 g0 v_w0 F_ee; flags bit 0 V0, 1 A0, 2 g0, 3 v_w0, 4 F_ee given,
- *   bit 5: compute M0.
- * out (160): T (7,4,4) | tau (6) | F0 (6) | M0 (6,6)
+ *   bit 5: compute M0, bit 6 (with 5): the free wrench and the end-effector twist.
+ * out (172): T (7,4,4) | tau (6) | F0 (6) | M0 (6,6) | F_free (6) | ee twist (6)
  */
 void uvms_arm_fk(const double *model, const double *q, double *T) {
     const double *K = model + 2, *offset = K + 96;
@@ -215,6 +215,27 @@ void uvms_arm_rnea(const double *model, const double *in, int flags, double *out
         double x = mc[0], y = mc[1], zz = mc[2];
         M0[24] = zz; M0[30] = -y; M0[19] = -zz; M0[31] = x; M0[20] = y; M0[26] = -x;   /* lower-left S(mc) */
         M0[4] = zz; M0[5] = -y; M0[9] = -zz; M0[11] = x; M0[15] = y; M0[16] = -x;      /* upper-right -S(mc) */
+    }
+    if ((flags & 64) && (flags & 32)) {
+        /* free wrench (manipulator.free_wrench): F0 + M0 dA, dA = A0 - [w0 x v0, 0];
+         * end-effector twist (contact.end_effector_twist): [v0 + w0 x o6 + Jv qd; w0 + Jw qd] */
+        double *Ff = out + 160, *Vee = out + 166, dA[6] = {0, 0, 0, 0, 0, 0}, wv[3], wo[3];
+        if (hasA) for (int k = 0; k < 6; k++) dA[k] = A0[k];
+        cross(w0, v0, wv);
+        for (int k = 0; k < 3; k++) dA[k] -= wv[k];
+        for (int r = 0; r < 6; r++) {
+            double s = 0.0;
+            for (int k = 0; k < 6; k++) s += M0[6 * r + k] * dA[k];
+            Ff[r] = F0[r] + s;
+        }
+        double jv[3] = {0, 0, 0}, jw[3] = {0, 0, 0};
+        for (int i = 0; i < 6; i++) {
+            double d6[3] = {o[6][0] - o[i][0], o[6][1] - o[i][1], o[6][2] - o[i][2]}, zc[3];
+            cross(z[i], d6, zc);
+            for (int k = 0; k < 3; k++) { jv[k] += zc[k] * qd[i]; jw[k] += z[i][k] * qd[i]; }
+        }
+        cross(w0, o[6], wo);
+        for (int k = 0; k < 3; k++) { Vee[k] = v0[k] + wo[k] + jv[k]; Vee[3 + k] = w0[k] + jw[k]; }
     }
 }
 

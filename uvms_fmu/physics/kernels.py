@@ -154,7 +154,7 @@ def _arm_pack(model):
             [float(n), 1.0 if model.drag_enabled else 0.0], model.K.ravel(), model.offset, model.mass,
             model.inertia.ravel(), model.wet_mass, model.displaced_mass, model.drag_axis.ravel(),
             model.points.ravel(), model.drag_coef.ravel()]).astype(float)
-        inp, out = np.zeros(42), np.zeros(160)
+        inp, out = np.zeros(42), np.zeros(172)
         p["arm"] = (blob, inp, out, _addr(blob), _addr(inp), _addr(out))
     return p["arm"]
 
@@ -170,11 +170,23 @@ def arm_fk(model, q: np.ndarray) -> np.ndarray:
 
 def arm_rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, locked: bool):
     """``(T (7,4,4), tau (6,), F0 (6,), M0 (6,6) or None)`` of manipulator._rnea (+ _locked_inertia)."""
+    _arm_call(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, 32 if locked else 0)
+    r = model._kernel["arm"][2].copy()
+    return r[:112].reshape(7, 4, 4), r[112:118], r[118:124], (r[124:160].reshape(6, 6) if locked else None)
+
+
+def arm_outputs(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee):
+    """``(T, tau, F0, M0, F_free, ee_twist)``: manipulator.arm_outputs in one call."""
+    _arm_call(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, 96)
+    r = model._kernel["arm"][2].copy()
+    return r[:112].reshape(7, 4, 4), r[112:118], r[118:124], r[124:160].reshape(6, 6), r[160:166], r[166:172]
+
+
+def _arm_call(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, flags):
     blob, inp, out, ab, ai, ao = _arm_pack(model)
     inp[0:6] = q
     inp[6:12] = qd
     inp[12:18] = qdd
-    flags = 32 if locked else 0
     if V0 is not None:
         inp[18:24] = V0
         flags |= 1
@@ -191,8 +203,6 @@ def arm_rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, locked: bool):
         inp[36:42] = F_ee
         flags |= 16
     LIB.uvms_arm_rnea(ab, ai, flags, ao)
-    r = out.copy()
-    return r[:112].reshape(7, 4, 4), r[112:118], r[118:124], (r[124:160].reshape(6, 6) if locked else None)
 
 
 # --------------------------------------------------------------------------------------------

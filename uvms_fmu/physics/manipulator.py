@@ -572,6 +572,31 @@ def free_wrench(F0: np.ndarray, M0: np.ndarray, V0: np.ndarray, A0: np.ndarray) 
     return F0 + M0 @ dA, A0 - dA
 
 
+def arm_outputs(model: ArmModel, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin: Kinematics | None = None):
+    """What the arm FMU outputs at a communication point, in one call: ``(kin, tau, F0, M0,
+    F_free, A0_free, ee_twist)``: :func:`forward_kinematics`,
+    :func:`inverse_dynamics_and_locked_inertia`, :func:`free_wrench` and the absolute
+    end-effector twist ``[v_0 + w_0 x o_6 + J_v qd; w_0 + J_w qd]`` (6,), frame 0 (Table 4.2;
+    ``intervention.contact.end_effector_twist``). ``V0`` and ``A0`` (6,) are required here.
+    One compiled call when the kernels are loaded (``kin`` is then recomputed, not used)."""
+    if kernels.LIB is not None:
+        T, tau, F0, M0, F_free, ee = kernels.arm_outputs(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee)
+        return Kinematics(T), tau, F0, M0, F_free, A0 - _free_delta(V0, A0), ee
+    kin = kin or forward_kinematics(model, q)
+    tau, F0, M0 = inverse_dynamics_and_locked_inertia(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin)
+    F_free, A0_free = free_wrench(F0, M0, V0, A0)
+    J = jacobian(model, q, kin)
+    V0 = np.asarray(V0, float)
+    ee = np.concatenate([V0[:3] + cross3(V0[3:], kin.o[6]) + J[:3] @ qd, V0[3:] + J[3:] @ qd])
+    return kin, tau, F0, M0, F_free, A0_free, ee
+
+
+def _free_delta(V0, A0):
+    dA = A0.copy()
+    dA[:3] -= cross3(V0[3:], V0[:3])
+    return dA
+
+
 def wrench_rate_three_point(t: float, F: np.ndarray, prev, prev2) -> np.ndarray:
     """Slope of a wrench over the coming step from its last values ``prev = (t_k-1, F_k-1)``
     and ``prev2`` (or None): the slope whose linear wrench over the step has the impulse of the
