@@ -81,10 +81,13 @@ def worker(fmu_dir: Path, floor_dir: Path, refs: Path, quick: bool) -> dict:
         wall = time.perf_counter() - t0
         out["scenarios"][name] = {"wall": wall, "rtf": scn.stop_time / wall, "att_err": attitude_error(res, R[name])}
     scn = sc.load_scenario(sc.SCENARIO_DIR / "8.3.2_downwards_moving.toml")
-    out["raw"] = bc.raw_fmu_costs(scn, fmu_dir / SSD_NAME)
-    out["raw_floor"] = bc.raw_fmu_costs(scn, floor_dir / SSD_NAME)
-    out["step"] = bc.master_step_cost(scn, fmu_dir / SSD_NAME)
-    out["step_floor"] = bc.master_step_cost(scn, floor_dir / SSD_NAME)
+    # real and floor interleaved, best of two rounds of bench_cosim's best-of-3 (a noisy machine)
+    for _ in range(2):
+        for key, d in (("raw", fmu_dir), ("raw_floor", floor_dir)):
+            r = bc.raw_fmu_costs(scn, d / SSD_NAME)
+            out[key] = {k: min(v, out.get(key, {}).get(k, math.inf)) for k, v in r.items()}
+        for key, d in (("step", fmu_dir), ("step_floor", floor_dir)):
+            out[key] = min(out.get(key, math.inf), bc.master_step_cost(scn, d / SSD_NAME))
     if not quick and out["backend"] == "c":
         from uvms_fmu.app.engine_runs import run_scenario, write_scenario_ssp
 
