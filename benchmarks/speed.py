@@ -67,19 +67,25 @@ def attitude_error(res, ref) -> float:
 
 def worker(fmu_dir: Path, floor_dir: Path, refs: Path, quick: bool) -> dict:
     """Everything measured with one kernel backend (this process's UVMS_KERNELS)."""
+    import types
+
     import bench_cosim as bc
 
     from uvms_fmu.physics import kernels
+
+    # per-step costs in CPU time of this process: on the shared machine the wall clock counts the
+    # other jobs' time slices too (bench_cosim's own timings use perf_counter)
+    bc.time = types.SimpleNamespace(perf_counter=time.process_time)
 
     out = {"backend": "c" if kernels.LIB is not None else "numpy", "reason": kernels.REASON, "scenarios": {}}
     R = np.load(refs)
     for name in (THESIS[-1:] if quick else THESIS):
         scn = sc.load_scenario(sc.SCENARIO_DIR / f"{name}.toml")
         m, h = bc._master(scn, fmu_dir / SSD_NAME)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = m.run(scn.stop_time, h, progress=False)
-        wall = time.perf_counter() - t0
-        out["scenarios"][name] = {"wall": wall, "rtf": scn.stop_time / wall, "att_err": attitude_error(res, R[name])}
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        out["scenarios"][name] = {"wall": wall, "cpu": cpu, "rtf": scn.stop_time / cpu, "att_err": attitude_error(res, R[name])}
     scn = sc.load_scenario(sc.SCENARIO_DIR / "8.3.2_downwards_moving.toml")
     # real and floor interleaved, best of two rounds of bench_cosim's best-of-3 (a noisy machine)
     for _ in range(2):
@@ -126,9 +132,9 @@ def main():
     refs, t_ref = {}, {}
     for name in THESIS:
         scn = sc.load_scenario(sc.SCENARIO_DIR / f"{name}.toml")
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         r = sc.reference(scn)
-        t_ref[name] = time.perf_counter() - t0
+        t_ref[name] = time.process_time() - t0
         refs[name] = r.euler
     np.savez(d / "refs.npz", **refs)
     runs = {}
@@ -143,13 +149,15 @@ def main():
         runs[backend] = json.loads(r.stdout.strip().splitlines()[-1])
     c, n = runs["c"], runs["numpy"]
     print(f"worker backends: {c['backend']} ({c['reason']}); {n['backend']}")
-    print(f"\n{'scenario, 10 ms':26s} {'compiled s':>10s} {'RTF':>6s} {'numpy s':>8s} {'RTF':>6s} {'speed-up':>8s}"
+    print("\nwhole 60 s runs at 10 ms, the project's master; CPU s of the process (wall s), real-time factor on CPU time;"
+          " attitude error: max |euler - reference| rad; reference: monolithic DOP853 in-process (CPU s)")
+    print(f"{'scenario':26s} {'compiled s':>15s} {'RTF':>6s} {'numpy s':>15s} {'RTF':>6s} {'speed-up':>8s}"
           f" {'att. err c':>11s} {'att. err np':>11s} {'reference s':>11s}")
     for name in c["scenarios"]:
         a, b = c["scenarios"][name], n["scenarios"][name]
-        print(f"{name:26s} {a['wall']:10.2f} {a['rtf']:6.1f} {b['wall']:8.2f} {b['rtf']:6.1f} {b['wall'] / a['wall']:7.2f}x"
-              f" {a['att_err']:11.2e} {b['att_err']:11.2e} {t_ref[name]:11.2f}")
-    print("\none 10 ms macro step of 8.3.2, us (raw = set + doStep + get of the FMU's connected variables;"
+        print(f"{name:26s} {a['cpu']:6.2f} ({a['wall']:6.2f}) {a['rtf']:6.1f} {b['cpu']:6.2f} ({b['wall']:6.2f}) {b['rtf']:6.1f}"
+              f" {b['cpu'] / a['cpu']:7.2f}x {a['att_err']:11.2e} {b['att_err']:11.2e} {t_ref[name]:11.2f}")
+    print("\none 10 ms macro step of 8.3.2, CPU us (raw = set + doStep + get of the FMU's connected variables;"
           " physics = raw - raw of its no-physics floor copy):")
     print(f"  {'part':34s} {'compiled':>9s} {'numpy':>9s}")
     for inst in ("arm", "vehicle", "coupling"):
@@ -163,7 +171,8 @@ def main():
     print(f"  {'no-physics floor, whole step':34s} {c['step_floor'] * 1e6:9.1f} {n['step_floor'] * 1e6:9.1f}")
     print(f"  {'whole step':34s} {c['step'] * 1e6:9.1f} {n['step'] * 1e6:9.1f}   ({n['step'] / c['step']:.2f}x)")
     if "engines" in c:
-        print("\nthird-party engines, 8.3.2 SSP at 10 ms (compiled kernels; Jacobi with one step of delay):")
+        print("\nthird-party engines, 8.3.2 SSP at 10 ms (compiled kernels; Jacobi with one step of delay; wall time,"
+              " libcosim runs in a subprocess):")
         for eng, e in c["engines"].items():
             if "error" in e:
                 print(f"  {eng:10s} unavailable: {e['error']}")
