@@ -3,7 +3,8 @@ per-run figures of issue 10 item 6 from a master result of the four-FMU system.
 
 Errors are the vehicle's pose minus the controller's reference pose ``dp.reference_pose`` (the
 start pose while holding; the reference model's trajectory in a manoeuvre), angles wrapped to
-[-pi, pi). Position error: Euclidean norm (m); attitude error: norm of the roll, pitch, yaw
+[-pi, pi); at the first row (before the controller's first output) the error is 0, the reference
+starting at the measured pose. Position error: Euclidean norm (m); attitude error: norm of the roll, pitch, yaw
 errors (rad, reported in deg). Thrust: the allocated forces ``dp.thruster_force`` (N).
 Saturated time: total time with at least one thruster at its bound, and the longest such
 interval (s). Energy: the thrusters' mechanical work on the vehicle, ``int |(T f) . nu| dt``
@@ -38,6 +39,9 @@ def metrics(res) -> dict[str, float]:
     pos = np.column_stack([res[f"vehicle.position_ned.{c}"] for c in NED])
     ang = np.column_stack([res[f"vehicle.euler.{c}"] for c in RPY])
     ref = np.column_stack([res[f"dp.reference_pose.{c}"] for c in NED + RPY])
+    # the row of t0 holds the controller's start values (its first outputs appear one step later);
+    # its reference starts at the pose measured at t0 (bumpless start), so the error there is 0
+    ref[0] = np.concatenate([pos[0], ang[0]])
     ep = pos - ref[:, :3]
     ea = _wrap(ang - ref[:, 3:])
     f = np.column_stack([res[f"dp.thruster_force[{i}]"] for i in range(1, 8)])
