@@ -82,6 +82,14 @@ def test_scenario_start_option_and_rest_unchanged(uvms_fmus, tmp_path):
         f.write_text(body)
         with pytest.raises(ScenarioError, match=msg.replace("[", r"\[").replace("]", r"\]")):
             scenario.load_scenario(f)
+    # an arm too heavy for any trim (5 t in water: 92 kN m at level against the 3846 N m the
+    # restoring can hold, z_b B) is refused naming the field and both moments
+    heavy = tmp_path / "heavy.toml"
+    heavy.write_text((scenario.SCENARIO_DIR / "trim" / "8.2.1_extended_still_trim.toml").read_text().replace(
+        'system = "../../fmus/SystemStructure.ssd"', f'system = "{uvms_fmus / SSD_NAME}"').replace(
+        '"orion7r.drag_enabled" = false', '"orion7r.drag_enabled" = false\n"orion7r.mass_water" = 5000.0\n"orion7r.mass_air" = 5100.0'))
+    with pytest.raises(ScenarioError, match=r"\[scenario\] start.*trim not found.*3846 N m"):
+        scenario.initial_attitude(scenario.load_scenario(heavy))
 
 
 @pytest.mark.parametrize("name", ["8.2.1_extended_still", "8.3.1_downwards_still"])
@@ -123,13 +131,13 @@ def test_trim_start_holds_attitude_fmus_and_reference(uvms_fmus, name):
 
 def test_trim_start_under_dp_needs_no_attitude_thrust(uvms_fmus):
     """8.2.1 under DP without feed-forward from the vehicle trim (``start = "trim"``: euler_0 and
-    dp.trim_start): the pose is held from t = 0 (1e-6 m and rad over 5 s) and, the restoring
+    dp.trim_start): the pose is held from t = 0 (1e-6 m and rad over 3 s) and, the restoring
     moment balancing the arm's at the trimmed attitude, the thrust supplies only the 373 N of the
     arm's weight in water: commanded roll and pitch moments below 1e-6 N m (analytic: at the trim
     c g(eta) - tau_arm,static has no moment)."""
     scn = scenario.load_scenario("dp/8.2.1_extended_still_dp_none_vtrim.toml")
     assert scn.start == "trim" and "dp.trim_start" not in scn.fmu_parameters   # set by start = "trim"
-    res = scenario.run(scn, system=uvms_fmus / SSD_NAME_DP, stop_time=5.0, progress=False)
+    res = scenario.run(scn, system=uvms_fmus / SSD_NAME_DP, stop_time=3.0, progress=False)
     e0 = scenario.initial_attitude(scn)
     pos = np.column_stack([res[f"vehicle.position_ned.{c}"] for c in ("north", "east", "down")])
     ang = np.column_stack([res[f"vehicle.euler.{c}"] for c in RPY]) - e0

@@ -67,11 +67,11 @@ def static_residual(vehicle, arm_model, mount, q, g: float, euler) -> np.ndarray
 
 
 def solve_trim(vehicle, arm_model, mount, q, g: float, yaw: float = 0.0, tol: float = 1e-9,
-               max_iterations: int = 50, delta: float = 1e-6) -> Trim:
+               max_iterations: int = 50, delta: float = 1e-6, max_step: float = 0.2) -> Trim:
     """Roll and pitch (rad) where the static moment at CO vanishes (module docstring), by Newton's
-    method from level; ``tol`` N m on ``max(|K|, |M|)``. Raises ValueError (naming the moment
-    left, N m) if it does not converge or the pitch reaches +-80 deg (the arm's moment then
-    exceeds what the restoring can hold)."""
+    method from level, each step at most ``max_step`` rad; ``tol`` N m on ``max(|K|, |M|)``.
+    Raises ValueError (naming the moment left, N m) if it does not converge or an angle passes
+    +-80 deg (the arm's moment then exceeds what the restoring can hold)."""
     x = np.zeros(2)
     res = lambda x: static_residual(vehicle, arm_model, mount, q, g, (x[0], x[1], yaw))
     w = res(x)
@@ -87,12 +87,16 @@ def solve_trim(vehicle, arm_model, mount, q, g: float, yaw: float = 0.0, tol: fl
             d[j] = delta
             J[:, j] = (res(x + d)[3:5] - res(x - d)[3:5]) / (2.0 * delta)
         step = np.linalg.solve(J, -w[3:5])
-        x = x + step
-        if abs(x[1]) > math.radians(80.0):
+        n = float(np.abs(step).max())
+        x = x + (step if n <= max_step else step * (max_step / n))   # damped: at most max_step rad per step
+        if np.abs(x).max() > math.radians(80.0):
             break
         w = res(x)
-    raise ValueError(f"trim not found: static moment at CO [K, M] = {np.round(w[3:5], 3).tolist()} N m left after {k} "
-                     f"Newton steps at roll, pitch = {np.round(np.degrees(x), 3).tolist()} deg")
+    hold = float(np.linalg.norm(vehicle.W * np.asarray(vehicle.r_g) - vehicle.B * np.asarray(vehicle.r_b)))
+    raise ValueError(f"trim not found: static moment at CO [K, M] = {np.round(w[3:5], 3).tolist()} N m left after {k} Newton steps "
+                     f"at roll, pitch = {np.round(np.degrees(x), 3).tolist()} deg (the restoring moment holds at most "
+                     f"|W r_g - B r_b| = {hold:.0f} N m; the arm's static moment at level is "
+                     f"{np.round(static_residual(vehicle, arm_model, mount, q, g, (0.0, 0.0, yaw))[3:5], 1).tolist()} N m)")
 
 
 __all__ = ["Trim", "static_residual", "solve_trim"]
