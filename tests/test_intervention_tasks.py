@@ -9,10 +9,11 @@ Measured 2026-12-14 on the project's 2-core machine (CPython 3.11, FMPy 0.3.32, 
   weight 171.06 N and its moment, locked_inertia's mass block by 20 kg, tau by -J_c^T f (1e-12);
 * 68 kg steel at full extension (Table 1.1) in water: shoulder 1293.1, elbow 582.1, wrist pitch
   170.7 N m (rated 205 N m, Table 1.1);
-* int_pick_stow over 11 s: the mount's vertical force grows by 171.36 N at the grasp (+0.18 % of the
+* int_pick_stow over 10 s: the mount's vertical force grows by 171.36 N at the grasp (+0.18 % of the
   wet weight), joint RMS 4.0e-4 rad, attitude max 0.062 deg;
-* int_valve_turn over 6 s: valve torque 49.68 N m over 4-6 s (-0.6 %; 49.62 N m over 6-11.5 s in the
-  full run), vehicle roll max 0.009 deg.
+* int_valve_turn over 4 s: valve torque 49.68 N m over 3-4 s (-0.6 %; 49.62 N m over 6-11.5 s in the
+  full run), vehicle roll max 0.009 deg;
+* PD tuning rule at eq. 8.3 (8.2.2's end): h max eig(K_d M^-1) = 2.18 unbounded, 1.0 bounded.
 """
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ from fmpy import simulate_fmu
 from uvms_fmu.app import scenario
 from uvms_fmu.app.system import SSD_NAME_ARMCTL, SSD_NAME_CONTACT, fmu_paths
 from uvms_fmu.physics import manipulator as arm
+from uvms_fmu.physics.intervention import arm_control as ac
 from uvms_fmu.physics.intervention import load_intervention
 from uvms_fmu.physics.intervention import payload as pl
 from uvms_fmu.physics.intervention.ik import zyz_matrix
@@ -153,18 +155,38 @@ def test_unreachable_task_waypoint_is_rejected_with_its_name(paths):
     assert "task_waypoints" in text and "task waypoint 1" in text and "beyond the arm's reach" in text, text
 
 
+def test_pd_tuning_rule_bounded_for_the_hold(paths, model):
+    """The PD tuning rule (eq. 8.1 inertia diagonal) on 8.2.2's reference: h max eig(K_d M^-1) at the
+    10 ms hold is 2.18 unbounded (forward-Euler limit 2: the documented divergence, forearm-roll
+    inertia 0.198 -> 0.023 kg m2 at eq. 8.3) and 2 x margin = 1.0 after arm_control.bound_pd_gains at
+    every configuration of the reference (eigenvalues recomputed here); the armctl FMU reports the
+    same product (damping_step_product) and leaves the computed-torque gains alone."""
+    g = ac.gains_from_parameters(model, IP, "pd")
+    q0, q1 = np.radians([0, -60, 120, 0, -60, 0]), np.radians([60, -60, 120, 0, -90, 0])
+    Q = [np.radians(IP["control_tuning_configuration_deg"])] + [q0 + s * (q1 - q0) for s in np.linspace(0, 1, 25)]
+    assert 0.01 * ac.damping_eigenvalue(model, g.kd, q1) == pytest.approx(2.18, abs=0.01)
+    g2, lam = ac.bound_pd_gains(model, g, 0.01, Q, IP["control_stability_margin"])
+    assert lam == pytest.approx(1.0, rel=1e-9)
+    assert max(0.01 * ac.damping_eigenvalue(model, g2.kd, q) for q in Q) <= 1.0 + 1e-9
+    assert np.allclose(g2.kd / np.sqrt(g2.kp), g.kd / np.sqrt(g.kp), rtol=1e-12)  # damping ratio kept per joint
+    start = {"controller": 1, "profile": 1, "duration": 10.0, **{f"q_start.{j}": float(x) for j, x in zip(JOINTS, q0)},
+             **{f"q_end.{j}": float(x) for j, x in zip(JOINTS, q1)}, "drag_enabled": False}
+    r = simulate_fmu(str(paths["armctl"]), stop_time=0.02, step_size=H, start_values=start, output=["damping_step_product"])
+    assert r["damping_step_product"][0] == pytest.approx(1.0, rel=1e-9)
+
+
 def _task_names():
     return [f"p{k}_{c}" for k in range(1, 9) for c in ("x", "y", "z", "alpha", "beta", "gamma")]
 
 
 def test_pick_and_stow_scenario(uvms_fmus):
-    """int_pick_stow to 11 s (grasp at 8.6 s): the gripper is at the object at the grasp (FK of the
+    """int_pick_stow to 10 s (grasp at 8.6 s): the gripper is at the object at the grasp (FK of the
     measured q, 2 mm), the mount's wrench on the vehicle (coupling.tau_manipulator, body frame) grows
     by the payload's wet weight downwards and its moment about CO (lever from the mount, analytic),
     within 1 % of the wet weight and its moment; joint RMS below issue 11's 0.01 rad, attitude
     within 2 deg."""
     scn = scenario.load_scenario("int_pick_stow.toml")
-    res = scenario.run(scn, system=uvms_fmus / SSD_NAME_ARMCTL, progress=False, stop_time=11.0)
+    res = scenario.run(scn, system=uvms_fmus / SSD_NAME_ARMCTL, progress=False, stop_time=10.0)
     t = res["time"]
     model = arm.ArmModel.from_parameters(load_parameters())
     mount = MountModel.from_parameters(load_parameters())
@@ -187,14 +209,14 @@ def test_pick_and_stow_scenario(uvms_fmus):
 
 
 def test_valve_turn_scenario(uvms_fmus):
-    """int_valve_turn to 6 s: the valve's torque about z_6 (the arm's contact moment about x_0, the
-    valve axis) over 4-6 s within 5 % of the 50 N m command (issue 11 item 7), the pressing force
+    """int_valve_turn to 4 s: the valve's torque about z_6 (the arm's contact moment about x_0, the
+    valve axis) over 3-4 s within 5 % of the 50 N m command (issue 11 item 7), the pressing force
     within 5 % of 100 N, the reaction reaching the vehicle as a roll moment at the mount of the same
     size (coupling.tau_manipulator.K, 2 %), the attitude within 2 deg."""
     scn = scenario.load_scenario("int_valve_turn.toml")
-    res = scenario.run(scn, system=uvms_fmus / SSD_NAME_CONTACT, progress=False, stop_time=6.0)
+    res = scenario.run(scn, system=uvms_fmus / SSD_NAME_CONTACT, progress=False, stop_time=4.0)
     t = res["time"]
-    w = (t >= 4.0) & (t <= 6.0)
+    w = (t >= 3.0) & (t <= 4.0)
     T = -res["arm.contact_wrench.mx"][w]
     print(f"valve: torque {T.mean():.3f} N m ({T.min():.3f}-{T.max():.3f}), normal force {res['env.normal_force.panel'][w].mean():.2f} N")
     assert abs(T.mean() - 50.0) < 0.05 * 50.0

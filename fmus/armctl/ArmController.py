@@ -70,6 +70,9 @@ class ArmController(TableSlave):
         Var("tuning_configuration", "parameter", "fixed", "rad", "configuration whose inertia diagonal scales the PD gains, rad (intervention.toml control_tuning_configuration_deg)", _l(np.radians(IP["control_tuning_configuration_deg"])), JOINTS),
         Var("kp", "parameter", "fixed", "1", "proportional gain per joint (1/s2 computed torque, N.m/rad PD); all kp and kd 0: the tuning rule", [0.0] * 6, JOINTS, min=0.0),
         Var("kd", "parameter", "fixed", "1", "derivative gain per joint (1/s computed torque, N.m.s/rad PD); all 0: the tuning rule", [0.0] * 6, JOINTS, min=0.0),
+        Var("tuning_step", "parameter", "fixed", "s", "hold time the PD tuning rule is made stable for: K_d bounded to h max eig(K_d M^-1) <= 2 margin over the tuning and reference configurations, s (intervention.toml control_step; 0: no bound; controller 1 with the rule only)", IP["control_step"], min=0.0),
+        Var("tuning_margin", "parameter", "fixed", "1", "fraction of the discrete stability limit the bounded PD damping may use (intervention.toml control_stability_margin)", IP["control_stability_margin"], min=1e-6, max=1.0),
+        Var("damping_step_product", "output", "continuous", "1", "h max eig(K_d M^-1) of the PD gains over the tuning and reference configurations (controller 1; < 2 needed at a zero-order hold of h = tuning_step)", 0.0, init_depends=("*",)),
         Var("torque_max", "parameter", "fixed", "N.m", "joint torque limits, N.m (intervention.toml torque_max: Table 1.1 wrist 205 N.m, the others assumptions)", _l(IP["torque_max"]), JOINTS, min=0.0),
         Var("use_measured_wrench", "parameter", "fixed", "1", "true: the measured wrench_ee input enters the model (computed torque compensates it)", False, type="Boolean"),
         Var("wrench_command", "parameter", "fixed", U_WRENCH, "wrench the environment is to apply on the end effector (force control by feed-forward: the arm pushes with its opposite), N and N.m, frame 0", [0.0] * 6, WR, **input_bounds(U_WRENCH)),
@@ -151,6 +154,12 @@ class ArmController(TableSlave):
             except ReachError as exc:
                 raise ValueError(f"parameter 'task_waypoints' (m, rad; frame 0): {exc}") from None
             self.breakpoints = tuple(self.ref.times)
+        if self.gains.kind == "pd" and not given and v.tuning_step > 0:
+            bp = tuple(self.breakpoints) or (float(v.t_start),)
+            t0, t1 = float(bp[0]), float(bp[-1])
+            Q = [v.tuning_configuration] + [self.ref(t)[0] for t in np.linspace(t0, t1, 25)]
+            self.gains, lam = ac.bound_pd_gains(self.model, self.gains, float(v.tuning_step), Q, float(v.tuning_margin))
+            v.damping_step_product = lam
         if v.wrench_command_stop < v.wrench_command_start:
             raise ValueError(f"parameter 'wrench_command_stop' = {v.wrench_command_stop} s is before wrench_command_start = {v.wrench_command_start} s")
         self.compute_outputs()

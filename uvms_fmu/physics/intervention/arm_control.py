@@ -75,6 +75,34 @@ def gains_from_parameters(model: ArmModel, ip, kind: str) -> ArmGains:
                       np.radians(ip["control_tuning_configuration_deg"]))
 
 
+def damping_eigenvalue(model: ArmModel, kd: np.ndarray, q: np.ndarray) -> float:
+    """``max eig(K_d M(q)^-1)`` (1/s): the fastest rate of the joint damper ``-K_d qd`` on the arm's
+    inertia ``M(q)`` (eq. 5.4) at ``q`` (6,) rad; ``kd`` (6,) N m s/rad."""
+    return float(np.max(np.linalg.eigvals(np.diag(kd) @ np.linalg.inv(mass_matrix(model, q))).real))
+
+
+def bound_pd_gains(model: ArmModel, gains: ArmGains, h: float, configurations, margin: float) -> tuple[ArmGains, float]:
+    """PD gains safe at a zero-order hold of ``h`` s: the damper's torque is computed at a
+    communication point and held over the step, an explicit step of ``qd' = -M^-1 K_d qd`` whose
+    discrete stability needs ``h max eig(K_d M^-1) < 2`` (forward Euler on the fastest mode). Per
+    joint ``K_d,j <= margin * 2 m_j / h`` with ``m_j = min_q 1/(M(q)^-1)_jj`` (the inertia joint j
+    sees, the others free) over ``configurations`` (k, 6) rad, then a common factor until
+    ``h max_q eig(K_d M(q)^-1) <= 2 margin`` at every configuration. ``K_p`` is scaled by the square
+    of each joint's factor (the damping ratio kept, the bandwidth lowered). Returns
+    ``(gains, h max eig)`` after the bound. ``margin`` in (0, 1]."""
+    if gains.kind != "pd":
+        return gains, 0.0
+    Q = np.atleast_2d(np.asarray(configurations, float))
+    m = np.min([1.0 / np.diag(np.linalg.inv(mass_matrix(model, q))) for q in Q], axis=0)
+    f = np.minimum(1.0, margin * 2.0 * m / (h * np.maximum(gains.kd, 1e-300)))
+    for _ in range(50):
+        lam = h * max(damping_eigenvalue(model, gains.kd * f, q) for q in Q)
+        if lam <= 2.0 * margin * (1 + 1e-12):
+            break
+        f = f * (2.0 * margin / lam)
+    return ArmGains(gains.kind, gains.kp * f * f, gains.kd * f, gains.tau_max), lam
+
+
 def saturate(tau: np.ndarray, tau_max: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(clip(tau, -tau_max, tau_max), |tau| > tau_max)``: torques (6,) N m and flags (6,) bool."""
     return np.clip(tau, -tau_max, tau_max), np.abs(tau) > tau_max

@@ -42,6 +42,8 @@ SCHEMA: dict[str, tuple[tuple[int, ...], Any]] = {
     "control_zeta": ((6,), _pos),
     "control_tuning_configuration_deg": ((6,), _any),
     "torque_max": ((6,), _pos),
+    "control_step": ((), _nonneg),
+    "control_stability_margin": ((), _pos),
     "rated_payload_mass": ((), _pos),
     "rated_payload_density": ((), _pos),
     "scenario_payload_mass": ((), _pos),
