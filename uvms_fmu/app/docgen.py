@@ -83,8 +83,23 @@ def _replace(path: Path, begin: str, end: str, body: str) -> bool:
     return False
 
 
+SBEGIN, SEND = "<!-- BEGIN GENERATED SWEEP METRICS (uvms docs) -->", "<!-- END GENERATED SWEEP METRICS -->"
+
+
+def sweep_tables() -> str:
+    """The sweep keys and metrics (uvms_fmu.app.sweep DERIVED, sweep_metrics.METRICS) for docs/workspace_maps.md."""
+    from uvms_fmu.app.sweep import DERIVED, KEY_FORMS
+    from uvms_fmu.app.sweep_metrics import markdown_table
+
+    keys = ["| sweep key | unit | sets |", "|---|---|---|"] + [f"| `{k}` | | that key of the scenario file (`[i]`: element i of a vector, from 0) |" for k in KEY_FORMS]
+    keys += [f"| `{k}` | {u} | {what} |" for k, (u, what) in DERIVED.items()]
+    return "\n".join(keys) + "\n\n" + markdown_table() + "\n"
+
+
 def update_all(repo: Path = REPO) -> list[str]:
     changed = []
+    if (repo / "docs" / "workspace_maps.md").exists() and _replace(repo / "docs" / "workspace_maps.md", SBEGIN, SEND, sweep_tables()):
+        changed.append("docs/workspace_maps.md")
     if _replace(repo / "README.md", BEGIN, END, compact_tables()):
         changed.append("README.md")
     f = repo / "docs" / "fmus.md"
@@ -102,6 +117,9 @@ def update_all(repo: Path = REPO) -> list[str]:
 def stale(repo: Path = REPO) -> list[str]:
     """Names of generated files that differ from what update_all would write."""
     out = []
+    w = (repo / "docs" / "workspace_maps.md").read_text(encoding="utf-8")
+    if SBEGIN not in w or w[w.index(SBEGIN) + len(SBEGIN):w.index(SEND)] != "\n" + sweep_tables():
+        out.append("docs/workspace_maps.md")
     text = (repo / "README.md").read_text(encoding="utf-8")
     a, b = text.index(BEGIN) + len(BEGIN), text.index(END)
     if text[a:b] != "\n" + compact_tables():
