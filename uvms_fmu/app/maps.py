@@ -87,10 +87,11 @@ def heatmap(df, x: str, y: str, color: str, out: str | Path, title: str | None =
         z = np.ma.masked_invalid(grid.to_numpy(float))
         im = ax.pcolormesh(_edges(xs), _edges(ys), z, shading="flat", **kw)
         if z.size <= 100:
+            lo, hi = (float(np.nanmin(vals)), float(np.nanmax(vals))) if len(vals) else (0.0, 1.0)
             for (i, j), val in np.ndenumerate(grid.to_numpy(float)):
                 if np.isfinite(val):
-                    ax.text(xs[j], ys[i], f"{val:.3g}", ha="center", va="center", fontsize=7,
-                            color="k" if not signed or abs(val) < 0.6 * lim else "w")
+                    dark = abs(val) > 0.6 * lim if signed else (val - lo) < 0.35 * (hi - lo)   # RdBu ends, viridis low end
+                    ax.text(xs[j], ys[i], f"{val:.3g}", ha="center", va="center", fontsize=7, color="w" if dark else "k")
     else:
         im = ax.scatter(ok[x].astype(float), ok[y].astype(float), c=vals, marker="s", s=40, **kw)
     if len(bad):
