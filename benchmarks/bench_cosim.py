@@ -88,7 +88,7 @@ def raw_fmu_costs(scn, ssd, n_steps=2000) -> dict[str, float]:
             t = types[name]
             if t == "Real":
                 f.setReal([vr[name]], [float(v)])
-            elif t == "Integer":
+            elif t in ("Integer", "Enumeration"):
                 f.setInteger([vr[name]], [int(v)])
             elif t == "Boolean":
                 f.setBoolean([vr[name]], [bool(v)])

@@ -89,8 +89,7 @@ def test_markdown_table_rows():
     md = markdown_table([NU, Var("m", "parameter", "fixed", "kg", "mass, kg", 2.0)])
     lines = md.splitlines()
     assert lines[0].startswith("| name | causality |")
-    assert "| `nu.{u,v,w,p,q,r}` | output | continuous | Real | m/s, m/s, m/s, rad/s, rad/s, " \
-           "rad/s |" in md
+    assert "| `nu.{u,v,w,p,q,r}` | output | continuous | Real | m/s, rad/s |" in md   # each unit once
     assert "| `m` | parameter | fixed | Real | kg | 2 | - | mass, kg |" in md
     assert len(lines) == 4
 

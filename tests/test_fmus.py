@@ -46,7 +46,7 @@ class Fmu:
         vrs = [self.vr[n] for n in names]
         if t == "Real":
             self.f.setReal(vrs, [float(x) for x in vals])
-        elif t == "Integer":
+        elif t in ("Integer", "Enumeration"):
             self.f.setInteger(vrs, [int(x) for x in vals])
         elif t == "Boolean":
             self.f.setBoolean(vrs, [bool(x) for x in vals])

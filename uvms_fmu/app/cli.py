@@ -116,7 +116,8 @@ def _precision(text):
 
 
 def _patterns(text):
-    pats = [p.strip() for p in text.split(",")]
+    # commas inside [...] belong to a structured name (vehicle.added_mass[1,2]), not the list
+    pats = [p.strip() for p in re.split(r",(?![^\[]*\])", text)]
     if not all(pats):
         raise argparse.ArgumentTypeError(f"{text!r}: empty pattern (PATTERN[,PATTERN...], e.g. 'vehicle.nu.*,arm.tau.*')")
     return pats
