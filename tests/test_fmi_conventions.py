@@ -217,3 +217,23 @@ def test_result_csv_quotes_structured_names_with_commas(tmp_path):
         assert back.dtype.names == tuple(names)
         np.testing.assert_array_equal(np.column_stack([back[n] for n in names]), rows)
         assert list(pd.read_csv(p).columns) == names
+
+
+def test_master_sets_an_enumeration_by_item_name(uvms_fmus):
+    """``arm.profile = "quintic"`` is the item of value 2 (the FMU's TrajectoryProfile): the run
+    equals the one with 2; a name or value that is no item is an error listing the items."""
+    from uvms_fmu.app.system import SSD_NAME
+    from uvms_fmu.cosim.master import simulate
+    from uvms_fmu.cosim.ssp import read_ssd
+    from uvms_fmu.errors import SystemDefinitionError
+
+    spec = read_ssd(uvms_fmus / SSD_NAME)
+    move = {"arm.q_end.shoulder_pitch": -0.5, "arm.duration": 0.05}
+    by_name = simulate(spec, 0.05, 0.01, progress=False, parameter_overrides={**move, "arm.profile": "quintic"})
+    by_value = simulate(spec, 0.05, 0.01, progress=False, parameter_overrides={**move, "arm.profile": 2})
+    for n in by_name.dtype.names:
+        np.testing.assert_array_equal(by_name[n], by_value[n])
+    assert any(by_name[n][2] != by_name[n][0] for n in by_name.dtype.names if n.startswith("arm.wrench_base."))
+    for bad in ("quintik", 3):
+        with pytest.raises(SystemDefinitionError, match=r"TrajectoryProfile \(0 = hold, 1 = constant_rate, 2 = quintic\)"):
+            simulate(spec, 0.05, 0.01, progress=False, parameter_overrides={"arm.profile": bad})

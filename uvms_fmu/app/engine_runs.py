@@ -31,13 +31,18 @@ def _typed_parameters(params: Mapping[str, Any], fmu_paths: Mapping[str, Path]) 
 
     from uvms_fmu.cosim.ssp import integer_aliases
 
-    types = {inst: {v.name: v.type for v in read_model_description(str(p)).modelVariables}
-             for inst, p in fmu_paths.items()}
+    mds = {inst: read_model_description(str(p)) for inst, p in fmu_paths.items()}
+    types = {inst: {v.name: v.type for v in md.modelVariables} for inst, md in mds.items()}
+    items = {inst: {v.name: {it.name: int(it.value) for it in v.declaredType.items}
+                    for v in md.modelVariables if v.type == "Enumeration" and v.declaredType is not None}
+             for inst, md in mds.items()}
     aliases = {inst: integer_aliases(p) for inst, p in fmu_paths.items()}
     out: dict[str, dict[str, Any]] = {}
     for q, v in params.items():
         inst, var = q.split(".", 1)
         t = types[inst][var]
+        if t == "Enumeration" and isinstance(v, str):       # an item name ("quintic")
+            v = items[inst][var][v]
         conv = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool}.get(t, str)
         out.setdefault(inst, {})[aliases[inst].get(var, var)] = conv(v)
     return out

@@ -318,6 +318,17 @@ class Master:
                 raise SystemDefinitionError(f"{where}: Real variable ({v.unit or 'no unit'}) "
                                             "needs a number")
             return float(value)
+        if v.type == "Enumeration" and v.declaredType is not None and v.declaredType.items:
+            # an item name ("torque") or its value; anything else names the items
+            items = {it.name: int(it.value) for it in v.declaredType.items}
+            listing = ", ".join(f"{k} = {n}" for n, k in items.items())
+            if isinstance(value, str) and value in items:
+                return items[value]
+            if not isinstance(value, bool) and isinstance(value, (int, float)) and \
+                    float(value) == int(value) and int(value) in items.values():
+                return int(value)
+            raise SystemDefinitionError(f"{where}: not an item of the Enumeration "
+                                        f"{v.declaredType.name} ({listing})")
         if v.type in ("Integer", "Enumeration"):
             if isinstance(value, bool) or not isinstance(value, (int, float)) or \
                     float(value) != int(value):
