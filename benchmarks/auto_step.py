@@ -58,7 +58,7 @@ class _Steps(logging.Handler):
 
 
 def attitude_error(res, ref) -> float:
-    return max(float(np.abs(res[f"vehicle.euler.{a}"] - ref.euler[:, i]).max()) for i, a in ((0, "roll"), (1, "pitch")))
+    return max(float(np.abs(res[f"vehicle.euler.{a}"] - ref[f"vehicle.euler.{a}"]).max()) for i, a in ((0, "roll"), (1, "pitch")))
 
 
 def main(argv=None) -> int:

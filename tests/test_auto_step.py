@@ -33,7 +33,7 @@ def test_auto_step_meets_its_tolerance_against_the_reference(uvms_fmus):
     # rows on the fixed 10 ms output grid, comparable with a fixed-step run
     assert np.allclose(res["time"], np.linspace(0.0, T, 401), rtol=0, atol=1e-12)
     ref = scenario.reference(scn, t_eval=res["time"], stop_time=T)
-    err = max(np.abs(res[f"vehicle.euler.{a}"] - ref.euler[:, i]).max() for i, a in ((0, "roll"), (1, "pitch")))
+    err = max(np.abs(res[f"vehicle.euler.{a}"] - ref[f"vehicle.euler.{a}"]).max() for i, a in ((0, "roll"), (1, "pitch")))
     assert err <= tol, err
     # and the run is not trivially accurate: the vehicle pitches by more than 1000 tolerances
     assert np.abs(res["vehicle.euler.pitch"]).max() > 1000 * tol
