@@ -3,8 +3,9 @@
 For each scenario (default: the five of ch. 8, 60 s, the default coupling, Gauss-Seidel): wall time
 of the master run (``simulate``: instantiation, initialisation, stepping, recording; best of ``--repeat``), max roll and pitch error against the monolithic reference
 (uvms_fmu.app.reference, DOP853 at rtol 1e-10) on the 10 ms output grid, and for "auto" the steps
-accepted and rejected and their mean length; ratios to the fixed run side by side. Also the error
-estimate of step doubling against the true error (``--estimate``, 8.3.2 over 20 s: fixed runs at
+accepted and rejected, their mean length and the step evaluations (fixed: one per step; auto:
+three per attempt, one of H and two of H/2: the machine-independent cost); ratios to the fixed run side by side. Also the error
+estimate of step doubling against the true error (``--estimate``, 8.3.2 over 20 s or ``--stop-time``: fixed runs at
 H and H/2; the largest difference of the two, which the doubling estimate is per step, against
 the error of each against the reference), the measurement behind the choice of estimator
 (uvms_fmu.cosim.adaptive).
@@ -75,10 +76,11 @@ def main(argv=None) -> int:
     if a.estimate:
         scn = scenario.load_scenario("8.3.2_downwards_moving.toml")
         print(f"{'H s':>6s} {'max|y_H - y_H/2| rad':>21s} {'err(y_H) rad':>13s} {'err(y_H/2) rad':>15s} {'diff/err(y_H)':>13s}")
-        for H in (0.08, 0.04, 0.02, 0.01):
-            r1 = scenario.run(scn, system=a.fmus / SSD_NAME, progress=False, stop_time=20.0, step=H)
-            r2 = scenario.run(scn, system=a.fmus / SSD_NAME, progress=False, stop_time=20.0, step=H / 2)
-            ref = scenario.reference(scn, t_eval=r1["time"], stop_time=20.0)
+        T = a.stop_time or 20.0
+        for H in (0.2, 0.1, 0.04, 0.02):
+            r1 = scenario.run(scn, system=a.fmus / SSD_NAME, progress=False, stop_time=T, step=H)
+            r2 = scenario.run(scn, system=a.fmus / SSD_NAME, progress=False, stop_time=T, step=H / 2)
+            ref = scenario.reference(scn, t_eval=r1["time"], stop_time=T)
             r2 = r2[::2]
             diff = max(float(np.abs(r1[f"vehicle.euler.{c}"] - r2[f"vehicle.euler.{c}"]).max()) for c in ("roll", "pitch"))
             e1, e2 = attitude_error(r1, ref), attitude_error(r2, ref)
@@ -90,7 +92,7 @@ def main(argv=None) -> int:
     lg.addHandler(handler)
     lg.setLevel(logging.INFO)
     print(f"{'scenario':28s} {'step':>12s} {'wall s':>7s} {'x fixed':>7s} {'max roll/pitch err rad':>22s} "
-          f"{'accepted':>8s} {'rejected':>8s} {'mean h s':>8s}")
+          f"{'accepted':>8s} {'rejected':>8s} {'mean h s':>8s} {'step evals':>10s}")
     for name in a.scenarios:
         scn = scenario.load_scenario(name)
         T = a.stop_time or scn.stop_time
@@ -108,10 +110,10 @@ def main(argv=None) -> int:
             err = attitude_error(res, ref)
             if tol is None:
                 fixed_wall = best
-                print(f"{scn.slug:28s} {'10 ms':>12s} {best:7.2f} {1.0:7.2f} {err:22.3g} {int(round(T / 0.01)):8d} {0:8d} {0.01:8.4f}")
+                print(f"{scn.slug:28s} {'10 ms':>12s} {best:7.2f} {1.0:7.2f} {err:22.3g} {int(round(T / 0.01)):8d} {0:8d} {0.01:8.4f} {int(round(T / 0.01)):10d}")
             else:
                 acc, mean_h, rej = handler.last
-                print(f"{scn.slug:28s} {f'auto {tol:g}':>12s} {best:7.2f} {best / fixed_wall:7.2f} {err:22.3g} {acc:8d} {rej:8d} {mean_h:8.4f}")
+                print(f"{scn.slug:28s} {f'auto {tol:g}':>12s} {best:7.2f} {best / fixed_wall:7.2f} {err:22.3g} {acc:8d} {rej:8d} {mean_h:8.4f} {3 * (acc + rej):10d}")
     return 0
 
 

@@ -26,24 +26,27 @@ from uvms_fmu.errors import ScenarioError
 SCN = "8.3.2_downwards_moving.toml"   # the arm moves for the first 10 s (thesis 8.3.2)
 
 
-def test_auto_step_meets_its_tolerance_against_the_reference(uvms_fmus):
-    scn = scenario.load_scenario(SCN)
-    T, tol = 4.0, 1e-5
-    res = scenario.run(scn, system=uvms_fmus / SSD_NAME, progress=False, stop_time=T, step="auto", tolerance=tol)
-    # rows on the fixed 10 ms output grid, comparable with a fixed-step run
-    assert np.allclose(res["time"], np.linspace(0.0, T, 401), rtol=0, atol=1e-12)
-    ref = scenario.reference(scn, t_eval=res["time"], stop_time=T)
-    err = max(np.abs(res[f"vehicle.euler.{a}"] - ref.euler[:, i]).max() for i, a in ((0, "roll"), (1, "pitch")))
-    assert err <= tol, err
-    # and the run is not trivially accurate: the vehicle pitches by more than 1000 tolerances
-    assert np.abs(res["vehicle.euler.pitch"]).max() > 1000 * tol
-
-
 def _uvms_master(uvms_fmus, adaptive):
     scn = scenario.load_scenario(SCN)
     spec = read_ssd(uvms_fmus / SSD_NAME)
     return Master(spec, order=["vehicle", "coupling", "arm"], record=scenario.RECORD,
                   parameter_overrides=scenario.fmu_parameters(scn, spec, scn.coupling), adaptive=adaptive)
+
+
+def test_auto_step_meets_its_tolerance_against_the_reference(uvms_fmus):
+    scn = scenario.load_scenario(SCN)
+    T, tol = 4.0, 1e-5
+    m = _uvms_master(uvms_fmus, AdaptiveStep(tolerance=tol, vars=scenario.AUTO_VARS))   # as scenario.run sets it
+    res = m.run(T, "auto")
+    # rows on the fixed 10 ms output grid, comparable with a fixed-step run
+    assert np.allclose(res["time"], np.linspace(0.0, T, 401), rtol=0, atol=1e-12)
+    ref = scenario.reference(scn, t_eval=res["time"], stop_time=T)
+    err = max(np.abs(res[f"vehicle.euler.{a}"] - ref.euler[:, i]).max() for i, a in ((0, "roll"), (1, "pitch")))
+    assert err <= tol, err
+    # not trivially accurate: the vehicle pitches by more than 1000 tolerances; and the step
+    # grew beyond the fixed 10 ms (fewer than half the 400 fixed steps)
+    assert np.abs(res["vehicle.euler.pitch"]).max() > 1000 * tol
+    assert len(m.auto_step.accepted) < 200
 
 
 def test_rejected_steps_roll_back_completely(uvms_fmus):
@@ -93,3 +96,40 @@ def test_cli_step_auto_with_a_bad_tolerance_is_a_one_line_error(tmp_path):
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
     assert "--tolerance" in lines[0] and "-1.0 rad" in lines[0] and str(p) in lines[0]
+
+
+def test_three_point_wrench_rate_on_an_uneven_grid():
+    """For a quadratic wrench F(t) the rate is the slope whose linear wrench has the quadratic's
+    impulse over the coming step (taken as long as the last), on an even grid (the thesis-case
+    formula) and an uneven one (step = "auto"): exact, from the formula's definition."""
+    from uvms_fmu.physics.manipulator import wrench_rate_three_point
+
+    a, b, c = np.arange(1.0, 7.0), np.linspace(-2.0, 3.0, 6), np.linspace(0.5, -0.7, 6)
+    F = lambda t: a + b * t + c * t**2  # noqa: E731
+    for t2, t1, t0 in ((0.8, 0.9, 1.0), (0.6, 0.9, 1.0), (0.95, 0.97, 1.0)):
+        h = t0 - t1
+        rate = wrench_rate_three_point(t0, F(t0), (t1, F(t1)), (t2, F(t2)))
+        impulse = a * h + b * (t0 + h) ** 2 / 2 - b * t0**2 / 2 + c * ((t0 + h) ** 3 - t0**3) / 3
+        assert np.allclose(F(t0) * h + rate * h**2 / 2, impulse, rtol=1e-12, atol=1e-12)
+
+
+def test_vehicle_mid_step_inertia_follows_a_varying_step(model):
+    """With interface inertia and extrapolation the vehicle uses the locked inertia at mid-step,
+    extrapolated from the last two values over the previous step's length: for an inertia linear
+    in time the extrapolation is exact whatever the two step lengths (here checked through the
+    step's result against the exact mid-step inertia)."""
+    from uvms_fmu.physics import vehicle as veh
+
+    x = np.concatenate([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], [0.1, 0.0, 0.05, 0.0, 0.02, 0.0]])
+    M0, dM = np.diag([80.0, 90.0, 100.0, 5.0, 6.0, 7.0]), np.diag([4.0, -3.0, 2.0, 0.5, -0.4, 0.3])  # per s
+    w, tau = np.zeros(6), np.zeros(6)
+    h_prev, h = 0.02, 0.05
+    M_prev, M_now = M0, M0 + h_prev * dM
+    out = veh.manipulator_coupled_step(model.vehicle, x, h, 1, tau, w, np.zeros(3), interface=True, extrapolation=2,
+                                       w_prev=None, M_b=M_now, M_prev=M_prev, w_rate=np.zeros(6), h_prev=h_prev)
+    M_mid = M_now + 0.5 * h * dM
+    assert np.allclose(out[2], veh.interface_mass_inverse(model.vehicle, M_mid), rtol=1e-12, atol=0)
+    # the equal-step formula (1.5 M_b - 0.5 M_prev) is what the same call gives with h_prev = h
+    out_eq = veh.manipulator_coupled_step(model.vehicle, x, h, 1, tau, w, np.zeros(3), interface=True, extrapolation=2,
+                                          w_prev=None, M_b=M_now, M_prev=M_prev, w_rate=np.zeros(6), h_prev=h)
+    assert np.array_equal(out_eq[2], veh.interface_mass_inverse(model.vehicle, 1.5 * M_now - 0.5 * M_prev))

@@ -66,9 +66,16 @@ class AdaptiveStep:
             dividing the run.
         rel_tol: relative part of the bound (``tolerance + rel_tol*|x|``), >= 0.
         h_initial: the first candidate step, s (default ``output_interval``).
-        h_min, h_max: limits of the macro step, s (default ``h_max``: 50 ``output_interval``).
+        h_min, h_max: limits of the macro step, s (default ``h_max``: 10 ``output_interval``:
+            above about 0.15 s the step-doubling estimate misses part of the UVMS coupling's
+            error; measured on 8.3.2 over 4 s at 1e-5 rad, max pitch error 1.7e-5 rad with
+            steps up to 0.23 s (h_max 0.5 s), 1.7e-6 rad with h_max 0.1 s).
         safety: factor on the predicted step, in (0, 1].
         grow, shrink: limits of the step ratio between two steps (``grow`` > 1, 0 < ``shrink`` < 1).
+            ``grow`` = 1.25: the UVMS coupling's error jumps when the step grows fast (the arm's
+            wrench rate assumes the next step as long as the last); measured on 8.1 over 10 s at
+            1e-5 rad: 71 accepted and 57 rejected steps with 2.0, 66 and 36 with 1.5, 65 and 9
+            with 1.25.
         replay: the ``accepted`` steps ``(t, H)`` of an earlier run: taken as they are (two
             half steps each, no error estimate, no rollback), to reproduce that run or to check
             that its rejected attempts left no trace (tests/test_auto_step.py).
@@ -86,7 +93,7 @@ class AdaptiveStep:
     h_min: float = 1e-4
     h_max: Optional[float] = None
     safety: float = 0.9
-    grow: float = 2.0
+    grow: float = 1.25
     shrink: float = 0.2
     order: int = 2
     replay: Optional[tuple[tuple[float, float], ...]] = None
@@ -126,7 +133,7 @@ class AdaptiveStep:
 
     @property
     def max_step(self) -> float:
-        return self.h_max if self.h_max is not None else 50.0 * self.output_interval
+        return self.h_max if self.h_max is not None else 10.0 * self.output_interval
 
 
 class AutoStep:
