@@ -620,7 +620,7 @@ def write_table(df, path: Path, fmt: str = "parquet") -> Path:
     if fmt == "parquet":
         df.to_parquet(tmp, index=False)
     else:
-        df.to_csv(tmp, index=False)
+        df.to_csv(tmp, index=False, float_format="%.17g")   # round-trips every float64
     os.replace(tmp, path)
     return path
 
@@ -630,8 +630,14 @@ def read_table(path: str | Path):
     import pandas as pd
 
     path = Path(path)
-    return pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path, keep_default_na=False,
-                                                                              na_values=["nan", "NaN", ""])
+    if path.suffix == ".parquet":
+        return pd.read_parquet(path)
+    text = ("key", "status", "error", "worker")
+    df = pd.read_csv(path, dtype={c: str for c in text})
+    for c in text:
+        if c in df.columns:
+            df[c] = df[c].fillna("")
+    return df
 
 
 # ------------------------------------------------------------------------------ running
