@@ -38,6 +38,7 @@ import pytest
 
 from uvms_fmu.app import engine_runs
 from uvms_fmu.cosim import engines
+from uvms_fmu.cosim.results import Results
 
 from uvms_fmu.app import scenario
 from uvms_fmu.app.system import SSD_NAME
@@ -158,6 +159,8 @@ def test_libcosim_equals_ecos(runs, name):
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_archive_and_folder_forms_give_identical_results(runs, name):
     r = runs[name]
+    # one result type for the engines, the master and the reference (uvms_fmu.cosim.results)
+    assert all(isinstance(r[k], Results) for k in ("libcosim", "libcosim_folder", "ecos", "ecos_folder", "jd", "ref"))
     n = int(round(FOLDER_STOP / r["scn"].step)) + 1
     for eng in ("libcosim", "ecos"):
         for q in ("time",) + V:
@@ -208,6 +211,7 @@ def test_ecos_cli_non_python_host_matches_the_master(runs, tmp_path):
     assert len(rows) == 6002                                  # header + t = 0 ... 60 s
     (tmp_path / "trim.csv").write_text("\n".join(rows) + "\n")
     cli = engines.read_ecos_csv(tmp_path / "trim.csv", V)
+    assert isinstance(cli, Results) and cli.names == ("time", *V)
     np.testing.assert_allclose(cli["time"], r["jd"]["time"], rtol=0, atol=1e-9)
     for q in V:
         k = ECOS_START["tau"] if ".tau." in q else 0

@@ -406,7 +406,7 @@ def build_parser() -> argparse.ArgumentParser:
         scenario_opts(sp)
         sp.add_argument("--ordering", choices=ORDERINGS, help="master ordering (default: the scenario's)")
         sp.add_argument("--coupling", choices=tuple(COUPLINGS), help="vehicle-arm coupling variant (default: the scenario's; docs/coupling.md)")
-        sp.add_argument("--reference", action="store_true", help="also compute the monolithic reference and draw it dashed")
+        sp.add_argument("--reference", action="store_true", help="also compute the monolithic reference: drawn dotted black, and the difference co-simulation minus reference in two more panels")
         sp.add_argument("--no-plot", action="store_true", help="write the CSV only")
         sp.add_argument("--quiet", action="store_true", help="no progress bar")
         sp.add_argument("--record", type=_patterns, action="append", metavar="PATTERN[,PATTERN]",

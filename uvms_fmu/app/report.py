@@ -55,6 +55,8 @@ def generate(docs: Path) -> Path:
     figs.mkdir(parents=True, exist_ok=True)
     rows = []
     for path in sc.list_scenarios():
+        if path.stem not in THESIS:   # the intervention scenarios (int_*) are not thesis cases
+            continue
         base = sc.load_scenario(path)
         for pset in ("default", "thesis"):
             scn = dataclasses.replace(base, parameter_set=pset)
