@@ -6,9 +6,11 @@ names ``added_mass[i,j]`` for the 6x6 matrices; one short description per scalar
 
 Expected values come from the FMI 2.0 standard (the checkers), the data files (start values of
 the matrices) and the physics modules' own tables of modes (PROFILES, EXTRAPOLATIONS)."""
+import functools
 import io
 import logging
 import math
+import types
 import xml.etree.ElementTree as ET
 import zipfile
 
@@ -32,10 +34,14 @@ def compliance_errors(path) -> list[str]:
     """Errors the FMI compliance checker of fmu-manipulation-toolbox logs for the FMU at
     ``path`` (every registered checker: the FMI XSD and the semantic checks), plus one if the
     XSD checker did not certify FMI 2.0."""
+    import fmu_manipulation_toolbox.checker as chk
     from fmu_manipulation_toolbox.checker import OperationGenericCheck, get_checkers
     from fmu_manipulation_toolbox.operations import FMU
 
     errors: list[str] = []
+    # the XSD checker compiles the FMI schema on every call (about 1.5 s); compile it once
+    xs = chk.xmlschema
+    chk.xmlschema = types.SimpleNamespace(XMLSchema=_schema)
 
     class Collect(logging.Handler):
         def emit(self, record):
@@ -54,7 +60,15 @@ def compliance_errors(path) -> list[str]:
                     errors.append(f"XSD checker: compliant with {check.compliant_with_version!r}, not 2.0")
     finally:
         log.removeHandler(handler)
+        chk.xmlschema = xs
     return errors
+
+
+@functools.lru_cache(maxsize=None)
+def _schema(path):
+    import xmlschema
+
+    return xmlschema.XMLSchema(path)
 
 
 @pytest.mark.parametrize("mid", MIDS)
