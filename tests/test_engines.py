@@ -119,11 +119,16 @@ def runs(uvms_fmus, tmp_path_factory):
 
 
 def test_scenario_ssp_carries_the_masters_parameters(runs, uvms_fmus):
-    from uvms_fmu.cosim.ssp import read_ssd
+    """The master's values, an Enumeration (vehicle.coupling) under its Integer alias
+    (vehicle.coupling_code: libcosim and ecos skip Enumeration values)."""
+    from uvms_fmu.app.system import fmu_paths
+    from uvms_fmu.cosim.ssp import integer_aliases, read_ssd
 
+    alias = {f"{i}.{a}": f"{i}.{b}" for i, p in fmu_paths(uvms_fmus).items() for a, b in integer_aliases(p).items()}
+    assert {"vehicle.coupling", "vehicle.extrapolation", "arm.mode", "arm.profile"} <= set(alias)
     for name in SCENARIOS:
         r = runs[name]
-        expected = scenario.fmu_parameters(r["scn"], read_ssd(uvms_fmus / SSD_NAME))
+        expected = {alias.get(k, k): v for k, v in scenario.fmu_parameters(r["scn"], read_ssd(uvms_fmus / SSD_NAME)).items()}
         for form in ("archive", "folder"):
             got = engines.ssp_parameter_sets(r[form])
             assert list(got) == ["default"]
