@@ -104,7 +104,7 @@ ENUMS = [
     ("Minerva2Hydrodynamics", "coupling", "ManipulatorCoupling", ("delayed_wrench", "interface_inertia")),
     ("Minerva2Hydrodynamics", "extrapolation", "WrenchExtrapolation", tuple(e.replace("-", "_") for e in veh.EXTRAPOLATIONS)),
     ("ArmController", "controller", "ControlLaw", ("computed_torque", "pd_gravity")),
-    ("ArmController", "reference_source", "ReferenceSource", ("trajectory", "waypoints")),
+    ("ArmController", "reference_source", "ReferenceSource", ("trajectory", "waypoints", "task_waypoints")),
     ("ArmController", "profile", "TrajectoryProfile", ("hold", "constant_rate", "quintic")),
     ("DPController", "feedforward_mode", "FeedforwardMode", ("none", "measured", "model", "observer")),
     ("DPController", "setpoint_source", "SetpointSource", ("inputs", "first_sample")),

@@ -26,17 +26,22 @@ import pytest
 from uvms_fmu.app import scenario
 from uvms_fmu.app.engine_runs import _typed_parameters
 from uvms_fmu.app.system import SYSTEMS, fmu_paths, system_spec
-from uvms_fmu.cosim.ssp import write_ssp_archive
+from uvms_fmu.cosim.ssp import integer_aliases, write_ssp_archive
 
 JOINTS = ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")
 POS = [f"vehicle.position_ned.{c}" for c in ("north", "east", "down")]
 ANG = [f"vehicle.euler.{c}" for c in ("roll", "pitch", "yaw")]
 Q = [f"arm.q.{j}" for j in JOINTS]
 COUPLING = "delayed"
-#: (scenario, system, stop time s) -> measured max |engine - master| per group (m, rad, rad), 2026-12-14
+#: (scenario, system, stop time s) -> bound on max |engine - master| per group (m, rad, rad). Not
+#: round-off: the three hosts resolve the t = 0 loop through the controller and the coupling
+#: differently (docs/interventions.md, "Third-party engines"); measured 2026-12-14 up to 2.4e-4 m,
+#: 2.7e-4 rad, 6.4e-3 rad (and moving with the round-off of the compiled kernels, the valve case
+#: starting exactly on the panel): the bounds are about 4 x those.
+BOUND = (1e-3, 1e-3, 2.5e-2)
 CASES = {
-    ("int_8.2.2_extended_moving_torque", "uvms_armctl", 1.0): {"libcosim": (2.22e-4, 2.38e-4, 2.78e-3), "ecos": (2.36e-4, 8.8e-5, 4.72e-4)},
-    ("int_valve_turn", "uvms_contact", 1.0): {"libcosim": (1.62e-4, 3.94e-5, 5.2e-3), "ecos": (1.49e-4, 2.61e-4, 6.36e-3)},
+    ("int_8.2.2_extended_moving_torque", "uvms_armctl", 1.0): {"libcosim": BOUND, "ecos": BOUND},
+    ("int_valve_turn", "uvms_contact", 1.0): {"libcosim": BOUND, "ecos": BOUND},
 }
 
 
@@ -71,7 +76,9 @@ def test_intervention_system_ssp_in_libcosim_and_ecos(uvms_fmus, tmp_path, case)
     spec.parameters = _typed_parameters(params, paths)
     spec.stop_time = T
     ssp = write_ssp_archive(spec, paths, tmp_path / f"{name}.ssp")
-    assert engines.ssp_parameter_sets(ssp)["default"] == {k: float(v) for k, v in params.items()}
+    # the master's values, Enumerations under their Integer aliases (libcosim and ecos skip Enumeration values)
+    alias = {f"{i}.{a}": f"{i}.{b}" for i, p in paths.items() for a, b in integer_aliases(p).items()}
+    assert engines.ssp_parameter_sets(ssp)["default"] == {alias.get(k, k): float(v) for k, v in params.items()}
     V = POS + ANG + Q
     jd = scenario.run(scn, system=uvms_fmus / SYSTEMS[system][2], ordering="jacobi-delayed", coupling=COUPLING,
                       stop_time=T, progress=False, record=V)
@@ -84,4 +91,4 @@ def test_intervention_system_ssp_in_libcosim_and_ecos(uvms_fmus, tmp_path, case)
         print(f"{name} {eng} vs master jacobi-delayed: position {d[0]:.3g} m, attitude {d[1]:.3g} rad, joints {d[2]:.3g} rad "
               f"(joint motion {motion:.3g} rad)")
         for got, bound in zip(d, CASES[case][eng]):
-            assert got < 2 * bound, (eng, d, CASES[case][eng])
+            assert got < bound, (eng, d, CASES[case][eng])

@@ -56,7 +56,7 @@ def _hold(q):
 
 
 def _arm_hold(path, extra, stop=1.0):
-    out = [f"wrench_base.{c}" for c in WR] + [f"tau.{j}" for j in JOINTS] + [f"locked_inertia[{i}]" for i in (1, 8, 15)]
+    out = [f"wrench_base.{c}" for c in WR] + [f"tau.{j}" for j in JOINTS] + [f"locked_inertia[{i},{i}]" for i in (1, 2, 3)]
     r = simulate_fmu(str(path), stop_time=stop, step_size=H, output_interval=H, start_values={**_hold(EXTENDED), **extra}, output=out)
     return r, np.column_stack([r[f"wrench_base.{c}"] for c in WR]), np.column_stack([r[f"tau.{j}"] for j in JOINTS])
 
@@ -79,8 +79,8 @@ def test_payload_changes_the_arm_fmus_static_wrench_by_its_wet_weight(paths, mod
     dW = np.concatenate([f, np.cross(kin.o[6] + kin.R[6] @ p.com_6, f)])
     assert np.abs(W1[held] - W0[held] - dW).max() < 1e-12 * np.abs(W0).max()
     assert np.abs(T1[held] - T0[held] - pl.holding_torque(model, p, EXTENDED, G0)).max() < 1e-12 * np.abs(T0).max()
-    for i in (1, 8, 15):  # diagonal of the 3x3 mass block (row-major 6x6)
-        d = r1[f"locked_inertia[{i}]"][held] - r0[f"locked_inertia[{i}]"][held]
+    for i in (1, 2, 3):  # diagonal of the 3x3 mass block of the 6x6
+        d = r1[f"locked_inertia[{i},{i}]"][held] - r0[f"locked_inertia[{i},{i}]"][held]
         assert np.abs(d - 20.0).max() < 1e-12 * 100
 
 

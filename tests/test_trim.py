@@ -111,7 +111,7 @@ def test_trim_start_holds_attitude_fmus_and_reference(uvms_fmus, name):
     rec = list(scenario.RECORD) + [f"vehicle.nu.{c}" for c in ("p", "q", "r")] + [f"vehicle.nu_dot.{c}" for c in ("p", "q", "r")]
     res = scenario.run(scn, system=uvms_fmus / SSD_NAME, stop_time=3.0, progress=False, record=rec)
     ref = scenario.reference(scn, t_eval=res["time"], stop_time=3.0)
-    assert np.abs(ref.euler[0] - e0).max() < 1e-12 and abs(res["vehicle.euler.pitch"][0] - e0[1]) < 1e-12
+    assert np.abs(ref.block("vehicle.euler")[0] - e0).max() < 1e-12 and abs(res["vehicle.euler.pitch"][0] - e0[1]) < 1e-12
     for k, v in _errors(res, ref).items():
         assert v < TOL_DEFAULT[k], (k, v)
     model = UVMSModel.from_parameters(scn.parameter_set_obj())
@@ -120,13 +120,13 @@ def test_trim_start_holds_attitude_fmus_and_reference(uvms_fmus, name):
     a_trim = sysm.evaluate(0.0, euler_to_quat(*e0), np.zeros(6), q, qd, qdd)[0][3:]
     a_rest = sysm.evaluate(0.0, euler_to_quat(0, 0, 0), np.zeros(6), q, qd, qdd)[0][3:]
     a_fmu = np.array([res[f"vehicle.nu_dot.{c}"][1] for c in ("p", "q", "r")])
-    assert np.abs(a_fmu - ref.nu_dot[1, 3:]).max() < 1e-9, (a_fmu, ref.nu_dot[1, 3:])
+    assert np.abs(a_fmu - ref.block("vehicle.nu_dot")[1, 3:]).max() < 1e-9, (a_fmu, ref.block("vehicle.nu_dot")[1, 3:])
     assert np.abs(a_trim).max() * 500 < np.abs(a_rest).max()   # measured 880 x (8.2.1)
     first = res["time"] <= 1.0 + 1e-9
     rates = np.column_stack([res[f"vehicle.nu.{c}"] for c in ("p", "q", "r")])
     assert np.abs(rates[first]).max() < 2e-3
     rest = scenario.reference(scenario.load_scenario(f"{name}.toml"), t_eval=np.linspace(0, 1, 101), stop_time=1.0)
-    assert np.abs(rest.nu[:, 3:]).max() > 0.1
+    assert np.abs(rest.block("vehicle.nu")[:, 3:]).max() > 0.1
 
 
 def test_trim_start_under_dp_needs_no_attitude_thrust(uvms_fmus):
