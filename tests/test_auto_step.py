@@ -133,3 +133,16 @@ def test_vehicle_mid_step_inertia_follows_a_varying_step(model):
     out_eq = veh.manipulator_coupled_step(model.vehicle, x, h, 1, tau, w, np.zeros(3), interface=True, extrapolation=2,
                                           w_prev=None, M_b=M_now, M_prev=M_prev, w_rate=np.zeros(6), h_prev=h)
     assert np.array_equal(out_eq[2], veh.interface_mass_inverse(model.vehicle, 1.5 * M_now - 0.5 * M_prev))
+
+
+def test_a_step_failing_at_h_min_is_a_clear_error(uvms_fmus):
+    """A tolerance no step can meet (1e-15 rad, below the round-off of the 0.5 rad-scale angles
+    times the step's share) stops the run at t = 0 with StepSizeError naming the variable."""
+    from uvms_fmu.errors import StepSizeError
+
+    m = _uvms_master(uvms_fmus, AdaptiveStep(tolerance=1e-15, vars=scenario.AUTO_VARS, h_min=0.005, h_initial=0.01))
+    with pytest.raises(StepSizeError) as e:
+        m.run(1.0, "auto")
+    err = e.value
+    assert err.time == 0.0 and err.step == pytest.approx(0.005) and err.variable in scenario.AUTO_VARS
+    assert "h_min = 0.005 s" in str(err) and len(err.results) == 1   # the row at t = 0

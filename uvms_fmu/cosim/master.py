@@ -38,6 +38,10 @@ Semantics (``t_k = start_time + k*step``; all values in the FMUs' units, SI here
   latest end-of-step values (``hold='end'``), until every checked variable changes by at most
   ``abs_tol + rel_tol*|value|`` between two iterations;
   :class:`~uvms_fmu.errors.IterationNotConvergedError` after ``max_iter`` iterations.
+* **Error-controlled step** (``Master(adaptive=AdaptiveStep(tolerance=...))``, ``run(stop,
+  'auto')``): the ordering's step taken with lengths chosen by step doubling with FMU state
+  rollback, rows on the fixed grid ``t_0 + k*output_interval`` (:mod:`uvms_fmu.cosim.adaptive`);
+  :class:`~uvms_fmu.errors.StepSizeError` when a step fails at ``h_min``.
 
 Recording: every connection source (``'comp.var'``; unless ``record_connections=False``)
 plus the ``record`` names, at every communication point (every ``record_every``-th one, the
