@@ -99,15 +99,17 @@ def raw_fmu_costs(scn, ssd, n_steps=2000) -> dict[str, float]:
         bo = (ctypes.c_double * len(outs))()
         setr, dostep, getr, comp = f.dll.fmi2SetReal, f.dll.fmi2DoStep, f.dll.fmi2GetReal, f.component
         best = math.inf
-        t = 1.0
+        t = 0.0  # the FMU's own time: the guard rejects a step from any other communication point
         for _ in range(REPEAT):
             t0 = time.perf_counter()
             for _k in range(n_steps):
                 setr(comp, vi, len(ins), bi)
-                dostep(comp, ctypes.c_double(t), ctypes.c_double(h), 1)
+                st = dostep(comp, ctypes.c_double(t), ctypes.c_double(h), 1)
                 getr(comp, vo, len(outs), bo)
                 t += h
             best = min(best, (time.perf_counter() - t0) / n_steps)
+            if st != 0:
+                raise RuntimeError(f"{inst}: fmi2DoStep returned status {st} at t = {t - h:g} s (the raw loop must step)")
         f.terminate()
         f.freeInstance()
         out[inst] = best
