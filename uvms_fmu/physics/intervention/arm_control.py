@@ -86,7 +86,8 @@ def bound_pd_gains(model: ArmModel, gains: ArmGains, h: float, configurations, m
     communication point and held over the step, an explicit step of ``qd' = -M^-1 K_d qd`` whose
     discrete stability needs ``h max eig(K_d M^-1) < 2`` (forward Euler on the fastest mode). Per
     joint ``K_d,j <= margin * 2 m_j / h`` with ``m_j = min_q 1/(M(q)^-1)_jj`` (the inertia joint j
-    sees, the others free) over ``configurations`` (k, 6) rad, then a common factor until
+    sees, the others free) over ``configurations`` (k, 6) rad, then the joints of the fastest mode
+    (eigenvector components >= 0.2 of its largest) are lowered together until
     ``h max_q eig(K_d M(q)^-1) <= 2 margin`` at every configuration. ``K_p`` is scaled by the square
     of each joint's factor (the damping ratio kept, the bandwidth lowered). Returns
     ``(gains, h max eig)`` after the bound. ``margin`` in (0, 1]."""
@@ -95,11 +96,16 @@ def bound_pd_gains(model: ArmModel, gains: ArmGains, h: float, configurations, m
     Q = np.atleast_2d(np.asarray(configurations, float))
     m = np.min([1.0 / np.diag(np.linalg.inv(mass_matrix(model, q))) for q in Q], axis=0)
     f = np.minimum(1.0, margin * 2.0 * m / (h * np.maximum(gains.kd, 1e-300)))
-    for _ in range(50):
-        lam = h * max(damping_eigenvalue(model, gains.kd * f, q) for q in Q)
+    Minv = [np.linalg.inv(mass_matrix(model, q)) for q in Q]
+    for _ in range(200):
+        lams = [np.linalg.eig(np.diag(gains.kd * f) @ Mi) for Mi in Minv]
+        k = int(np.argmax([w.real.max() for w, _ in lams]))
+        w, V = lams[k]
+        lam = h * float(w.real.max())
         if lam <= 2.0 * margin * (1 + 1e-12):
             break
-        f = f * (2.0 * margin / lam)
+        v = np.abs(V[:, int(np.argmax(w.real))].real)
+        f = np.where(v >= 0.2 * v.max(), f * (2.0 * margin / lam) ** 0.5, f)  # the joints of the fastest mode
     return ArmGains(gains.kind, gains.kp * f * f, gains.kd * f, gains.tau_max), lam
 
 
