@@ -84,7 +84,8 @@ def cluster(tmp_path_factory):
     (d / "sweep_faults.py").write_text(FAULTS)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(d), os.environ.get("PYTHONPATH", "")]),
            "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": str(sweep.ALLOWED_FAILURES),
-           "DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION": str(sweep.WORKER_SATURATION)}
+           "DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION": str(sweep.WORKER_SATURATION),
+           "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"}
     port = _free_port()
     addr = f"tcp://127.0.0.1:{port}"
     log = open(d / "dask.log", "w")

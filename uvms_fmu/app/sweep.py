@@ -103,6 +103,10 @@ WORKER_SATURATION = 1.0
 #: in its environment, docs/workspace_maps.md)
 SCHEDULER_CONFIG = {"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
                     "distributed.scheduler.worker-saturation": WORKER_SATURATION}
+#: worker settings: no statistical profiler (it samples the task thread's stack every 10 ms and made
+#: a 2 s case 29 % slower: 0.865 s against 0.671 s per case, benchmarks/bench_sweep.py, 2026-12-14),
+#: no GIL monitor
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.system-monitor.gil.enabled": False}
 #: files whose content decides a case's result (hashed into every case key)
 MODEL_SOURCES = ("uvms_fmu/errors.py", "uvms_fmu/boundary.py", "uvms_fmu/physics/**/*.py", "uvms_fmu/physics/**/*.toml",
                  "uvms_fmu/fmi/*.py", "uvms_fmu/fmi/*.c", "uvms_fmu/cosim/**/*.py", "uvms_fmu/app/scenario.py",
@@ -740,7 +744,7 @@ def _run_on_dask(todo, store, scheduler, workers, progress, task, log):
             logging.getLogger(name).setLevel(logging.CRITICAL)
     done = failed = 0
     with contextlib.ExitStack() as stack:
-        stack.enter_context(dask.config.set(SCHEDULER_CONFIG))
+        stack.enter_context(dask.config.set({**SCHEDULER_CONFIG, **WORKER_CONFIG}))   # the nanny passes it to the workers
         if scheduler:
             try:
                 client = stack.enter_context(Client(scheduler, timeout="20s"))
