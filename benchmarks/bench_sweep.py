@@ -6,7 +6,7 @@
    one after another in one process without Dask (``sweep.run_case``), and against one
    ``uvms run`` of the same case (a fresh process: start-up, imports, FMU loads, run, CSV).
 3. The cost of a failed case: an FMU that rejects a parameter at initialisation, a run that
-   diverges (8.3.2 with the arm 30 times heavier, delayed coupling at 100 ms: the wrench leaves its range) and a case that kills its worker process (retried once, then
+   diverges (8.3.2 with the arm 30 times heavier, delayed coupling at 100 ms: an exchanged value leaves its range) and a case that kills its worker process (retried once, then
    recorded), each against an ok case.
 
 Run: ``python benchmarks/bench_sweep.py [--cases 200] [--quick]``. The machine's load average is
@@ -124,7 +124,7 @@ def main():
         kinds = {
             "ok (reference)": (write_spec(d, "ok", 2, 2), sweep.run_case),
             "FMU rejects a parameter at initialisation": (write_spec(d, "init", 2, 2, fixed='"fmu_parameters.vehicle.n_substeps" = 0'), sweep.run_case),
-            "diverges (an exchanged wrench leaves its range)": (write_spec(d, "div", 2, 2, stop=20.0, step=0.1, fixed='"scenario.coupling" = "delayed"\n'
+            "diverges (an exchanged value leaves its range)": (write_spec(d, "div", 2, 2, stop=20.0, step=0.1, fixed='"scenario.coupling" = "delayed"\n'
                                                        '"parameters.orion7r.mass_air" = 1620.0\n"parameters.orion7r.mass_water" = 1140.0\n'
                                                        '"parameters.orion7r.gripper_mass" = 180.0', base="8.3.2_downwards_moving.toml"), sweep.run_case),
             "kills its worker (retried once)": (write_spec(d, "crash", 2, 2), crash_task),

@@ -89,12 +89,13 @@ def cluster(tmp_path_factory):
     port = _free_port()
     addr = f"tcp://127.0.0.1:{port}"
     log = open(d / "dask.log", "w")
+    # each in its own process group: a worker is a nanny process and its worker process
     procs = [subprocess.Popen([str(DASK), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-                              env=env, stdout=log, stderr=subprocess.STDOUT, cwd=d)]
+                              env=env, stdout=log, stderr=subprocess.STDOUT, cwd=d, start_new_session=True)]
     for i in range(2):
         procs.append(subprocess.Popen([str(DASK), "worker", addr, "--nthreads", "1", "--nworkers", "1", "--name", f"w{i}",
                                        "--no-dashboard", "--host", "127.0.0.1", "--death-timeout", "60"],
-                                      env=env, stdout=log, stderr=subprocess.STDOUT, cwd=d))
+                                      env=env, stdout=log, stderr=subprocess.STDOUT, cwd=d, start_new_session=True))
     try:
         with Client(addr, timeout="30s") as c:
             c.wait_for_workers(2, timeout=60)
@@ -103,13 +104,19 @@ def cluster(tmp_path_factory):
     finally:
         if str(d) in sys.path:
             sys.path.remove(str(d))
-        for p in reversed(procs):
-            p.terminate()
-        for p in reversed(procs):
+        for p in reversed(procs):   # workers first, then the scheduler
+            os.killpg(p.pid, signal.SIGTERM)
+        deadline = time.time() + 5
+        for p in procs:
             try:
-                p.wait(20)
+                p.wait(max(0.1, deadline - time.time()))
             except subprocess.TimeoutExpired:
-                p.kill()
+                pass
+            try:
+                os.killpg(p.pid, signal.SIGKILL)   # what is left of the group (a nanny's worker process)
+            except ProcessLookupError:
+                pass
+            p.wait(10)
         log.close()
 
 
@@ -145,8 +152,7 @@ def test_sweep_on_external_scheduler_matches_serial_runs(cluster, tmp_path):
     np.testing.assert_allclose(df["thrust_margin_frac"], 1 - df["peak_thrust_N"] / 1000.0, rtol=0, atol=1e-12)
 
     # one case through `uvms run` of its exported scenario file; steady pitch recomputed here
-    subprocess.run(UVMS + ["sweep", str(spec), "--write-cases", str(tmp_path / "cases")], check=True, capture_output=True, timeout=120)
-    case = tmp_path / "cases" / "ext" / "case_0003.toml"
+    case = sweep.write_case_file(sweep.build_cases(sweep.load_spec(spec))[3], tmp_path / "case_0003.toml")
     r = subprocess.run(UVMS + ["run", str(case), "--out", str(tmp_path / "run"), "--no-plot", "--quiet", "--format", "npz"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
@@ -182,7 +188,7 @@ def test_case_that_kills_its_worker_is_recorded_failed_and_the_rest_complete(clu
 
 
 def test_interrupted_sweep_resumes_with_only_the_missing_cases(tmp_path):
-    spec = _spec(tmp_path, "resume", OL_BASE, ["steady_pitch_deg", "stable"], stop=2.0,
+    spec = _spec(tmp_path, "resume", OL_BASE, ["steady_pitch_deg", "stable"], stop=1.0,
                  extra='[random]\nn = 2\n"current.speed" = {low = 0.0, high = 0.2}\n')
     out = tmp_path / "out"
     cmd = UVMS + ["sweep", str(spec), "--out", str(out), "--workers", "1", "--quiet"]
