@@ -2,13 +2,13 @@
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from toy_fmus.build_toys import cached_toys
 from uvms_fmu.app import scenario
 from uvms_fmu.errors import CoSimulationError, InitializationError, ScenarioError
 from uvms_fmu.cosim.master import simulate
+from uvms_fmu.cosim.results import read_results
 from uvms_fmu.cosim.ssp import read_ssd
 from uvms_fmu.app.system import SSD_NAME
 
@@ -33,7 +33,7 @@ def test_nan_input_stops_naming_fmu_variable_time_and_keeps_results(uvms_fmus, t
     assert (err.instance, err.variable) == ("signal", "F")
     assert err.time == pytest.approx(0.29, abs=1e-9)
     assert "signal" in str(err) and "'F' = nan" in str(err)
-    data = np.genfromtxt(csv, delimiter=",", names=True)
+    data = read_results(csv)      # its header quotes the structured names with commas (added_mass[1,2])
     assert len(data) == 30 and data["time"][-1] == pytest.approx(0.29)
 
 
@@ -48,7 +48,7 @@ def scenario_run_with(uvms_fmus, override):
 @pytest.mark.parametrize("override,param", [
     ({"vehicle.mass": -1.0}, "mass"),
     ({"vehicle.volume": -0.5}, "volume"),
-    ({f"vehicle.added_mass[{i}]": (-1.0 if i == 1 else 0.0) for i in range(1, 37)}, "added_mass"),
+    ({f"vehicle.added_mass[{i},{j}]": (-1.0 if i == j == 1 else 0.0) for i in range(1, 7) for j in range(1, 7)}, "added_mass"),
     ({"arm.q_start.shoulder_pitch": 1.5}, "q_start"),  # 86 deg, outside Table 1.2's +-60 deg
     ({"arm.mass_air": 0.0}, "mass_air"),
 ])

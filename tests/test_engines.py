@@ -38,6 +38,7 @@ import pytest
 
 from uvms_fmu.app import engine_runs
 from uvms_fmu.cosim import engines
+from uvms_fmu.cosim.results import Results
 
 from uvms_fmu.app import scenario
 from uvms_fmu.app.system import SSD_NAME
@@ -111,19 +112,23 @@ def runs(uvms_fmus, tmp_path_factory):
             r["jd"] = scenario.run(scn, system=ssd, ordering="jacobi-delayed", progress=False)
             r["gs"] = scenario.run(scn, system=ssd, ordering="gauss-seidel", progress=False)
             ref = scenario.reference(scn, t_eval=r["gs"]["time"])
-            r["ref"] = {**{q: ref.p_n[:, i] for i, q in enumerate(POS)},
-                        **{q: ref.euler[:, i] for i, q in enumerate(ANG)}}
+            r["ref"] = ref   # Results under the master's names (POS, ANG)
         for name in SCENARIOS:
             out[name]["libcosim"], out[name]["libcosim_folder"] = (j.result() for j in jobs[name])
     return out
 
 
 def test_scenario_ssp_carries_the_masters_parameters(runs, uvms_fmus):
-    from uvms_fmu.cosim.ssp import read_ssd
+    """The master's values, an Enumeration (vehicle.coupling) under its Integer alias
+    (vehicle.coupling_code: libcosim and ecos skip Enumeration values)."""
+    from uvms_fmu.app.system import fmu_paths
+    from uvms_fmu.cosim.ssp import integer_aliases, read_ssd
 
+    alias = {f"{i}.{a}": f"{i}.{b}" for i, p in fmu_paths(uvms_fmus).items() for a, b in integer_aliases(p).items()}
+    assert {"vehicle.coupling", "vehicle.extrapolation", "arm.mode", "arm.profile"} <= set(alias)
     for name in SCENARIOS:
         r = runs[name]
-        expected = scenario.fmu_parameters(r["scn"], read_ssd(uvms_fmus / SSD_NAME))
+        expected = {alias.get(k, k): v for k, v in scenario.fmu_parameters(r["scn"], read_ssd(uvms_fmus / SSD_NAME)).items()}
         for form in ("archive", "folder"):
             got = engines.ssp_parameter_sets(r[form])
             assert list(got) == ["default"]
@@ -159,6 +164,8 @@ def test_libcosim_equals_ecos(runs, name):
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_archive_and_folder_forms_give_identical_results(runs, name):
     r = runs[name]
+    # one result type for the engines, the master and the reference (uvms_fmu.cosim.results)
+    assert all(isinstance(r[k], Results) for k in ("libcosim", "libcosim_folder", "ecos", "ecos_folder", "jd", "ref"))
     n = int(round(FOLDER_STOP / r["scn"].step)) + 1
     for eng in ("libcosim", "ecos"):
         for q in ("time",) + V:
@@ -209,6 +216,7 @@ def test_ecos_cli_non_python_host_matches_the_master(runs, tmp_path):
     assert len(rows) == 6002                                  # header + t = 0 ... 60 s
     (tmp_path / "trim.csv").write_text("\n".join(rows) + "\n")
     cli = engines.read_ecos_csv(tmp_path / "trim.csv", V)
+    assert isinstance(cli, Results) and cli.names == ("time", *V)
     np.testing.assert_allclose(cli["time"], r["jd"]["time"], rtol=0, atol=1e-9)
     for q in V:
         k = ECOS_START["tau"] if ".tau." in q else 0
@@ -235,3 +243,34 @@ def test_uvms_engines_command_writes_the_engine_csv(uvms_fmus, tmp_path):
     for q in V:
         k = ECOS_START["tau"] if ".tau." in q else 0
         assert np.abs(data[q][k:] - jd[q][k:]).max() < ENGINE_TOL, q
+
+
+def test_ecos_cli_csv_uses_the_cosimulation_names(uvms_fmus, tmp_path):
+    """The CSV ``run_ecos_cli`` keeps (what `uvms engines --engine ecos-cli` writes) is named
+    like every other engine's: ``time`` then ``vehicle.position_ned.north, ...``, not ecos's
+    ``vehicle::position_ned.north[REAL]``; its values are ecos's 6 decimals, equal to ecospy
+    in-process to the rounding, 5e-7 (0.1 s of 8.3.1)."""
+    scn = scenario.load_scenario("8.3.1_downwards_still.toml")
+    archive, _ = engine_runs.write_scenario_ssp(scn, tmp_path, uvms_fmus)
+    csv_path = tmp_path / "ecos-cli.csv"
+    res = engines.run_ecos_cli(archive, 0.1, scn.step, csv_path, V)
+    assert csv_path.read_text().splitlines()[0] == ",".join(("time",) + V)
+    data = np.genfromtxt(csv_path, delimiter=",", names=True, deletechars="")
+    inproc = engines.run_ecos(archive, 0.1, scn.step, V)
+    assert len(data) == 11
+    for q in V:
+        np.testing.assert_array_equal(data[q], res[q])
+        assert np.abs(data[q] - inproc[q]).max() <= 5e-7 + 1e-9, q
+
+
+def test_ecos_header_keeps_structured_names_whole():
+    """ecos writes ``inst::var[TYPE]`` unquoted (seen in its v0.7.2 CSVs): a matrix element's
+    comma splits it in two tokens, which the reader joins again."""
+    from uvms_fmu.cosim.engines.ecos import _ecos_header
+
+    tokens = ["iterations", " time", " vehicle::added_mass[4", "1][REAL]", " vehicle::thruster_force[4][REAL]",
+              " vehicle::coupling_code[INT]", " arm::tau.base_yaw[REAL]"]
+    assert _ecos_header(tokens) == ["iterations", "time", "vehicle.added_mass[4,1]", "vehicle.thruster_force[4]",
+                                    "vehicle.coupling_code", "arm.tau.base_yaw"]
+    with pytest.raises(ValueError, match="no \\[TYPE\\] suffix"):
+        _ecos_header(["time", " vehicle::added_mass[4"])

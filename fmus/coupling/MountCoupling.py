@@ -24,7 +24,7 @@ class MountCoupling(TableSlave):
         Var("wrench_base", "input", "continuous", U_WRENCH, "reaction wrench of the arm on its base (force, moment about frame 0's origin), N and N.m, frame 0", [0.0] * 6, WR, **input_bounds(U_WRENCH)),
         Var("wrench_base_free", "input", "continuous", U_WRENCH, "arm base wrench at constant base twist components (interface-inertia coupling), N and N.m, frame 0", [0.0] * 6, WR, **input_bounds(U_WRENCH)),
         Var("wrench_base_free_rate", "input", "continuous", U_WRENCH_RATE, "rate of the free arm wrench, N/s and N.m/s, frame 0", [0.0] * 6, WR, **input_bounds(U_WRENCH_RATE)),
-        Var("locked_inertia", "input", "continuous", U_M66, "arm locked inertia about frame 0's origin, frame 0, row-major [1..36]", [0.0] * 36, **input_bounds(U_M66)),
+        Var("locked_inertia", "input", "continuous", U_M66, "arm locked inertia about frame 0's origin, 6x6 as locked_inertia[i,j], frame 0", [0.0] * 36, shape=(6, 6), **input_bounds(U_M66)),
         Var("base_twist", "output", "continuous", U_VEL, "arm base twist (velocity of frame 0's origin, angular velocity), m/s and rad/s, frame 0", [0.0] * 6, TW, depends_on=("nu",), init_depends=("mount_position", "mount_rpy")),
         Var("base_acceleration", "output", "continuous", U_ACC, "absolute acceleration of frame 0's origin and angular acceleration, m/s2 and rad/s2, frame 0", [0.0] * 6, TW, depends_on=("nu", "nu_dot"), init_depends=("mount_position", "mount_rpy")),
         Var("gravity_base", "output", "continuous", "m/s2", "gravity acceleration vector, m/s2, frame 0", [0.0, 0.0, -D["g"]], XYZ, depends_on=("quaternion",), init_depends=("mount_rpy", "g")),
@@ -32,7 +32,7 @@ class MountCoupling(TableSlave):
         Var("tau_manipulator", "output", "continuous", U_WRENCH, "wrench of the arm on the vehicle at CO [X Y Z K M N], N and N.m, body frame b", [0.0] * 6, GEN, depends_on=("wrench_base",), init_depends=("mount_position", "mount_rpy")),
         Var("tau_manipulator_free", "output", "continuous", U_WRENCH, "free arm wrench on the vehicle at CO [X Y Z K M N] (interface-inertia coupling), N and N.m, body frame b", [0.0] * 6, GEN, depends_on=("wrench_base_free",), init_depends=("mount_position", "mount_rpy")),
         Var("tau_manipulator_free_rate", "output", "continuous", U_WRENCH_RATE, "rate of the free arm wrench at CO, N/s and N.m/s, body frame b", [0.0] * 6, GEN, depends_on=("wrench_base_free_rate",), init_depends=("mount_position", "mount_rpy")),
-        Var("interface_inertia", "output", "continuous", U_M66, "arm locked inertia seen at CO, X^T M0 X, body frame b, row-major [1..36]", [0.0] * 36, depends_on=("locked_inertia",), init_depends=("mount_position", "mount_rpy")),
+        Var("interface_inertia", "output", "continuous", U_M66, "arm locked inertia seen at CO, X^T M0 X, 6x6 as interface_inertia[i,j], body frame b", [0.0] * 36, shape=(6, 6), depends_on=("locked_inertia",), init_depends=("mount_position", "mount_rpy")),
         Var("mount_power", "output", "continuous", "W", "power flowing from the arm into the vehicle through the mount (wrench . twist), W", 0.0, depends_on=("wrench_base", "nu"), init_depends=("mount_position", "mount_rpy")),
         Var("mount_position", "parameter", "fixed", "m", "origin of arm base frame 0 in the body frame b, m", D["mount_position"], XYZ),
         Var("mount_rpy", "parameter", "fixed", "rad", "ZYX Euler angles of frame 0 relative to b (R_b0), rad", D["mount_rpy"], ("roll", "pitch", "yaw")),
@@ -42,33 +42,22 @@ class MountCoupling(TableSlave):
     def setup(self):
         ps = parameter_set(self, PARAMS)
         self.mount = mnt.MountModel.from_parameters(ps)
-        self.g_n = np.array([0.0, 0.0, ps["environment.g"]])
-        # the inputs are two contiguous groups in the value array: vehicle motion, arm wrenches;
-        # compute_outputs runs after every set, so it redoes only the group that changed
-        names = [x.name for x in self.VARIABLES if x.causality == "input"]
-        sizes = [x.size for x in self.VARIABLES if x.causality == "input"]
-        edges = np.cumsum([0] + sizes)
-        k = names.index("wrench_base")
-        assert all(x.causality == "input" for x in self.VARIABLES[: len(names)]), "inputs must come first"
-        self._groups = (slice(0, int(edges[k])), slice(int(edges[k]), int(edges[-1])))
+        # the inputs are two contiguous groups in the value array: vehicle motion, arm wrenches,
+        # and so are the outputs; compute_outputs runs after every set, so it redoes only the
+        # group that changed (physics/mount.py MountOutputs: one compiled call, or numpy)
+        reals = [x for x in self.VARIABLES if x.type == "Real"]
+        edges = dict(zip([x.name for x in reals], np.cumsum([0] + [x.size for x in reals]).tolist()))
+        sl = lambda a, b: slice(edges[a], edges[b])  # noqa: E731
+        assert [x.causality for x in reals[:8]] == ["input"] * 8, "inputs must come first"
+        self._groups = (sl("quaternion", "wrench_base"), sl("wrench_base", "base_twist"))
+        self._eval = mnt.MountOutputs(self.mount, [0.0, 0.0, ps["environment.g"]], self.real, *self._groups,
+                                      sl("base_twist", "tau_manipulator"), sl("tau_manipulator", "mount_power"),
+                                      edges["mount_power"])
         self._last = [b"", b""]
 
     def compute_outputs(self):
-        v, m = self.v, self.mount
         now = [self.real[g].tobytes() for g in self._groups]  # cheaper than np.array_equal
-        motion, wrench = now[0] != self._last[0], now[1] != self._last[1]
-        if motion:
-            v.base_twist = mnt.base_twist(m, v.nu)
-            v.base_acceleration = mnt.base_acceleration(m, v.nu, v.nu_dot)
-            v.gravity_base = mnt.ned_vector_in_base(m, v.quaternion, self.g_n)
-            v.water_velocity_base = mnt.ned_vector_in_base(m, v.quaternion, v.current_ned)
-        if wrench:
-            v.tau_manipulator = mnt.wrench_to_body(m, v.wrench_base)
-            v.tau_manipulator_free = mnt.wrench_to_body(m, v.wrench_base_free)
-            v.tau_manipulator_free_rate = mnt.wrench_to_body(m, v.wrench_base_free_rate)
-            v.interface_inertia = mnt.inertia_to_body(m, v.locked_inertia.reshape(6, 6)).ravel()
-        if motion or wrench:
-            v.mount_power = mnt.power(v.wrench_base, v.base_twist)
+        self._eval.evaluate(now[0] != self._last[0], now[1] != self._last[1])
         self._last = now
 
     def restore_hidden_state(self, s):

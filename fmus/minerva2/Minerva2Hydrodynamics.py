@@ -26,7 +26,7 @@ class Minerva2Hydrodynamics(TableSlave):
         Var("tau_control", "input", "continuous", U_WRENCH, "generalised control force at CO [X Y Z K M N], N and N.m, body frame b (added to the thrust)", [0.0] * 6, GEN, **input_bounds(U_WRENCH)),
         Var("tau_manipulator_free", "input", "continuous", U_WRENCH, "free wrench of the manipulator at CO (coupling = 1), N and N.m, body frame b", [0.0] * 6, GEN, **input_bounds(U_WRENCH)),
         Var("tau_manipulator_free_rate", "input", "continuous", U_WRENCH_RATE, "rate of tau_manipulator_free provided by the arm (extrapolation = 2), N/s and N.m/s, body frame b", [0.0] * 6, GEN, **input_bounds(U_WRENCH_RATE)),
-        Var("interface_inertia", "input", "continuous", U_M66, "manipulator locked inertia at CO added to M_RB + M_A (coupling = 1), body frame b, row-major [1..36]", [0.0] * 36, **input_bounds(U_M66)),
+        Var("interface_inertia", "input", "continuous", U_M66, "manipulator locked inertia at CO added to M_RB + M_A (coupling = 1), 6x6 as interface_inertia[i,j], body frame b", [0.0] * 36, shape=(6, 6), **input_bounds(U_M66)),
         Var("current_ned", "input", "continuous", "m/s", "ocean current velocity, m/s, NED (irrotational, eq. 3.4-3.5)", [0.0] * 3, NED, **input_bounds("m/s")),
         # ---- outputs (state at the end of the step; no direct feedthrough)
         Var("position_ned", "output", "continuous", "m", "position of CO, m, NED", [0.0] * 3, NED, init_depends=("position_ned_0",)),
@@ -38,7 +38,7 @@ class Minerva2Hydrodynamics(TableSlave):
         Var("mass", "parameter", "fixed", "kg", "vehicle mass (eq. 7.1), kg", D["mass"], min=0.0),
         Var("r_g", "parameter", "fixed", "m", "centre of gravity, m, body frame b", D["r_g"], XYZ),
         Var("inertia_cg", "parameter", "fixed", "kg.m2", "inertia tensor about CG, row-major, kg.m2, body axes (eq. 7.1)", D["inertia_cg"], I33),
-        Var("added_mass", "parameter", "fixed", U_M66, "added mass matrix M_A, 6x6 row-major as added_mass[1..36] (eq. 7.2), kg, kg.m, kg.m2 by block, body frame b", D["added_mass"]),
+        Var("added_mass", "parameter", "fixed", U_M66, "added mass matrix M_A (eq. 7.2), 6x6 as added_mass[i,j], kg, kg.m, kg.m2 by block, body frame b", D["added_mass"], shape=(6, 6)),
         Var("linear_damping", "parameter", "fixed", ("N.s/m",) * 3 + ("N.m.s/rad",) * 3, "diagonal of D_L (eq. 7.3)", D["linear_damping"], DOF),
         Var("quadratic_damping", "parameter", "fixed", ("N.s2/m2",) * 3 + ("N.m.s2/rad2",) * 3, "diagonal of D_Q (eq. 7.4), acting on |nu_r| nu_r", D["quadratic_damping"], DOF),
         Var("volume", "parameter", "fixed", "m3", "displaced volume of the vehicle alone, m3 (buoyancy B = rho g V)", D["volume"], min=0.0),
@@ -47,10 +47,10 @@ class Minerva2Hydrodynamics(TableSlave):
         Var("g", "parameter", "fixed", "m/s2", "gravitational acceleration, m/s2", D["g"], min=0.0),
         Var("thruster_max_force", "parameter", "fixed", "N", "saturation of each thruster force, N", D["thruster_max_force"], min=0.0),
         Var("position_ned_0", "parameter", "fixed", "m", "initial position of CO, m, NED", [0.0] * 3, NED, **input_bounds("m")),
-        Var("euler_0", "parameter", "fixed", "rad", "initial roll, pitch, yaw, rad", [0.0] * 3, ("roll", "pitch", "yaw"), **input_bounds("rad")),
+        Var("euler_0", "parameter", "fixed", "rad", "initial ZYX Euler angles roll, pitch, yaw, rad, body relative to NED", [0.0] * 3, ("roll", "pitch", "yaw"), **input_bounds("rad")),
         Var("nu_0", "parameter", "fixed", U_VEL, "initial body velocity, m/s and rad/s, body frame b", [0.0] * 6, DOF, **input_bounds(U_VEL)),
-        Var("coupling", "parameter", "fixed", "1", "manipulator coupling: 0 delayed wrench (tau_manipulator), 1 interface inertia (interface_inertia + tau_manipulator_free)", 0, type="Integer", min=0, max=1),
-        Var("extrapolation", "parameter", "fixed", "1", "manipulator wrench over each step: 0 held constant, 1 linear, extrapolated from its last two exchanged values, 2 linear with the rate the arm provides (tau_manipulator_free_rate, coupling = 1 only), 3 linear from the value of the previous communication point to the current input (iterated coupling, where the input is the end-of-step value)", 0, type="Integer", min=0, max=3),
+        Var("coupling", "parameter", "fixed", "1", "manipulator coupling: 0 delayed wrench (tau_manipulator), 1 interface inertia (interface_inertia + tau_manipulator_free)", 0, type="Integer", enum=(("delayed_wrench", "tau_manipulator, one step late"), ("interface_inertia", "interface_inertia + tau_manipulator_free")), enum_type="ManipulatorCoupling"),
+        Var("extrapolation", "parameter", "fixed", "1", "manipulator wrench over each step: 0 held constant, 1 linear, extrapolated from its last two exchanged values, 2 linear with the rate the arm provides (tau_manipulator_free_rate, coupling = 1 only), 3 linear from the value of the previous communication point to the current input (iterated coupling, where the input is the end-of-step value)", 0, type="Integer", enum=tuple(e.replace("-", "_") for e in veh.EXTRAPOLATIONS), enum_type="WrenchExtrapolation"),
         Var("n_substeps", "parameter", "fixed", "1", "RK4 sub-steps per communication step", 1, type="Integer", min=1),
         Var("thruster_time_constant", "parameter", "fixed", "s", "first-order lag of each thruster's force behind thruster_force, s (0: none, the force follows its input; the DP scenarios' assumption: uvms_fmu/physics/control/data/dp.toml thruster_time_constant)", 0.0, min=0.0),
         Var("thruster_rate_limit", "parameter", "fixed", "N/s", "rate limit of each thruster's force, N/s (0: none; dp.toml thruster_rate_limit)", 0.0, min=0.0),
@@ -67,11 +67,12 @@ class Minerva2Hydrodynamics(TableSlave):
             raise ValueError("parameter 'extrapolation' = 2 (arm-provided rate) needs 'coupling' = 1 (interface inertia)")
         self.w_prev = None  # manipulator wrench exchanged at the previous communication point
         self.M_prev = None  # interface inertia exchanged at the previous communication point
+        self.h_prev = None  # length of the previous step, s (the step may vary: step='auto')
         # thruster dynamics (physics/control/thruster_dynamics.py): the delivered forces, from zero;
         # off (None) with both parameters 0, then the input acts directly as before
         self.f_act = np.zeros(7) if (v.thruster_time_constant > 0 or v.thruster_rate_limit > 0) else None
         M_inv = veh.interface_mass_inverse(self.model, v.interface_inertia.reshape(6, 6)) if self.interface else None
-        self._write_outputs(self._tau(self.f_act), M_inv)
+        self._write_outputs(veh.accelerations(self.model, self.x[3:7], self.x[7:13], self._tau(self.f_act), v.current_ned, M_inv))
 
     def _wrench(self):
         return self.v.tau_manipulator_free if self.interface else self.v.tau_manipulator
@@ -82,13 +83,13 @@ class Minerva2Hydrodynamics(TableSlave):
         f = v.thruster_force if f is None else f
         return tau + veh.thrust(self.model, f) if f.any() else tau
 
-    def _write_outputs(self, tau, M_inv):
+    def _write_outputs(self, nu_dot):
         v, x = self.v, self.x
         v.position_ned = x[:3]
         v.quaternion = x[3:7]
         v.euler = quat_to_euler(x[3:7])
         v.nu = x[7:13]
-        v.nu_dot = veh.accelerations(self.model, x[3:7], x[7:13], tau, v.current_ned, M_inv)
+        v.nu_dot = nu_dot
 
     def step(self, t, h):
         v = self.v
@@ -96,15 +97,17 @@ class Minerva2Hydrodynamics(TableSlave):
         if self.f_act is not None:  # lagged, rate-limited thrust; its mean over the step (trapezoid) acts
             f_end = thruster_step(self.f_act, v.thruster_force, h, v.thruster_time_constant, v.thruster_rate_limit or np.inf)
             f, self.f_act = 0.5 * (self.f_act + f_end), f_end
-        self.x, tau_end, M_inv, self.w_prev, self.M_prev = veh.manipulator_coupled_step(
+        self.x, _, nu_dot, self.w_prev, self.M_prev = veh.manipulator_coupled_step(
             self.model, self.x, h, self.n_sub, self._tau(f), self._wrench(), v.current_ned,
             interface=self.interface, extrapolation=self.extrapolation, w_prev=self.w_prev,
             M_b=v.interface_inertia.reshape(6, 6) if self.interface else None, M_prev=self.M_prev,
-            w_rate=v.tau_manipulator_free_rate if self.extrapolation == 2 else None)
-        self._write_outputs(tau_end, M_inv)
+            w_rate=v.tau_manipulator_free_rate if self.extrapolation == 2 else None,
+            h_prev=None if self.h_prev is None else float(self.h_prev[0]))
+        self.h_prev = np.array([h], dtype=float)
+        self._write_outputs(nu_dot)
 
     def hidden_state(self):
-        return {"x": self.x, "w_prev": self.w_prev, "M_prev": self.M_prev, "f_act": self.f_act}
+        return {"x": self.x, "w_prev": self.w_prev, "M_prev": self.M_prev, "f_act": self.f_act, "h_prev": self.h_prev}
 
     def restore_hidden_state(self, s):
-        self.x, self.w_prev, self.M_prev, self.f_act = s["x"], s["w_prev"], s["M_prev"], s["f_act"]
+        self.x, self.w_prev, self.M_prev, self.f_act, self.h_prev = s["x"], s["w_prev"], s["M_prev"], s["f_act"], s.get("h_prev")

@@ -10,6 +10,8 @@ from uvms_fmu.boundary import JOINTS, TW, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENC
 from uvms_fmu.physics.params import check_joint_range
 from uvms_fmu.physics.trajectory import PROFILES, JointTrajectory, snap_to_breakpoint
 from uvms_fmu.physics.intervention import contact as ct
+from uvms_fmu.physics.intervention import load_intervention
+from uvms_fmu.physics.intervention import payload as pl
 
 PARAMS = ARM_PARAMS
 D = defaults(PARAMS)
@@ -35,6 +37,7 @@ class Orion7RDynamics(TableSlave):
         # contact computed inside the arm (issue 11, docs/interventions.md): planes in frame 0 from the environment FMU; all inactive by default
         Var("contact_surfaces", "input", "continuous", ("m", "m", "m", "1", "1", "1", "1") * 2, "contact planes from the environment FMU (env.contact_surfaces), per surface point x y z (m), unit normal x y z, active flag (1 on), frame 0; while a surface is active its contact wrench is added to wrench_ee at every RK4 sub-step", [0.0] * 14, tuple(f"s{i}_{c}" for i in (1, 2) for c in ("px", "py", "pz", "nx", "ny", "nz", "active")), min=-1e4, max=1e4),
         Var("contact_law", "input", "continuous", ("N/m", "1", "s/m", "1", "m/s", "N.s/m", "m", "1"), "contact law from the environment FMU (env.contact_law): stiffness, exponent, damping, friction coefficient, friction velocity, viscous friction, tool offset, model (0 Hunt-Crossley, 1 spring-damper)", [1e5, 1.0, 0.0, 0.0, 0.005, 0.0, 0.0, 0.0], ("stiffness", "exponent", "damping", "mu", "v_slip", "viscous", "tool_offset", "model"), min=(1e-12, 1e-12, 0.0, 0.0, 1e-12, 0.0, -10.0, 0.0), max=(1e12, 10.0, 1e6, 10.0, 1e3, 1e9, 10.0, 1.0)),
+        Var("valve", "input", "continuous", ("1", "1", "1", "1", "1", "1", "N.m/rad", "N.m.s/rad", "1"), "valve from the environment FMU (env.valve): axis and key direction (unit, frame 0), torsional stiffness and damping, active flag; while active and the tool touches a contact surface its moment is added to the contact wrench (physics/intervention/contact.py Valve)", [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0], ("ax", "ay", "az", "kx", "ky", "kz", "stiffness", "damping", "active"), min=(-1.0,) * 6 + (0.0, 0.0, 0.0), max=(1.0,) * 6 + (1e9, 1e9, 1.0)),
         # ---- outputs (at the end of each step, from the inputs held over it)
         Var("q", "output", "continuous", "rad", "joint angles q_i (DH theta_i minus offset, Table 4.1), rad", [0.0] * 6, JOINTS, init_depends=("mode", "q_start", "q_end", "t_start", "duration", "profile", "q_in")),
         Var("qd", "output", "continuous", "rad/s", "joint rates, rad/s", [0.0] * 6, JOINTS, init_depends=("mode", "q_start", "q_end", "t_start", "duration", "profile", "qd_0", "qd_in")),
@@ -42,20 +45,20 @@ class Orion7RDynamics(TableSlave):
         Var("tau", "output", "continuous", "N.m", "joint torques (inverse dynamics; = tau_in in mode 2), N.m", [0.0] * 6, JOINTS, init_depends=("*",)),
         Var("wrench_base", "output", "continuous", U_WRENCH, "reaction wrench of the arm on its base: force and moment about frame 0's origin, N and N.m, frame 0", [0.0] * 6, WR, init_depends=("*",)),
         Var("wrench_base_free", "output", "continuous", U_WRENCH, "base reaction wrench the arm would apply if the base twist components stayed constant (A0 = [w0 x v0, 0]); wrench_base = wrench_base_free - locked_inertia * (base_acceleration - [w0 x v0, 0]); N and N.m, frame 0", [0.0] * 6, WR, init_depends=("*",)),
-        Var("wrench_base_free_rate", "output", "continuous", U_WRENCH_RATE, "slope of wrench_base_free over the coming step: from its last three values, the slope whose linear wrench has the impulse of their quadratic, (11 F_k - 16 F_k-1 + 5 F_k-2)/6h (two values one step after a kink); right after a kink of the trajectory (or at the start), a forward difference along the trajectory; N/s and N.m/s, frame 0", [0.0] * 6, WR, init_depends=("*",)),
-        Var("locked_inertia", "output", "continuous", U_M66, "6x6 spatial inertia of the arm with locked joints about frame 0's origin, frame 0, row-major as locked_inertia[1..36] (thesis eq. 6.23, base block)", [0.0] * 36, init_depends=("*",)),
+        Var("wrench_base_free_rate", "output", "continuous", U_WRENCH_RATE, "slope of wrench_base_free over the coming step: from its last three values, the slope whose linear wrench has the impulse of their quadratic, (11 F_k - 16 F_k-1 + 5 F_k-2)/6h on an even grid, its uneven-grid form where the step varies (uvms_fmu.physics.manipulator.wrench_rate_three_point; two values one step after a kink); right after a kink of the trajectory (or at the start), a forward difference along the trajectory; N/s and N.m/s, frame 0", [0.0] * 6, WR, init_depends=("*",)),
+        Var("locked_inertia", "output", "continuous", U_M66, "6x6 spatial inertia of the arm with locked joints about frame 0's origin (thesis eq. 6.23, base block), as locked_inertia[i,j], frame 0", [0.0] * 36, shape=(6, 6), init_depends=("*",)),
         Var("ee_position", "output", "continuous", "m", "end-effector (frame 6 origin) position, m, frame 0 (eq. 4.6)", [0.0] * 3, XYZ, init_depends=("mode", "q_start", "q_end", "t_start", "duration", "profile", "q_in")),
         Var("ee_velocity", "output", "continuous", U_VEL, "absolute velocity of the end effector (frame 6 origin) and its angular velocity, base motion included, m/s and rad/s, frame 0", [0.0] * 6, TW, init_depends=("*",)),
         Var("ee_z_axis", "output", "continuous", "1", "approach axis z_6 of the end effector (tool direction), unit vector, frame 0", [0.0, 0.0, 1.0], XYZ, init_depends=("*",)),
         Var("contact_wrench", "output", "continuous", U_WRENCH, "contact wrench of the active contact_surfaces on the end effector at the output state (included in the dynamics besides wrench_ee), N and N.m, frame 0", [0.0] * 6, WR, init_depends=("*",)),
         Var("ee_euler_zyz", "output", "continuous", "rad", "end-effector Z-Y-Z Euler angles alpha, beta, gamma (eq. 4.8-4.10), rad, relative to frame 0", [0.0] * 3, ("alpha", "beta", "gamma"), init_depends=("mode", "q_start", "q_end", "t_start", "duration", "profile", "q_in")),
         # ---- parameters
-        Var("mode", "parameter", "fixed", "1", "0: trajectory from parameters (thesis), 1: q, qd, qdd from inputs, 2: torque-driven", 0, type="Integer", min=0, max=2),
+        Var("mode", "parameter", "fixed", "1", "0: trajectory from parameters (thesis), 1: q, qd, qdd from inputs, 2: torque-driven", 0, type="Integer", enum=(("trajectory", "q, qd, qdd from the trajectory parameters (thesis)"), ("inputs", "q, qd, qdd from the inputs q_in, qd_in, qdd_in"), ("torque", "torque-driven: forward dynamics from tau_in")), enum_type="ArmMode"),
         Var("q_start", "parameter", "fixed", "rad", "trajectory start configuration (and initial q in mode 2), rad", np.radians([0, 0, 0, 0, -90, 0]).tolist(), JOINTS),
         Var("q_end", "parameter", "fixed", "rad", "trajectory end configuration, rad", np.radians([0, 0, 0, 0, -90, 0]).tolist(), JOINTS),
         Var("t_start", "parameter", "fixed", "s", "trajectory start time, s", 0.0, min=0.0),
         Var("duration", "parameter", "fixed", "s", "trajectory duration, s", 10.0, min=0.0),
-        Var("profile", "parameter", "fixed", "1", "trajectory profile: 0 hold, 1 constant rate (thesis 8.2.2, 8.3.2), 2 quintic rest-to-rest", 0, type="Integer", min=0, max=2),
+        Var("profile", "parameter", "fixed", "1", "trajectory profile: 0 hold, 1 constant rate (thesis 8.2.2, 8.3.2), 2 quintic rest-to-rest", 0, type="Integer", enum=tuple(p.replace("-", "_") for p in PROFILES), enum_type="TrajectoryProfile"),
         Var("qd_0", "parameter", "fixed", "rad/s", "initial joint rates in mode 2, rad/s", [0.0] * 6, JOINTS, **input_bounds("rad/s")),
         Var("drag_enabled", "parameter", "fixed", "1", "Morison drag on the links (eq. 3.21) on/off", D["drag_enabled"], type="Boolean"),
         Var("mass_air", "parameter", "fixed", "kg", "arm mass in air incl. gripper (Table 1.1), kg", D["mass_air"], min=0.0),
@@ -65,6 +68,14 @@ class Orion7RDynamics(TableSlave):
         Var("drag_coefficient", "parameter", "fixed", "1", "cross-flow drag coefficient of the link cylinders", D["drag_coefficient"], min=0.0),
         Var("rho", "parameter", "fixed", "kg/m3", "water density, kg/m3", D["rho"], min=0.0),
         Var("n_substeps", "parameter", "fixed", "1", "RK4 sub-steps per communication step (mode 2)", 4, type="Integer", min=1),
+        # payload grasped at the end effector (issue 11 item 3, physics/intervention/payload.py): merged into link 6 while held
+        Var("payload", "parameter", "fixed", "1", "payload held from payload_t_grasp to payload_t_release: 0 none, 1 the 20 kg object of intervention.toml, 2 the rated 68 kg (Table 1.1, steel), 3 payload_mass/volume/inertia", 0, type="Integer", min=0, max=3),
+        Var("payload_mass", "parameter", "fixed", "kg", "payload mass (payload = 3), kg", 0.0, min=0.0),
+        Var("payload_volume", "parameter", "fixed", "m3", "payload displaced volume (payload = 3), m3", 0.0, min=0.0),
+        Var("payload_com", "parameter", "fixed", "m", "payload centre of mass and of buoyancy, frame 6, m (payload 1-3)", [0.0] * 3, XYZ),
+        Var("payload_inertia", "parameter", "fixed", "kg.m2", "payload principal inertia about its centre, frame-6 axes (payload = 3), kg.m2", [0.0] * 3, XYZ, min=0.0),
+        Var("payload_t_grasp", "parameter", "fixed", "s", "time the payload is grasped, s", 0.0),
+        Var("payload_t_release", "parameter", "fixed", "s", "time the payload is released, s (held for t_grasp <= t < t_release)", 1e9),
     )
 
     def setup(self):
@@ -78,6 +89,13 @@ class Orion7RDynamics(TableSlave):
             except ParameterError as exc:
                 raise ValueError(f"parameter '{name}' (rad): {exc.reason}") from None
         self.traj = JointTrajectory(np.array(v.q_start), np.array(v.q_end), float(v.t_start), float(v.duration), PROFILES[int(v.profile)])
+        try:
+            self.payload = pl.payload_from_selector(load_intervention(), v.payload, v.payload_mass, v.payload_volume, v.payload_com, v.payload_inertia, v.payload_t_grasp, v.payload_t_release, self.instance_name)
+        except ParameterError as exc:
+            raise ValueError(f"payload parameters: {exc.reason}") from None
+        self.models = (self.model, None if self.payload is None else pl.attach_payload(self.model, self.payload))
+        self.payload_times = () if self.payload is None else (self.payload.t_grasp, self.payload.t_release)
+        self.breakpoints = tuple(self.traj.breakpoints) + self.payload_times
         self.y = np.concatenate([v.q_start, v.qd_0])  # joint state of mode 2
         self.prev = None  # (t, wrench_base_free) of the last output
         self.prev2 = None  # the one before it, when no trajectory kink lies between
@@ -99,7 +117,7 @@ class Orion7RDynamics(TableSlave):
         if not v.contact_surfaces[6::7].any():
             return None
         cp, off = ct.unpack_law(v.contact_law)
-        return ct.unpack_surfaces(v.contact_surfaces), cp, off
+        return ct.unpack_surfaces(v.contact_surfaces), cp, off, ct.unpack_valve(v.valve)
 
     def _ee_wrench(self, q, qd, kin=None):
         c = self._contact()
@@ -107,19 +125,26 @@ class Orion7RDynamics(TableSlave):
             return self.v.wrench_ee
         return self.v.wrench_ee + ct.contact_wrench_at(self.model, q, qd, self.v.base_twist, *c, kin=kin)
 
+    def _model_at(self, t):
+        """The arm model with the payload merged into link 6 while it is held at t (snapped)."""
+        return self.models[1] if pl.is_attached(self.payload, snap_to_breakpoint(t, self.payload_times)) else self.models[0]
+
     def _outputs(self, t):
         v = self.v
-        t = snap_to_breakpoint(t, self.traj.breakpoints)
+        t = snap_to_breakpoint(t, self.breakpoints)
+        self.model = self._model_at(t)
         q, qd, qdd = self._joint_motion(t)
-        kin = arm.forward_kinematics(self.model, q)
+        contact = self._contact() is not None
+        kin = arm.forward_kinematics(self.model, q) if contact else None
         V0, A0 = v.base_twist, v.base_acceleration
         F_ee = self._ee_wrench(q, qd, kin)
-        tau, F0, M0 = arm.inverse_dynamics_and_locked_inertia(self.model, q, qd, qdd, V0, A0, v.gravity_base, v.water_velocity_base, F_ee, kin)
-        F_free, A0_free = arm.free_wrench(F0, M0, V0, A0)
+        kin, tau, F0, M0, F_free, A0_free, ee_twist = arm.arm_outputs(self.model, q, qd, qdd, V0, A0, v.gravity_base, v.water_velocity_base, F_ee, kin)
         v.q, v.qd, v.qdd, v.tau, v.wrench_base = q, qd, qdd, tau, F0
         v.wrench_base_free = F_free
         v.locked_inertia = M0.ravel()
-        kink = arm.crossed_breakpoint(None if self.prev is None else self.prev[0], t, self.traj.breakpoints)
+        kink = arm.crossed_breakpoint(None if self.prev is None else self.prev[0], t, self.breakpoints)
+        if self.payload is not None and self.prev is not None and arm.crossed_breakpoint(self.prev[0], t, self.payload_times):
+            self.prev = None  # grasp or release: the wrench jumps, no slope across it
         if self.mode == "trajectory" and kink:
             rate = arm.trajectory_wrench_rate(self.model, self.traj, t, F_free, V0, A0_free, v.gravity_base, v.water_velocity_base, F_ee)
         else:
@@ -129,13 +154,14 @@ class Orion7RDynamics(TableSlave):
         self.prev = (t, F_free)
         v.ee_position = kin.o[6]
         v.ee_euler_zyz = arm.zyz_euler(kin.R[6])
-        v.ee_velocity = ct.end_effector_twist(self.model, q, qd, V0, kin)
+        v.ee_velocity = ee_twist
         v.ee_z_axis = kin.R[6][:, 2]
         v.contact_wrench = F_ee - v.wrench_ee if F_ee is not v.wrench_ee else np.zeros(6)
 
     def step(self, t, h):
         if self.mode == "torque":
             v = self.v
+            self.model = self._model_at(t)
             c = self._contact()
             if c is None:
                 self.y = arm.integrate_torque_mode(self.model, self.y, h, int(v.n_substeps), v.tau_in, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, v.wrench_ee)

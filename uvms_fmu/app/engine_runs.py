@@ -5,9 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence
 
-import numpy as np
-
 from uvms_fmu.cosim.engines import ENGINES
+from uvms_fmu.cosim.results import Results
 
 #: the variables compared across engines: vehicle position and Euler angles, arm joint torques
 SCENARIO_VARIABLES: tuple[str, ...] = tuple(
@@ -24,17 +23,27 @@ SCENARIO_VARIABLES: tuple[str, ...] = tuple(
 def _typed_parameters(params: Mapping[str, Any], fmu_paths: Mapping[str, Path]) -> dict[str, dict[str, Any]]:
     """``{'inst.var': v}`` -> ``{inst: {var: v}}`` with the Python type of the FMU variable's
     type (Real -> float, Integer/Enumeration -> int, Boolean -> bool), so the SSP carries
-    ``ssv:Real`` for a Real parameter given as an int."""
+    ``ssv:Real`` for a Real parameter given as an int. An Enumeration parameter (``arm.mode``)
+    is written under its Integer alias (``arm.mode_code``, same value reference; see
+    :func:`uvms_fmu.cosim.ssp.integer_aliases`): libcosim and ecos skip Enumeration values."""
     from fmpy import read_model_description
 
-    types = {inst: {v.name: v.type for v in read_model_description(str(p)).modelVariables}
-             for inst, p in fmu_paths.items()}
+    from uvms_fmu.cosim.ssp import integer_aliases
+
+    mds = {inst: read_model_description(str(p)) for inst, p in fmu_paths.items()}
+    types = {inst: {v.name: v.type for v in md.modelVariables} for inst, md in mds.items()}
+    items = {inst: {v.name: {it.name: int(it.value) for it in v.declaredType.items}
+                    for v in md.modelVariables if v.type == "Enumeration" and v.declaredType is not None}
+             for inst, md in mds.items()}
+    aliases = {inst: integer_aliases(p) for inst, p in fmu_paths.items()}
     out: dict[str, dict[str, Any]] = {}
     for q, v in params.items():
         inst, var = q.split(".", 1)
         t = types[inst][var]
+        if t == "Enumeration" and isinstance(v, str):       # an item name ("quintic")
+            v = items[inst][var][v]
         conv = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool}.get(t, str)
-        out.setdefault(inst, {})[var] = conv(v)
+        out.setdefault(inst, {})[aliases[inst].get(var, var)] = conv(v)
     return out
 
 
@@ -43,8 +52,10 @@ def write_scenario_ssp(scn, dest_dir, fmu_dir=None, name: Optional[str] = None) 
     the UVMS system over the FMUs of ``fmu_dir`` (default: the repository's ``fmus/``, built
     on demand) with one inline parameter set ``'default'`` holding exactly
     ``scenario.fmu_parameters(scn, spec)`` (what :func:`uvms_fmu.app.scenario.run` passes to the
-    master as ``parameter_overrides``). Returns ``(archive, folder)``."""
+    master as ``parameter_overrides``); the folder also holds ``OspSystemStructure.xml`` with the
+    same values as initial values and the scenario's step. Returns ``(archive, folder)``."""
     from uvms_fmu.app import scenario as scenario_mod
+    from uvms_fmu.cosim.osp import write_osp_folder
     from uvms_fmu.cosim.ssp import write_ssp_archive, write_ssp_folder
     from uvms_fmu.app.system import FMU_DIR, ensure_built, fmu_paths, system_spec
 
@@ -62,12 +73,13 @@ def write_scenario_ssp(scn, dest_dir, fmu_dir=None, name: Optional[str] = None) 
     archive = write_ssp_archive(spec, paths, dest / f"{name}.ssp")
     folder = dest / name
     write_ssp_folder(spec, paths, folder)
+    write_osp_folder(spec, paths, folder, scn.step)
     return archive, folder
 
 
 def run_scenario(scn, engine: str, ssp_path, stop_time: Optional[float] = None,
                  step: Optional[float] = None, variables: Sequence[str] = SCENARIO_VARIABLES,
-                 out_csv=None) -> dict[str, np.ndarray]:
+                 out_csv=None) -> Results:
     """Run a scenario SSP (from :func:`write_scenario_ssp`) in ``engine`` (one of
     :data:`ENGINES`) for ``stop_time`` (default the scenario's) at ``step``."""
     stop = stop_time or scn.stop_time

@@ -9,10 +9,16 @@ A scenario file::
     thesis_section = "8.3.2"              # where the case comes from
     parameter_set = "default"             # or "thesis" (docs/parameters.md)
     stop_time = 60.0                      # s
-    step = 0.01                           # macro (communication) step, s
+    step = 0.01                           # macro (communication) step, s; or "auto": the
+                                          # error-controlled step (uvms_fmu.cosim.adaptive) with
+    # tolerance = 1e-5                    # its bound on roll and pitch per macro step, rad;
+                                          # results on the AUTO_OUTPUT_INTERVAL grid
     ordering = "gauss-seidel"             # master ordering (uvms_fmu.cosim.master.ORDERINGS)
     coupling = "interface-inertia+extrapolation"  # or "delayed", "interface-inertia",
                                           # "delayed+extrapolation", "iterated" (docs/coupling.md)
+    start = "rest"                        # or "trim": the vehicle starts at the static attitude
+                                          # equilibrium of the arm's start configuration
+                                          # (uvms_fmu/physics/trim.py, docs/station_keeping.md)
 
     [trajectory]                          # prescribed joint motion (arm FMU mode 0)
     q_start_deg = [0, -60, 60, 0, -90, 0] # eq. 8.5
@@ -76,7 +82,14 @@ COUPLINGS = {
 }
 DEFAULT_COUPLING = "interface-inertia+extrapolation"
 SCENARIO_KEYS = ("name", "system", "thesis_section", "parameter_set", "stop_time", "step",
-                 "ordering", "coupling", "current_ned")
+                 "ordering", "coupling", "current_ned", "start", "tolerance")
+#: ``[scenario] start``: "rest" (level, at rest: the thesis cases) or "trim" (:func:`initial_attitude`)
+STARTS = ("rest", "trim")
+#: step = "auto": the output grid (s), the variables the tolerance bounds (rad) and its range
+AUTO_OUTPUT_INTERVAL = 0.01
+AUTO_VARS = ("vehicle.euler.roll", "vehicle.euler.pitch")
+AUTO_SCALES = None
+AUTO_TOLERANCE_RANGE = (0.0, 0.1)   # rad, exclusive .. inclusive: above 0.1 rad (5.7 deg) it bounds nothing useful
 TRAJECTORY_KEYS = ("q_start_deg", "q_end_deg", "t_start", "duration", "profile")
 #: a run of more macro steps is refused before it starts: at the measured ~0.65 ms of wall
 #: time per step of the three UVMS FMUs (2-core machine, 2026-12-14) that is about 18 hours;
@@ -90,6 +103,14 @@ def _did_you_mean(key: str, known) -> str:
     close = difflib.get_close_matches(key, list(known), n=1, cutoff=0.6)
     return f"unknown key; did you mean {close[0]!r}?" if close else \
         f"unknown key (known: {', '.join(known)})"
+
+
+def check_tolerance(tol, file, field: str) -> float:
+    """The ``step = "auto"`` tolerance (rad) or :class:`ScenarioError` naming ``field``."""
+    lo, hi = AUTO_TOLERANCE_RANGE
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not math.isfinite(tol) or not lo < tol <= hi:
+        raise ScenarioError(file, field, f"{tol!r} rad: the step = \"auto\" tolerance on roll and pitch per macro step must be a number in ({lo:g}, {hi:g}] rad")
+    return float(tol)
 
 
 def check_step(stop_time: float, step: float, file, stop_field: str, step_field: str) -> int:
@@ -128,6 +149,9 @@ class Scenario:
     system: Path
     parameters: dict[str, Any] = field(default_factory=dict)
     fmu_parameters: dict[str, Any] = field(default_factory=dict)
+    start: str = "rest"
+    #: step = "auto": the tolerance (rad; ``step`` is then the output grid)
+    tolerance: float | None = None
 
     @property
     def slug(self) -> str:
@@ -183,7 +207,16 @@ def scenario_from_raw(raw: dict, path: Path) -> Scenario:
         if key not in SCENARIO_KEYS:
             raise ScenarioError(path, f"[scenario] {key}", _did_you_mean(key, SCENARIO_KEYS))
     stop = _get(s, "stop_time", float, path, "scenario")
-    step = _get(s, "step", float, path, "scenario")
+    tolerance = None
+    if s.get("step") == "auto":
+        if "tolerance" not in s:
+            raise ScenarioError(path, "[scenario] tolerance", 'missing: step = "auto" needs a tolerance on roll and pitch, rad (e.g. 1e-5)')
+        tolerance = check_tolerance(s["tolerance"], path, "[scenario] tolerance")
+        step = AUTO_OUTPUT_INTERVAL
+    else:
+        if "tolerance" in s:
+            raise ScenarioError(path, "[scenario] tolerance", 'only with step = "auto"')
+        step = _get(s, "step", float, path, "scenario")
     if not stop > 0:
         raise ScenarioError(path, "[scenario] stop_time", f"{stop} s must be > 0")
     if not 0 < step <= stop:
@@ -196,6 +229,9 @@ def scenario_from_raw(raw: dict, path: Path) -> Scenario:
     if coupling not in COUPLINGS:
         raise ScenarioError(path, "[scenario] coupling", f"{coupling!r} is not one of {', '.join(COUPLINGS)}")
     pset = _get(s, "parameter_set", str, path, "scenario", "default")
+    start = _get(s, "start", str, path, "scenario", "rest")
+    if start not in STARTS:
+        raise ScenarioError(path, "[scenario] start", f"{start!r} is not one of {', '.join(STARTS)}")
     params = raw.get("parameters", {})
     if not isinstance(params, dict):
         raise ScenarioError(path, "[parameters]", "must be a table")
@@ -248,6 +284,8 @@ def scenario_from_raw(raw: dict, path: Path) -> Scenario:
     for k in fmu_params:
         if k.split(".", 1)[0] not in {**FMU_PARAM_MAPS, **OPTIONAL_PARAM_MAPS} or "." not in k:
             raise ScenarioError(path, f"[fmu_parameters] {k}", "must be 'vehicle.<var>', 'arm.<var>', 'coupling.<var>' or 'dp.<var>'")
+        if start == "trim" and k == "vehicle.euler_0":
+            raise ScenarioError(path, f"[fmu_parameters] {k}", "given twice: start = \"trim\" sets the initial attitude")
     system = _get(s, "system", str, path, "scenario", str(DEFAULT_SYSTEM))
     system = Path(DEFAULT_SYSTEM.parent / SYSTEM_FILES[system] if system in SYSTEM_FILES else system)
     if not system.is_absolute():
@@ -267,7 +305,77 @@ def scenario_from_raw(raw: dict, path: Path) -> Scenario:
         trajectory=JointTrajectory(qs[0], qs[1], t_start, duration, profile),
         parameters=params,
         fmu_parameters=fmu_params,
+        start=start,
+        tolerance=tolerance,
     )
+
+
+def parse_assignment(text: str, option: str = "--param") -> tuple[str, Any]:
+    """``'KEY=VALUE'`` -> ``(KEY, value)``, the value read as a TOML value (a number,
+    ``true``/``false``, a list such as ``[0.1, 0, 0]``); :class:`ScenarioError` naming the
+    option otherwise."""
+    key, sep, value = text.partition("=")
+    key, value = key.strip(), value.strip()
+    if not sep or not key or not value:
+        raise ScenarioError("<command line>", f"{option} {text!r}", "expected KEY=VALUE, e.g. orion7r.mass_air=60 "
+                            "or environment.current_ned=[0.2,0,0] or vehicle.n_substeps=2")
+    try:
+        return key, tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        raise ScenarioError("<command line>", f"{option} {key}", f"value {value!r} is not a number, true/false "
+                            "or a list of numbers such as [0.2, 0, 0]") from None
+
+
+def with_overrides(scn: Scenario, *, stop_time: float | None = None, parameter_set: str | None = None,
+                   params: dict[str, Any] | None = None, option: str = "--param") -> Scenario:
+    """A copy of ``scn`` with the command line's overrides, checked as the scenario file's
+    keys are: ``stop_time`` (s; the step must divide it), ``parameter_set``, and ``params``,
+    each either a physics key a scenario may set (``[parameters]``, e.g. ``orion7r.mass_air``,
+    :func:`uvms_fmu.boundary.scenario_settable_keys`) or a raw FMU parameter
+    ``instance.variable`` (``[fmu_parameters]``, e.g. ``vehicle.n_substeps``). Errors are
+    :class:`ScenarioError` naming the option, the key and the value with its unit."""
+    import dataclasses
+
+    from uvms_fmu.physics.params import PARAMETER_SETS
+
+    changes: dict[str, Any] = {}
+    if stop_time is not None:
+        check_step(stop_time, scn.step, scn.path, "--stop-time", "[scenario] step")
+        changes["stop_time"] = float(stop_time)
+    pset = scn.parameter_set
+    if parameter_set is not None:
+        if parameter_set not in PARAMETER_SETS:
+            raise ScenarioError(scn.path, "--set", f"{parameter_set!r} is not one of {', '.join(PARAMETER_SETS)}")
+        changes["parameter_set"] = pset = parameter_set
+    physics, raw = dict(scn.parameters), dict(scn.fmu_parameters)
+    settable = scenario_settable_keys()
+    instances = {**FMU_PARAM_MAPS, **OPTIONAL_PARAM_MAPS}
+    for key, value in (params or {}).items():
+        if key in settable:
+            physics[key] = value
+        elif key.split(".", 1)[0] in instances and "." in key:
+            raw[key] = value
+        else:
+            close = difflib.get_close_matches(key, list(settable), n=1)
+            hint = f"did you mean {close[0]!r}? " if close else ""
+            raise ScenarioError(scn.path, f"{option} {key}", f"not a parameter a scenario may set; {hint}physics keys: "
+                                f"{', '.join(settable)}; or an FMU parameter 'instance.variable' of "
+                                f"{', '.join(instances)}")
+    if params:
+        try:
+            load_parameters(pset, overrides=physics)
+        except ParameterError as exc:
+            if exc.key in params:
+                unit = load_parameters(pset).entries[exc.key].unit
+                raise ScenarioError(scn.path, f"{option} {exc.key}", f"{exc.reason}{f' ({unit})' if unit else ''}") from None
+            raise ScenarioError(scn.path, "--set", f"{exc.key}: {exc.reason}") from None
+        changes["parameters"], changes["fmu_parameters"] = physics, raw
+    elif parameter_set is not None:
+        try:
+            load_parameters(pset, overrides=physics)
+        except ParameterError as exc:
+            raise ScenarioError(scn.path, "--set", f"{exc.key}: {exc.reason}") from None
+    return dataclasses.replace(scn, **changes) if changes else scn
 
 
 def list_scenarios(directory: Path = SCENARIO_DIR) -> list[Path]:
@@ -363,6 +471,27 @@ def expand_record(spec, patterns, system_file, option: str = "--record") -> list
     return list(dict.fromkeys(out))
 
 
+def initial_attitude(scn: Scenario) -> np.ndarray:
+    """Initial ZYX Euler angles (3,) rad of the vehicle: zero for ``start = "rest"``; for
+    ``start = "trim"`` the static attitude equilibrium at rest of the arm's start configuration
+    (:func:`uvms_fmu.physics.trim.solve_trim`, yaw 0). The FMUs (``vehicle.euler_0``) and the
+    monolithic reference (:func:`reference`) start from it."""
+    if scn.start == "rest":
+        return np.zeros(3)
+    from uvms_fmu.physics.manipulator import ArmModel
+    from uvms_fmu.physics.mount import MountModel
+    from uvms_fmu.physics.trim import solve_trim
+    from uvms_fmu.physics.vehicle import VehicleModel
+
+    ps = scn.parameter_set_obj()
+    try:
+        trim = solve_trim(VehicleModel.from_parameters(ps), ArmModel.from_parameters(ps), MountModel.from_parameters(ps),
+                          scn.trajectory.q_start, ps["environment.g"])
+    except ValueError as exc:
+        raise ScenarioError(scn.path, "[scenario] start", f"\"trim\": {exc}") from None
+    return trim.euler
+
+
 def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str, Any]:
     """``{"instance.scalar": value}`` for the master: the parameter set mapped onto the FMUs'
     parameters, the trajectory onto the arm's, then the scenario's raw FMU parameters."""
@@ -405,6 +534,10 @@ def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str
     c, e, _ = COUPLINGS[coupling or scn.coupling]
     put("vehicle", "coupling", c)
     put("vehicle", "extrapolation", e)
+    if scn.start == "trim":   # the vehicle at its trim attitude; under DP the integral preloaded to match
+        put("vehicle", "euler_0", initial_attitude(scn))
+        if "dp" in paths:
+            put("dp", "trim_start", True)
     if "armctl" in paths:   # the joint torque controller follows the scenario's trajectory
         put("armctl", "q_start", tr.q_start)
         put("armctl", "q_end", tr.q_end)
@@ -446,6 +579,7 @@ RECORD = (
     + [f"arm.tau.{c}" for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
     + [f"arm.ee_position.{c}" for c in "xyz"]
     + ["coupling.mount_power"]
+    + [f"coupling.tau_manipulator.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]   # the response plot's wrench panels
 )
 
 
@@ -455,14 +589,14 @@ RECORD_DP = (
     + [f"dp.thruster_saturated[{i}]" for i in range(1, 8)]
     + [f"dp.tau_cmd.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]
     + [f"dp.tau_feedforward.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]
-    + [f"coupling.tau_manipulator.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]
     + [f"dp.reference_pose.{c}" for c in ("north", "east", "down", "roll", "pitch", "yaw")]
 )
 
 
 #: recorded besides RECORD when the system has these components (issue 11, docs/interventions.md)
 RECORD_OPTIONAL = {
-    "armctl": [f"armctl.{v}.{c}" for v in ("q_ref", "tau", "saturated") for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")],
+    "armctl": [f"armctl.{v}.{c}" for v in ("q_ref", "tau", "saturated") for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
+    + ["armctl.manipulability"],
     "env": ([f"env.{v}.{c}" for v in ("penetration", "normal_force") for c in ("seabed", "panel")]
             + [f"env.{v}.{c}" for v in ("contact_force_ned", "tip_ned") for c in ("north", "east", "down")]
             + [f"arm.contact_wrench.{c}" for c in ("fx", "fy", "fz", "mx", "my", "mz")]),
@@ -476,7 +610,8 @@ SUMMARY_RECORD = RECORD[:12]
 def run(scn: Scenario, system: Path | None = None, step: float | None = None, ordering: str | None = None,
         progress: bool | None = None, output_csv: Path | None = None, stop_time: float | None = None,
         coupling: str | None = None, iterate=None, record=None, record_connections: bool = True,
-        sink=None, record_every: int = 1, interrupt=None, ensure_fmus: bool = True, **master_kw):
+        sink=None, record_every: int = 1, interrupt=None, ensure_fmus: bool = True, tolerance: float | None = None,
+        **master_kw):
     """Co-simulate a scenario with the project's master; returns the master's structured array
     (or ``sink``, a :class:`uvms_fmu.cosim.results.ResultWriter`, when given: results streamed).
 
@@ -487,8 +622,11 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
     as the file's are, :func:`check_step`). ``record``: qualified names to record (default
     :data:`RECORD`); ``record_connections``, ``sink``, ``record_every``, ``interrupt``: see
     :meth:`uvms_fmu.cosim.master.Master.run`. ``ensure_fmus=False``: do not (re)build the
-    project's FMUs when stale (a sweep's workers: the client builds them once). An ``.ssp`` archive is extracted into a temporary
-    folder removed afterwards."""
+    project's FMUs when stale (a sweep's workers: the client builds them once). ``step='auto'``
+    (or the scenario's ``step = "auto"`` when ``step`` is None): the error-controlled step with
+    ``tolerance`` (rad, default the scenario's) on :data:`AUTO_VARS`, rows every
+    :data:`AUTO_OUTPUT_INTERVAL`. An ``.ssp`` archive is extracted into a temporary folder
+    removed afterwards."""
     from uvms_fmu.errors import SystemDefinitionError
     from uvms_fmu.cosim.master import simulate
     from uvms_fmu.cosim.ssp import read_ssd
@@ -496,7 +634,16 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
 
     system = Path(system) if system else scn.system
     T = stop_time if stop_time is not None else scn.stop_time
-    h = step if step is not None else scn.step
+    auto = step == "auto" or (step is None and scn.tolerance is not None)
+    if auto:
+        tol = tolerance if tolerance is not None else scn.tolerance
+        if tol is None:
+            raise ScenarioError(scn.path, "tolerance", 'missing: step = "auto" needs a tolerance on roll and pitch, rad')
+        tol = check_tolerance(tol, scn.path, "tolerance" if tolerance is not None else "[scenario] tolerance")
+        step = None
+    elif tolerance is not None:
+        raise ScenarioError(scn.path, "tolerance", 'only with step = "auto"')
+    h = step if step is not None else (AUTO_OUTPUT_INTERVAL if auto else scn.step)
     check_step(T, h, scn.path, "stop_time" if stop_time is not None else "[scenario] stop_time",
                "step" if step is not None else "[scenario] step")
     if ensure_fmus and system.resolve() in {(DEFAULT_SYSTEM.parent / f).resolve() for f in SYSTEM_FILES.values()}:
@@ -519,11 +666,18 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
         if COUPLINGS[coupling][2]:
             ordering = "jacobi"  # the iterated step is a repeated Jacobi step (uvms_fmu.cosim.master)
             iterate = iterate or default_iteration()
+            if auto:
+                raise ScenarioError(scn.path, "coupling", f'{coupling!r} (an iterated step) cannot be combined with step = "auto"')
+        if auto:
+            from uvms_fmu.cosim.adaptive import AdaptiveStep
+
+            master_kw["adaptive"] = AdaptiveStep(tolerance=tol, vars=tuple(AUTO_VARS), output_interval=h,
+                                                 scales=None if AUTO_SCALES is None else tuple(x if x else 1.0 / T for x in AUTO_SCALES))
         try:
             return simulate(
                 spec,
                 stop_time=T,
-                step=h,
+                step="auto" if auto else h,
                 ordering=ordering or scn.ordering,
                 iterate=iterate,
                 record=(RECORD + (RECORD_DP if "dp" in spec.components else [])
@@ -549,21 +703,29 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
 
 
 def reference(scn: Scenario, t_eval: np.ndarray | None = None, stop_time: float | None = None):
-    """The monolithic reference (``uvms_fmu.app.reference``) of the same scenario."""
+    """The monolithic reference (``uvms_fmu.app.reference``) of the same scenario, as
+    :class:`~uvms_fmu.cosim.results.Results` under the co-simulation's names (``time``,
+    ``vehicle.position_ned.*``, ``vehicle.quaternion.*``, ``vehicle.euler.*``, ``vehicle.nu.*``,
+    ``vehicle.nu_dot.*``, ``arm.q.*``, ``arm.qd.*``, ``arm.tau.*``, ``coupling.tau_manipulator.*``)
+    at ``t_eval`` (default: every macro step of the scenario up to ``stop_time``)."""
     from uvms_fmu.app.reference import MonolithicUVMS, UVMSModel
+
+    from uvms_fmu.physics.vehicle import initial_state
 
     model = UVMSModel.from_parameters(scn.parameter_set_obj())
     T = stop_time or scn.stop_time
     if t_eval is None:
         t_eval = np.linspace(0.0, T, int(round(T / scn.step)) + 1)
-    return MonolithicUVMS(model, scn.trajectory).simulate(T, t_eval=t_eval)
+    x0 = None if scn.start == "rest" else initial_state(euler=initial_attitude(scn))   # rest: unchanged
+    return MonolithicUVMS(model, scn.trajectory).simulate(T, x0=x0, t_eval=t_eval).to_results()
 
 
 def summary_row(name: str, res) -> dict[str, float]:
-    """Final depth and min/max roll, pitch, yaw (rad) of a master result: a structured array,
-    or a :class:`uvms_fmu.cosim.results.ResultWriter` (its running min/max/last over every row)."""
-    if hasattr(res, "stats"):
-        st = res.stats
+    """Final depth and min/max roll, pitch, yaw (rad) of a master result: :class:`Results`,
+    a :class:`uvms_fmu.cosim.results.ResultWriter` (its running min/max/last over every row),
+    or the ``stats`` mapping of its sidecar (:func:`uvms_fmu.cosim.results.read_stats`)."""
+    if hasattr(res, "stats") or (isinstance(res, dict) and "vehicle.position_ned.down" in res):
+        st = res.stats if hasattr(res, "stats") else res
         row = {"scenario": name, "final_depth_m": st["vehicle.position_ned.down"]["last"]}
         for a in ("roll", "pitch", "yaw"):
             x = st[f"vehicle.euler.{a}"]

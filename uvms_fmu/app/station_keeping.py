@@ -3,7 +3,8 @@ per-run figures of issue 10 item 6 from a master result of the four-FMU system.
 
 Errors are the vehicle's pose minus the controller's reference pose ``dp.reference_pose`` (the
 start pose while holding; the reference model's trajectory in a manoeuvre), angles wrapped to
-[-pi, pi). Position error: Euclidean norm (m); attitude error: norm of the roll, pitch, yaw
+[-pi, pi); at the first row (before the controller's first output) the error is 0, the reference
+starting at the measured pose. Position error: Euclidean norm (m); attitude error: norm of the roll, pitch, yaw
 errors (rad, reported in deg). Thrust: the allocated forces ``dp.thruster_force`` (N).
 Saturated time: total time with at least one thruster at its bound, and the longest such
 interval (s). Energy: the thrusters' mechanical work on the vehicle, ``int |(T f) . nu| dt``
@@ -38,6 +39,9 @@ def metrics(res) -> dict[str, float]:
     pos = np.column_stack([res[f"vehicle.position_ned.{c}"] for c in NED])
     ang = np.column_stack([res[f"vehicle.euler.{c}"] for c in RPY])
     ref = np.column_stack([res[f"dp.reference_pose.{c}"] for c in NED + RPY])
+    # the row of t0 holds the controller's start values (its first outputs appear one step later);
+    # its reference starts at the pose measured at t0 (bumpless start), so the error there is 0
+    ref[0] = np.concatenate([pos[0], ang[0]])
     ep = pos - ref[:, :3]
     ea = _wrap(ang - ref[:, 3:])
     f = np.column_stack([res[f"dp.thruster_force[{i}]"] for i in range(1, 8)])
@@ -74,8 +78,136 @@ def run_metrics(scn, system=None, **kw) -> tuple[dict, np.ndarray]:
     """Run a DP scenario with the project's master and return ``(metrics, result)``."""
     from uvms_fmu.app import scenario as sc
 
-    res = sc.run(scn, system=system, progress=False, record=RECORD_SK + list(sc.RECORD), **kw)
+    kw.setdefault("progress", False)
+    res = sc.run(scn, system=system, record=RECORD_SK + list(sc.RECORD), **kw)
     return metrics(res), res
 
 
-__all__ = ["RECORD_SK", "metrics", "run_metrics"]
+# ------------------------------------------------------------------ the comparison table
+#: below this (m, deg, J) a figure is printed as 0: with the ideal sensor read in the same
+#: communication point the arm's wrench is cancelled to round-off in the still cases
+ZERO = 1e-9
+
+
+def _g(x: float) -> str:
+    """3 significant digits, 0 below :data:`ZERO`."""
+    return "0" if abs(x) < ZERO else f"{x:.3g}"
+
+
+#: (header, formatter of a metrics dict) of the table in docs/station_keeping.md
+COLUMNS = (
+    ("max / RMS position error (m)", lambda m: f"{_g(m['max_position_error_m'])} / {_g(m['rms_position_error_m'])}"),
+    ("max depth error (m)", lambda m: _g(m["max_depth_error_m"])),
+    ("max / RMS attitude error (deg)", lambda m: f"{_g(m['max_attitude_error_deg'])} / {_g(m['rms_attitude_error_deg'])}"),
+    ("max roll / pitch / yaw error (deg)", lambda m: " / ".join(_g(m[f"max_{a}_error_deg"]) for a in RPY)),
+    ("peak thrust (N)", lambda m: f"{m['peak_thrust_N']:.0f}"),
+    ("time saturated / longest (s)", lambda m: f"{m['time_saturated_s']:.2f} / {m['longest_saturated_s']:.2f}"),
+    ("mechanical work (J)", lambda m: "0" if m["energy_J"] < 0.5 else f"{m['energy_J']:.0f}"),
+    ("thrust effort (kN s)", lambda m: f"{m['thrust_effort_Ns'] / 1000:.1f}"),
+)
+#: CSV columns: the scenario, then every scalar of :func:`metrics` at full precision
+CSV_KEYS = ("max_position_error_m", "rms_position_error_m", "max_depth_error_m", "max_attitude_error_deg", "rms_attitude_error_deg",
+            "max_roll_error_deg", "max_pitch_error_deg", "max_yaw_error_deg", "peak_thrust_N", "time_saturated_s",
+            "longest_saturated_s", "energy_J", "thrust_effort_Ns")
+
+
+def markdown_table(rows: list[tuple[str, dict]]) -> str:
+    """The Markdown table of docs/station_keeping.md from ``[(scenario, metrics), ...]``."""
+    lines = ["| scenario | " + " | ".join(h for h, _ in COLUMNS) + " |", "|---" * (len(COLUMNS) + 1) + "|"]
+    lines += [f"| {name} | " + " | ".join(f(m) for _, f in COLUMNS) + " |" for name, m in rows]
+    return "\n".join(lines) + "\n"
+
+
+def csv_table(rows: list[tuple[str, dict]]) -> str:
+    """CSV of ``[(scenario, metrics), ...]``: scenario and :data:`CSV_KEYS` (repr precision)."""
+    out = ["scenario," + ",".join(CSV_KEYS)]
+    out += [name + "," + ",".join(repr(float(m[k])) for k in CSV_KEYS) for name, m in rows]
+    return "\n".join(out) + "\n"
+
+
+def run_table(scenarios, stop_time: float | None = None, progress: bool = True, system=None, keep=()) -> list[tuple[str, dict]]:
+    """Run each DP scenario (paths or :class:`uvms_fmu.app.scenario.Scenario`) through the FMUs
+    with :func:`run_metrics` (``stop_time`` s replaces the scenarios'), a tqdm bar over the runs;
+    returns ``[(scenario slug, metrics), ...]`` in the given order. The results of the slugs in
+    ``keep`` are returned too, as ``metrics["result"]`` (for :func:`write_figures`)."""
+    from tqdm import tqdm
+
+    from uvms_fmu.app import scenario as sc
+
+    scns = [s if isinstance(s, sc.Scenario) else sc.load_scenario(s) for s in scenarios]
+    rows = []
+    with tqdm(scns, desc="station keeping", unit="run", disable=not progress, dynamic_ncols=True) as bar:
+        for scn in bar:
+            bar.set_postfix_str(scn.slug)
+            m, res = run_metrics(scn, system=system, stop_time=stop_time)
+            if scn.slug in keep:
+                m["result"] = res
+            rows.append((scn.slug, m))
+    return rows
+
+
+#: the figures of docs/station_keeping.md: file name -> the scenarios they draw
+FIGURES = {
+    "dp_8.2.2_variants.png": tuple(f"8.2.2_extended_moving_dp_{v}" for v in ("none", "measured", "model", "observer")),
+    "dp_manoeuvre.png": ("manoeuvre_surge_heading_dp_measured",),
+}
+
+
+def write_figures(rows: list[tuple[str, dict]], folder) -> list:
+    """Write each figure of :data:`FIGURES` whose scenarios are all among ``rows`` (run with
+    ``keep``) into ``folder``; returns the paths written."""
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    res = {name: m["result"] for name, m in rows if "result" in m}
+    out = []
+    names = FIGURES["dp_8.2.2_variants.png"]
+    if all(n in res for n in names):
+        fig, axes = plt.subplots(3, 1, figsize=(7.2, 8.0), sharex=True)
+        for n in names:
+            r, lab = res[n], n.rsplit("_", 1)[1]
+            axes[0].plot(r["time"], np.degrees(_wrap(r["vehicle.euler.pitch"] - r["dp.reference_pose.pitch"])), label=lab)
+            axes[1].plot(r["time"], r["vehicle.position_ned.down"] - r["dp.reference_pose.down"], label=lab)
+        for n, c in zip(names[:2], ("C0", "C1")):
+            r = res[n]
+            for i in range(1, 8):
+                axes[2].plot(r["time"], r[f"dp.thruster_force[{i}]"], color=c, lw=0.9, label=n.rsplit("_", 1)[1] if i == 1 else None)
+        axes[0].set_title("8.2.2 extended, moving, under DP: feed-forward variants")
+        for ax, yl in zip(axes, ("pitch error (deg)", "depth error (m)", "thruster forces (N)")):
+            ax.set_ylabel(yl)
+            ax.grid(True)
+            ax.legend(fontsize=7, loc="best")
+        axes[2].set_xlabel("time (s)")
+        fig.tight_layout()
+        out.append(Path(folder) / "dp_8.2.2_variants.png")
+        fig.savefig(out[-1], dpi=100)
+        plt.close(fig)
+    n = FIGURES["dp_manoeuvre.png"][0]
+    if n in res:
+        r = res[n]
+        t = r["time"]
+        fig, axes = plt.subplots(3, 1, figsize=(7.2, 7.2), sharex=True)
+        axes[0].plot(t, r["vehicle.position_ned.north"], label="north")
+        axes[0].plot(t, r["dp.reference_pose.north"], "--", label="reference")
+        axes[1].plot(t, np.degrees(r["vehicle.euler.yaw"]), label="yaw")
+        axes[1].plot(t, np.degrees(r["dp.reference_pose.yaw"]), "--", label="reference")
+        for i in range(1, 8):
+            axes[2].plot(t, r[f"dp.thruster_force[{i}]"], lw=0.9, label=f"f{i}")
+        axes[0].set_title("manoeuvre: 1 m surge + 30 deg heading at t = 5 s while the arm moves (measured feed-forward)", fontsize=9)
+        for ax, yl in zip(axes, ("m", "deg", "N")):
+            ax.set_ylabel(yl)
+            ax.grid(True)
+            ax.legend(fontsize=7, loc="upper left", ncol=4)
+        axes[2].set_xlabel("time (s)")
+        fig.tight_layout()
+        out.append(Path(folder) / "dp_manoeuvre.png")
+        fig.savefig(out[-1], dpi=100)
+        plt.close(fig)
+    return out
+
+
+__all__ = ["RECORD_SK", "metrics", "run_metrics", "COLUMNS", "markdown_table", "csv_table", "run_table", "FIGURES", "write_figures"]

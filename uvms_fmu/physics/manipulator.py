@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from uvms_fmu.errors import ParameterError, ReachError
+from uvms_fmu.physics import kernels
 from uvms_fmu.physics.params import ParameterSet
 from uvms_fmu.physics.integration import rk4
 from uvms_fmu.physics.rotations import cross3, vcross
@@ -71,11 +72,13 @@ class ArmModel:
     points: np.ndarray  # (6, 4, 2 + n) homogeneous [com, cob, drag points] in frame i
     wet_mass: np.ndarray = field(init=False)  # (6,) kg, mass - rho volume (derived)
     displaced_mass: np.ndarray = field(init=False)  # (6,) kg, rho volume (derived)
+    _kernel: dict = field(init=False, repr=False, compare=False)  # work buffers of physics/kernels.py
 
     def __post_init__(self):
         # derived, so that dataclasses.replace(model, rho=...) stays consistent
         object.__setattr__(self, "displaced_mass", self.rho * self.volume)
         object.__setattr__(self, "wet_mass", self.mass - self.rho * self.volume)
+        object.__setattr__(self, "_kernel", {})
 
     @classmethod
     def from_parameters(cls, ps: ParameterSet) -> "ArmModel":
@@ -172,7 +175,10 @@ def forward_kinematics(model: ArmModel, q: np.ndarray) -> Kinematics:
     """Every link frame for joint angles ``q`` (6,) rad: ``T_0^i = A_1 ... A_i`` (eq. 4.5-4.6).
 
     ``A_i = Rot_z(theta_i) K_i`` with the constant ``K_i = Trans_z(d) Trans_x(a) Rot_x(alpha)``.
+    Compiled (physics/kernels.py) for real ``q`` when the kernels are loaded.
     """
+    if kernels.LIB is not None and q.dtype.kind != "c":
+        return Kinematics(kernels.arm_fk(model, q))
     th = q + model.offset
     ct, st = np.cos(th), np.sin(th)
     dtype = complex if q.dtype.kind == "c" else float
@@ -349,11 +355,17 @@ def inverse_dynamics(
 def inverse_dynamics_and_locked_inertia(model: ArmModel, q, qd, qdd, V0=None, A0=None, g0=None, v_w0=None, F_ee=None, kin=None):
     """:func:`inverse_dynamics` and :func:`locked_inertia` of the same configuration in one call
     (they share the link poses): returns ``(tau, F0, M0)``."""
+    if kernels.LIB is not None:
+        _, tau, F0, M0 = kernels.arm_rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, True)
+        return tau, F0, M0
     tau, F0, c, Iw = _rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin)
     return tau, F0, _locked_inertia(model.mass, c, Iw)
 
 
 def _rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin):
+    if kernels.LIB is not None:  # compiled (physics/kernels.c: the same arithmetic in C)
+        _, tau, F0, _ = kernels.arm_rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, False)
+        return tau, F0, None, None
     kin = kin or forward_kinematics(model, q)
     T = kin.T
     z = T[:6, :3, 2]
@@ -560,17 +572,50 @@ def free_wrench(F0: np.ndarray, M0: np.ndarray, V0: np.ndarray, A0: np.ndarray) 
     return F0 + M0 @ dA, A0 - dA
 
 
+def arm_outputs(model: ArmModel, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin: Kinematics | None = None):
+    """What the arm FMU outputs at a communication point, in one call: ``(kin, tau, F0, M0,
+    F_free, A0_free, ee_twist)``: :func:`forward_kinematics`,
+    :func:`inverse_dynamics_and_locked_inertia`, :func:`free_wrench` and the absolute
+    end-effector twist ``[v_0 + w_0 x o_6 + J_v qd; w_0 + J_w qd]`` (6,), frame 0 (Table 4.2;
+    ``intervention.contact.end_effector_twist``). ``V0`` and ``A0`` (6,) are required here.
+    One compiled call when the kernels are loaded (``kin`` is then recomputed, not used)."""
+    if kernels.LIB is not None:
+        T, tau, F0, M0, F_free, ee = kernels.arm_outputs(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee)
+        return Kinematics(T), tau, F0, M0, F_free, A0 - _free_delta(V0, A0), ee
+    kin = kin or forward_kinematics(model, q)
+    tau, F0, M0 = inverse_dynamics_and_locked_inertia(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin)
+    F_free, A0_free = free_wrench(F0, M0, V0, A0)
+    J = jacobian(model, q, kin)
+    V0 = np.asarray(V0, float)
+    ee = np.concatenate([V0[:3] + cross3(V0[3:], kin.o[6]) + J[:3] @ qd, V0[3:] + J[3:] @ qd])
+    return kin, tau, F0, M0, F_free, A0_free, ee
+
+
+def _free_delta(V0, A0):
+    dA = A0.copy()
+    dA[:3] -= cross3(V0[3:], V0[:3])
+    return dA
+
+
 def wrench_rate_three_point(t: float, F: np.ndarray, prev, prev2) -> np.ndarray:
     """Slope of a wrench over the coming step from its last values ``prev = (t_k-1, F_k-1)``
     and ``prev2`` (or None): the slope whose linear wrench over the step has the impulse of the
     quadratic through the three values, ``(11 F_k - 16 F_k-1 + 5 F_k-2) / 6h`` on an even
-    grid, else the two-point slope; zero without history (units of F per second)."""
+    grid; on an uneven one (``step='auto'``), with ``h1 = t_k - t_k-1``, ``h2 = t_k-1 - t_k-2``
+    and the coming step taken as ``h1``, ``d1 + 5/3 h1 (d1 - d2)/(h1 + h2)`` (``d1``, ``d2`` the
+    two slopes; the even formula when ``h2 = h1``); the two-point slope without ``prev2``; zero
+    without history (units of F per second)."""
     if prev is None or t <= prev[0]:
         return np.zeros(6)
     h = t - prev[0]
     if prev2 is not None and abs((prev[0] - prev2[0]) - h) < 1e-9 * h:
         return (11.0 * F - 16.0 * prev[1] + 5.0 * prev2[1]) / (6.0 * h)
-    return (F - prev[1]) / h
+    d1 = (F - prev[1]) / h
+    if prev2 is not None and prev[0] > prev2[0]:
+        h2 = prev[0] - prev2[0]
+        d2 = (prev[1] - prev2[1]) / h2
+        return d1 + (5.0 / 3.0) * h * (d1 - d2) / (h + h2)
+    return d1
 
 
 def crossed_breakpoint(t_prev: float | None, t: float, breakpoints) -> bool:
