@@ -45,7 +45,7 @@ def test_results_behaves_as_structured_array_and_mapping(tmp_path):
     df = r.to_pandas(index="time")
     assert list(df.columns) == ["a.x", "a.y", "b.z[1]"] and df.index.name == "time"
     np.testing.assert_array_equal(df["a.x"].to_numpy(), r["a.x"])
-    for name in ("r.csv", "r.npz"):               # save -> read_results is exact (17 digits / float64)
+    for name in ("r.csv", "sub/r.npz"):           # save -> read_results is exact (17 digits / float64)
         back = read_results(r.save(tmp_path / name))
         assert isinstance(back, Results) and back.names == r.names
         for n in r.names:

@@ -236,9 +236,10 @@ def _run_one(path, args) -> dict:
 
 def _print_summary(rows, path: Path | None):
     cols = ["scenario", "final_depth_m", "min_roll_rad", "max_roll_rad", "min_pitch_rad", "max_pitch_rad", "min_yaw_rad", "max_yaw_rad"]
-    print("  ".join(f"{c:>14s}" if i else f"{c:24s}" for i, c in enumerate(cols)))
+    w = max([24] + [len(r["scenario"]) for r in rows])
+    print("  ".join(f"{c:>14s}" if i else f"{c:{w}s}" for i, c in enumerate(cols)))
     for r in rows:
-        print("  ".join(f"{num(r[c]):>14s}" if i else f"{r[c]:24s}" for i, c in enumerate(cols)))
+        print("  ".join(f"{num(r[c]):>14s}" if i else f"{r[c]:{w}s}" for i, c in enumerate(cols)))
     if path:
         with open(path, "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=cols)

@@ -175,10 +175,11 @@ class Results(np.ndarray):
 
     def save(self, path: Union[str, Path], fmt: Optional[str] = None,
              precision: Union[int, str] = "full") -> Path:
-        """Write as a result file (CSV or npz by the suffix, :func:`read_results` reads it back);
-        CSV at ``precision`` significant digits (default 17, exact)."""
+        """Write as a result file (CSV or npz by the suffix, :func:`read_results` reads it back;
+        the folder is created); CSV at ``precision`` significant digits (default 17, exact)."""
         path = Path(path)
         fmt = fmt or ("npz" if path.suffix == ".npz" else "csv")
+        path.parent.mkdir(parents=True, exist_ok=True)
         w = ResultWriter(path, fmt, precision=precision, summary=(), stats=False)
         w.open(self.names)
         try:
