@@ -185,7 +185,7 @@ def test_fmus_carry_the_compiled_kernels(uvms_fmus):
         k = [m for n, m in sys.modules.items() if n.endswith(".physics.kernels")]
         out.update(n=len(k), lib=k[0].LIB is not None, reason=k[0].REASON)
         print(json.dumps(out))
-    """, str(paths["arm"]), env_extra={"UVMS_KERNELS_CACHE": "/nonexistent/uvms_kernels", "CC": "false"})
+    """, str(paths["arm"]), env_extra={"UVMS_KERNELS_CACHE": "/nonexistent/uvms_kernels", "CC": "false", "UVMS_KERNELS": "c"})
     res = result(r)
     assert res["n"] == 1 and res["lib"], res
     assert res["reason"].startswith("prebuilt"), res
