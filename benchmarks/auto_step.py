@@ -30,16 +30,18 @@ from uvms_fmu.cosim import master
 
 _simulate = master.simulate
 _WALL = []
+_CPU = []   # CPU time of this process: what other jobs on a shared machine do not enter
 
 
 def _timed_simulate(*args, **kw):
     """master.simulate, timed: the wall time of the co-simulation alone (scenario.run also reads
     every FMU's model description to check the connectors, about as long again)."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         return _simulate(*args, **kw)
     finally:
         _WALL.append(time.perf_counter() - t0)
+        _CPU.append(time.process_time() - c0)
 
 THESIS = ("8.1_stowed.toml", "8.2.1_extended_still.toml", "8.2.2_extended_moving.toml",
           "8.3.1_downwards_still.toml", "8.3.2_downwards_moving.toml")
@@ -91,29 +93,30 @@ def main(argv=None) -> int:
     lg = logging.getLogger("uvms_fmu.cosim.master")
     lg.addHandler(handler)
     lg.setLevel(logging.INFO)
-    print(f"{'scenario':28s} {'step':>12s} {'wall s':>7s} {'x fixed':>7s} {'max roll/pitch err rad':>22s} "
+    print(f"{'scenario':28s} {'step':>12s} {'wall s':>7s} {'CPU s':>6s} {'RTF':>6s} {'x fixed':>7s} {'max roll/pitch err rad':>22s} "
           f"{'accepted':>8s} {'rejected':>8s} {'mean h s':>8s} {'step evals':>10s}")
     for name in a.scenarios:
         scn = scenario.load_scenario(name)
         T = a.stop_time or scn.stop_time
         ref = None
-        fixed_wall = None
+        fixed_cpu = None
         for tol in [None] + list(a.tolerances):
-            best = np.inf
+            best, best_cpu = np.inf, np.inf
             for _ in range(a.repeat):
                 res = scenario.run(scn, system=a.fmus / SSD_NAME, progress=False, stop_time=T,
                                    step=0.01 if tol is None else "auto", tolerance=tol)
-                best = min(best, _WALL[-1])
+                best, best_cpu = min(best, _WALL[-1]), min(best_cpu, _CPU[-1])
             if ref is None:
                 ref = scenario.reference(scn, t_eval=res["time"], stop_time=T)
-            assert np.array_equal(res["time"], ref.t) or np.allclose(res["time"], ref.t, rtol=0, atol=1e-12)
+            assert np.array_equal(res["time"], ref["time"]) or np.allclose(res["time"], ref["time"], rtol=0, atol=1e-12)
             err = attitude_error(res, ref)
+            rtf = T / best_cpu
             if tol is None:
-                fixed_wall = best
-                print(f"{scn.slug:28s} {'10 ms':>12s} {best:7.2f} {1.0:7.2f} {err:22.3g} {int(round(T / 0.01)):8d} {0:8d} {0.01:8.4f} {int(round(T / 0.01)):10d}")
+                fixed_cpu = best_cpu
+                print(f"{scn.slug:28s} {'10 ms':>12s} {best:7.2f} {best_cpu:6.2f} {rtf:6.1f} {1.0:7.2f} {err:22.3g} {int(round(T / 0.01)):8d} {0:8d} {0.01:8.4f} {int(round(T / 0.01)):10d}")
             else:
                 acc, mean_h, rej = handler.last
-                print(f"{scn.slug:28s} {f'auto {tol:g}':>12s} {best:7.2f} {best / fixed_wall:7.2f} {err:22.3g} {acc:8d} {rej:8d} {mean_h:8.4f} {3 * (acc + rej):10d}")
+                print(f"{scn.slug:28s} {f'auto {tol:g}':>12s} {best:7.2f} {best_cpu:6.2f} {rtf:6.1f} {best_cpu / fixed_cpu:7.2f} {err:22.3g} {acc:8d} {rej:8d} {mean_h:8.4f} {3 * (acc + rej):10d}")
     return 0
 
 
