@@ -82,9 +82,22 @@ def main():
     try:
         spec = write_spec(d, "speed", n1, n2)
         ncase = n1 * n2
+        # the serial loop, before and after the one-worker sweep (the machine's load drifts)
+        k = 5 if args.quick else 20
+        cases = sweep.build_cases(sweep.load_spec(spec))[:k]
+        sweep.run_case(cases[0])   # the first FMU load of a process imports the FMU bundle: not counted
+
+        def serial_pass():
+            t = time.perf_counter()
+            for c in cases:
+                sweep.run_case(c)
+            return (time.perf_counter() - t) / k
+
+        s_before = serial_pass()
         # 1. speed-up
         w1, r1 = timed_sweep(spec, d / "w1", 1)
         la1 = os.getloadavg()[0]
+        s_after = serial_pass()
         w2, r2 = timed_sweep(spec, d / "w2", 2)
         la2 = os.getloadavg()[0]
         assert r1.failed == 0 and r2.failed == 0, (r1.frame["error"].unique(), r2.frame["error"].unique())
@@ -96,13 +109,7 @@ def main():
         print(f"speed-up 2 vs 1 worker: {w1 / w2:.2f} (target >= 1.8); tables identical: {same}")
 
         # 2. per-case overhead
-        k = 5 if args.quick else 20
-        cases = sweep.build_cases(sweep.load_spec(spec))[:k]
-        sweep.run_case(cases[0])   # the first FMU load of a process imports the FMU bundle: not counted
-        t = time.perf_counter()
-        for c in cases:
-            sweep.run_case(c)
-        serial = (time.perf_counter() - t) / k
+        serial = 0.5 * (s_before + s_after)
         sweep.write_case_file(cases[1], d / "case.toml")
         reps = 2 if args.quick else 5
         runs = []
@@ -115,7 +122,11 @@ def main():
         per_case = w1 / ncase
         print("\n## per-case cost (one worker)")
         print(f"sweep, 1 worker, wall / cases       {per_case:8.3f} s")
-        print(f"serial run_case in one process      {serial:8.3f} s   (sweep overhead {100 * (per_case / serial - 1):+.1f} %)")
+        in_task = r1.frame["wall_s"].mean()
+        print(f"  of which the case in its task       {in_task:8.3f} s;  Dask, store, start-up: {per_case - in_task:.3f} s "
+              f"({100 * (per_case / in_task - 1):+.1f} % of the task, measured in the same run)")
+        print(f"serial run_case in one process      {serial:8.3f} s   (before / after the sweep: {s_before:.3f} / {s_after:.3f} s; "
+              f"sweep overhead {100 * (per_case / serial - 1):+.1f} %)")
         print(f"one `uvms run` of the same case     {uvms_run:8.3f} s   (sweep / uvms run = {per_case / uvms_run:.2f}; "
               f"overhead against it {100 * (per_case / uvms_run - 1):+.1f} %, target <= +10 %)")
 
