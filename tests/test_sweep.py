@@ -255,3 +255,25 @@ def test_derived_keys_and_samples(tmp_path):
     assert len({c["key"] for c in cases}) == 20   # every case its own key
     again = sweep.build_cases(sweep.load_spec(spec.path), check_fmu_parameters=False)
     assert [c["key"] for c in again] == [c["key"] for c in cases]   # same spec, same keys (seeded samples)
+
+
+def test_table_round_trips_through_parquet_and_csv(tmp_path, rng):
+    """Every float64 of a table comes back bit for bit from both formats; text stays text."""
+    spec = sweep.load_spec(_spec(tmp_path, "tbl", OL_BASE, ["steady_pitch_deg", "stable"]))
+    cases = sweep.build_cases(spec, check_fmu_parameters=False)
+    store = sweep.Store(tmp_path / "out" / "tbl")
+    for c, x in zip(cases, rng.normal(size=len(cases)) * 1e-3):
+        ok = c["index"] != 2
+        store.put({"key": c["key"], "index": c["index"], "values": c["values"], "worker": "w",
+                   "status": "ok" if ok else "failed", "error": "" if ok else "CoSimulationError: x",
+                   "metrics": {"steady_pitch_deg": float(x) if ok else float("nan"), "stable": 1.0 if ok else 0.0}, "wall_s": 0.1 + x})
+    df = sweep.table(spec, cases, store)
+    for fmt in ("parquet", "csv"):
+        back = sweep.read_table(sweep.write_table(df, tmp_path / f"t.{fmt}", fmt))
+        assert list(back.columns) == list(df.columns)
+        for col in df.columns:
+            a, b = df[col].to_numpy(), back[col].to_numpy()
+            if df[col].dtype.kind == "f":
+                assert np.array_equal(a, b, equal_nan=True), (fmt, col)
+            else:
+                assert [str(v) for v in a] == [str(v) for v in b], (fmt, col)
