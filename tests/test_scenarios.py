@@ -53,7 +53,7 @@ def test_scenario_agrees_with_monolithic_reference(uvms_fmus, name):
     errs = {}
     for coupling, tol in (("delayed", TOL_DELAYED), (scn.coupling, TOL_DEFAULT)):
         res = scenario.run(scn, system=uvms_fmus / SSD_NAME, progress=False, coupling=coupling)
-        ref = ref or scenario.reference(scn, t_eval=res["time"])
+        ref = ref if ref is not None else scenario.reference(scn, t_eval=res["time"])
         errs[coupling] = e = _errors(res, ref)
         for k, v in e.items():
             assert v < tol[k], (coupling, k, v)
