@@ -18,6 +18,8 @@ from uvms_fmu.physics.params import SCHEMA, ParameterSet, load_parameters
 # ---- component names and units shared by the FMU variable tables (docs/glossary.md)
 XYZ = ("x", "y", "z")
 NED = ("north", "east", "down")
+RPY = ("roll", "pitch", "yaw")  # ZYX Euler angles (eq. 2.6)
+QUAT = ("eta", "eps1", "eps2", "eps3")  # unit quaternion (eq. 2.10)
 DOF = ("u", "v", "w", "p", "q", "r")  # nu, body frame b
 GEN = ("X", "Y", "Z", "K", "M", "N")  # generalised force at CO, body frame b
 TW = ("vx", "vy", "vz", "wx", "wy", "wz")  # twist / acceleration in frame 0

@@ -24,9 +24,9 @@ from uvms_fmu.physics.mount import MountModel
 from uvms_fmu.physics.params import load_parameters
 from uvms_fmu.physics.rotations import euler_to_rot
 
-JOINTS = ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")
-NEEDED = [f"vehicle.position_ned.{c}" for c in ("north", "east", "down")] + [f"vehicle.euler.{a}" for a in ("roll", "pitch", "yaw")] \
-    + [f"arm.q.{j}" for j in JOINTS]
+from uvms_fmu.app.signals import EULER, POSITION, Q as JOINT_ANGLES
+
+NEEDED = POSITION + EULER + JOINT_ANGLES
 # the 12 edges of a box by corner index (bit 0: x, bit 1: y, bit 2: z)
 EDGES = [(a, b) for a in range(8) for b in range(8) if a < b and bin(a ^ b).count("1") == 1]
 

@@ -27,6 +27,7 @@ import sys
 from pathlib import Path
 
 from uvms_fmu.errors import CoSimulationError, OutputPathError, RunInterrupted, UvmsFmuError
+from uvms_fmu.app.signals import EULER, POSITION
 
 DEFAULT_OUT = Path("results")
 EXIT_CODES = {"SIGINT": 130, "SIGTERM": 143}
@@ -292,7 +293,7 @@ def _cmd_summary(args) -> int:
             rows.append(summary_row(p.parent.name, info["stats"]))
             continue
         data = read_results(p)
-        for col in ("vehicle.position_ned.down", "vehicle.euler.roll", "vehicle.euler.pitch", "vehicle.euler.yaw"):
+        for col in [POSITION["down"], *EULER]:
             if col not in data.dtype.names:
                 raise UvmsFmuError(f"{p}: column {col!r} missing (not a `uvms run` result)")
         if not len(data):

@@ -86,17 +86,17 @@ def balance(model: UVMSModel, t, p_n, quat, nu, q, qd, tau_q, tau_thr=None, brea
 
 def from_master(model: UVMSModel, res, breaks=()) -> Balance:
     """Energy balance of a master result (needs the recorded vehicle and arm variables)."""
-    j = ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")
-    col = lambda prefix, comps: np.column_stack([res[f"{prefix}.{c}"] for c in comps])
+    from uvms_fmu.app import signals as s
+
     return balance(
         model,
         res["time"],
-        col("vehicle.position_ned", ("north", "east", "down")),
-        col("vehicle.quaternion", ("eta", "eps1", "eps2", "eps3")),
-        col("vehicle.nu", ("u", "v", "w", "p", "q", "r")),
-        col("arm.q", j),
-        col("arm.qd", j),
-        col("arm.tau", j),
+        s.POSITION.stack(res),
+        s.QUATERNION.stack(res),
+        s.NU.stack(res),
+        s.Q.stack(res),
+        s.QD.stack(res),
+        s.TAU.stack(res),
         breaks=breaks,
     )
 

@@ -7,13 +7,10 @@ from typing import Any, Mapping, Optional, Sequence
 
 from uvms_fmu.cosim.engines import ENGINES
 from uvms_fmu.cosim.results import Results
+from uvms_fmu.app import signals
 
 #: the variables compared across engines: vehicle position and Euler angles, arm joint torques
-SCENARIO_VARIABLES: tuple[str, ...] = tuple(
-    [f"vehicle.position_ned.{c}" for c in ("north", "east", "down")]
-    + [f"vehicle.euler.{c}" for c in ("roll", "pitch", "yaw")]
-    + [f"arm.tau.{c}" for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll",
-                                 "wrist_pitch", "wrist_roll")])
+SCENARIO_VARIABLES: tuple[str, ...] = tuple(signals.POSITION + signals.EULER + signals.TAU)
 
 
 

@@ -20,10 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-JOINTS = ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")
-NED = ("north", "east", "down")
-RPY = ("roll", "pitch", "yaw")
-WRENCH = ("X", "Y", "Z", "K", "M", "N")
+from uvms_fmu.app.signals import EULER, POSITION, Q, TAU_MANIPULATOR, THRUSTER_FORCE, THRUSTER_SATURATED
+
+RPY = EULER.components
 #: yaw gets its own panel when its range exceeds this multiple of the larger of the roll and
 #: pitch ranges (otherwise the three share one axis, as in the thesis's figures)
 YAW_OWN_AXIS_RATIO = 5.0
@@ -47,7 +46,7 @@ def _on(ref, name: str, t: np.ndarray):
 
 def yaw_needs_own_axis(res) -> bool:
     """Whether yaw's range exceeds :data:`YAW_OWN_AXIS_RATIO` times roll's and pitch's."""
-    rng = {a: float(np.ptp(res[f"vehicle.euler.{a}"])) if len(res) else 0.0 for a in RPY}
+    rng = {a: float(np.ptp(res[EULER[a]])) if len(res) else 0.0 for a in RPY}
     return rng["yaw"] > YAW_OWN_AXIS_RATIO * max(rng["roll"], rng["pitch"], 1e-12)
 
 
@@ -74,8 +73,8 @@ def response_axes(res, title: str, ref=None):
 
     names = _names(res)
     t = res["time"]
-    dp = "dp.thruster_force[1]" in names   # the four-FMU system: thruster forces too
-    wrench = all(f"coupling.tau_manipulator.{c}" in names for c in WRENCH)
+    dp = THRUSTER_FORCE.present(names)   # the four-FMU system: thruster forces too
+    wrench = TAU_MANIPULATOR.present(names)
     split_yaw = yaw_needs_own_axis(res)
     left = ["pos", "att", *(["yaw"] if split_yaw else []), "joints"]
     right = ([("dpos"), ("datt")] if ref is not None else []) + (["force", "moment"] if wrench else []) + (["thrust"] if dp else [])
@@ -104,29 +103,29 @@ def response_axes(res, title: str, ref=None):
 
     i = 0
     ax = panel(0, i, "displacement of CO, NED")
-    for c, lab in zip(NED, ("x (surge, north)", "y (sway, east)", "z (heave, down)")):
-        ax.plot(t, res[f"vehicle.position_ned.{c}"], label=lab)
-        with_ref(ax, f"vehicle.position_ned.{c}")
+    for name, lab in zip(POSITION, ("x (surge, north)", "y (sway, east)", "z (heave, down)")):
+        ax.plot(t, res[name], label=lab)
+        with_ref(ax, name)
     ax.set_ylabel("displacement [m]")
     legend(ax)
     i += 1
     ax = panel(0, i, "orientation, ZYX Euler angles" + (": roll and pitch" if split_yaw else ""))
     for k, a in enumerate(RPY[:2] if split_yaw else RPY):
-        ax.plot(t, res[f"vehicle.euler.{a}"], label=a, color=f"C{k}")
-        with_ref(ax, f"vehicle.euler.{a}")
+        ax.plot(t, res[EULER[a]], label=a, color=f"C{k}")
+        with_ref(ax, EULER[a])
     ax.set_ylabel("angle [rad]")
     legend(ax)
     i += 1
     if split_yaw:
         ax = panel(0, i, "orientation: yaw (own axis: it moves far more than roll and pitch)")
-        ax.plot(t, res["vehicle.euler.yaw"], label="yaw", color="C2")
-        with_ref(ax, "vehicle.euler.yaw")
+        ax.plot(t, res[EULER["yaw"]], label="yaw", color="C2")
+        with_ref(ax, EULER["yaw"])
         ax.set_ylabel("yaw [rad]")
         legend(ax)
         i += 1
     ax = panel(0, i, "joint angles")
-    for j in JOINTS:
-        ax.plot(t, np.degrees(res[f"arm.q.{j}"]), label=j.replace("_", " "))
+    for j, name in zip(Q.components, Q):
+        ax.plot(t, np.degrees(res[name]), label=j.replace("_", " "))
     ax.set_ylabel("joint angle [deg]")
     ax.legend(loc="best", fontsize=7, ncol=2)
     last_left = i
@@ -136,28 +135,28 @@ def response_axes(res, title: str, ref=None):
     for kind in right:
         if kind == "dpos":
             ax = panel(1, i, "co-simulation minus reference: position")
-            for c, lab in zip(NED, ("x", "y", "z")):
-                ax.plot(t, res[f"vehicle.position_ned.{c}"] - _on(ref, f"vehicle.position_ned.{c}", t), lw=1, label=lab)
+            for name, lab in zip(POSITION, ("x", "y", "z")):
+                ax.plot(t, res[name] - _on(ref, name, t), lw=1, label=lab)
             ax.set_ylabel("difference [m]")
             ax.legend(loc="best", fontsize=7, ncol=3)
         elif kind == "datt":
             ax = panel(1, i, "co-simulation minus reference: orientation")
             for k, a in enumerate(RPY):
-                ax.plot(t, res[f"vehicle.euler.{a}"] - _on(ref, f"vehicle.euler.{a}", t), lw=1, color=f"C{k}", label=a)
+                ax.plot(t, res[EULER[a]] - _on(ref, EULER[a], t), lw=1, color=f"C{k}", label=a)
             ax.set_ylabel("difference [rad]")
             ax.legend(loc="best", fontsize=7, ncol=3)
         elif kind == "force":
             ax = panel(1, i, "arm's wrench on the vehicle at CO, body frame: forces")
-            for k, c in enumerate(WRENCH[:3]):
-                ax.plot(t, res[f"coupling.tau_manipulator.{c}"], lw=1, color=f"C{k}", label=c)
-                with_ref(ax, f"coupling.tau_manipulator.{c}")
+            for k, c in enumerate(TAU_MANIPULATOR.components[:3]):
+                ax.plot(t, res[TAU_MANIPULATOR[c]], lw=1, color=f"C{k}", label=c)
+                with_ref(ax, TAU_MANIPULATOR[c])
             ax.set_ylabel("force [N]")
             legend(ax, ncol=4)
         elif kind == "moment":
             ax = panel(1, i, "arm's wrench on the vehicle at CO, body frame: moments")
-            for k, c in enumerate(WRENCH[3:]):
-                ax.plot(t, res[f"coupling.tau_manipulator.{c}"], lw=1, color=f"C{k}", label=c)
-                with_ref(ax, f"coupling.tau_manipulator.{c}")
+            for k, c in enumerate(TAU_MANIPULATOR.components[3:]):
+                ax.plot(t, res[TAU_MANIPULATOR[c]], lw=1, color=f"C{k}", label=c)
+                with_ref(ax, TAU_MANIPULATOR[c])
             ax.set_ylabel("moment [N m]")
             legend(ax, ncol=4)
         elif kind == "thrust":
@@ -182,10 +181,9 @@ def response_axes(res, title: str, ref=None):
 def _thrust_panel(res, t, ax_f) -> None:
     """The seven thruster forces the DP controller allocates (saturated stretches marked)."""
     names = _names(res)
-    for i in range(1, 8):
-        f = res[f"dp.thruster_force[{i}]"]
+    for i, (name, sat) in enumerate(zip(THRUSTER_FORCE, THRUSTER_SATURATED), 1):
+        f = res[name]
         line, = ax_f.plot(t, f, lw=1, label=f"thruster {i}")
-        sat = f"dp.thruster_saturated[{i}]"
         if sat in names and np.any(res[sat] > 0.5):
             ax_f.plot(t[res[sat] > 0.5], f[res[sat] > 0.5], ".", ms=2, color=line.get_color())
     ax_f.set_ylabel("thrust [N]")

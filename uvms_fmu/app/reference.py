@@ -28,13 +28,7 @@ from uvms_fmu.physics import vehicle as veh
 from uvms_fmu.physics.params import ParameterSet, load_parameters
 from uvms_fmu.physics.rotations import normalize_quat, quat_rate, quat_to_euler, quat_to_rot
 from uvms_fmu.physics.trajectory import JointTrajectory
-from uvms_fmu.boundary import JOINTS, NED
 from uvms_fmu.cosim.results import Results
-
-QUAT = ("eta", "eps1", "eps2", "eps3")
-RPY = ("roll", "pitch", "yaw")
-DOF = ("u", "v", "w", "p", "q", "r")
-WRENCH = ("X", "Y", "Z", "K", "M", "N")
 
 _I6 = np.eye(6)
 
@@ -101,20 +95,16 @@ class ReferenceResult:
 
     def to_results(self) -> Results:
         """The same time series as :class:`~uvms_fmu.cosim.results.Results` under the
-        co-simulation's names (:data:`RESULT_NAMES`), so that a reference and a co-simulation
+        co-simulation's names (:mod:`uvms_fmu.app.signals`), so that a reference and a co-simulation
         are compared column by column."""
         cols = {"time": self.t}
-        for prefix, comps, data in (("vehicle.position_ned", NED, self.p_n),
-                                    ("vehicle.quaternion", QUAT, self.quat),
-                                    ("vehicle.euler", RPY, self.euler),
-                                    ("vehicle.nu", DOF, self.nu),
-                                    ("vehicle.nu_dot", DOF, self.nu_dot),
-                                    ("arm.q", JOINTS, self.q),
-                                    ("arm.qd", JOINTS, self.qd),
-                                    ("arm.tau", JOINTS, self.tau_q),
-                                    ("coupling.tau_manipulator", WRENCH, self.tau_arm)):
-            for j, c in enumerate(comps):
-                cols[f"{prefix}.{c}"] = data[:, j]
+        from uvms_fmu.app import signals as s
+
+        for group, data in ((s.POSITION, self.p_n), (s.QUATERNION, self.quat), (s.EULER, self.euler),
+                            (s.NU, self.nu), (s.NU_DOT, self.nu_dot), (s.Q, self.q), (s.QD, self.qd),
+                            (s.TAU, self.tau_q), (s.TAU_MANIPULATOR, self.tau_arm)):
+            for j, name in enumerate(group):
+                cols[name] = data[:, j]
         return Results.from_columns(cols)
 
 

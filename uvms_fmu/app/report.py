@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from uvms_fmu.app import plots, scenario as sc
+from uvms_fmu.app.signals import EULER, POSITION
 
 THESIS = {
     "8.1_stowed": "steady pitch about 0.04 rad (2.3 deg), oscillations dying out by 60 s; heave steadily sinking (8.1, 9.1)",
@@ -28,8 +29,8 @@ def _metrics(res) -> dict:
     t = res["time"]
     late = t >= t[-1] - 10.0
     early = t <= 20.0
-    e = {a: res[f"vehicle.euler.{a}"] for a in ("roll", "pitch", "yaw")}
-    z = res["vehicle.position_ned.down"]
+    e = {a: res[EULER[a]] for a in EULER.components}
+    z = res[POSITION["down"]]
     return {
         "steady_pitch": float(np.mean(e["pitch"][late])),
         "pitch_min_20s": float(e["pitch"][early].min()),
@@ -62,7 +63,7 @@ def generate(docs: Path) -> Path:
             scn = dataclasses.replace(base, parameter_set=pset)
             res = sc.run(scn, progress=False)
             ref = sc.reference(scn, t_eval=res["time"])
-            err = max(np.abs(res[f"vehicle.euler.{a}"] - ref[f"vehicle.euler.{a}"]).max() for i, a in enumerate(("roll", "pitch", "yaw")))
+            err = max(np.abs(res[n] - ref[n]).max() for n in EULER)
             png = plots.response_figure(res, f"{scn.name}, parameter set '{pset}'", figs / f"{scn.slug}_{pset}.png", ref)
             rows.append((scn.slug, pset, _metrics(res), err, png.name))
     lines = [

@@ -54,24 +54,25 @@ import numpy as np
 from fmpy import read_model_description
 
 from uvms_fmu.errors import ParameterError, ResourceLimitError, ScenarioError, SystemFileError
-from uvms_fmu.boundary import ARM_PARAMS, CONSTANT_INPUTS, DP_PARAMS, MOUNT_PARAMS, VEHICLE_PARAMS, scenario_settable_keys
+from uvms_fmu.boundary import ARM_PARAMS, CONSTANT_INPUTS, DP_PARAMS, JOINTS, MOUNT_PARAMS, NED, VEHICLE_PARAMS, scenario_settable_keys
+from uvms_fmu.app import signals
+from uvms_fmu.app.system import FMU_DIR, SYSTEMS
 from uvms_fmu.physics.params import ParameterSet, check_joint_range, load_parameters
 from uvms_fmu.physics.trajectory import PROFILES, JointTrajectory
 from uvms_fmu.cosim.master import ORDERINGS
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIO_DIR = REPO / "scenarios"
-DEFAULT_SYSTEM = REPO / "fmus" / "SystemStructure.ssd"
-FMU_PARAM_MAPS = {"vehicle": VEHICLE_PARAMS, "arm": ARM_PARAMS, "coupling": MOUNT_PARAMS}
+DEFAULT_SYSTEM = FMU_DIR / SYSTEMS["uvms"][2]
+FMU_PARAM_MAPS = {signals.VEHICLE: VEHICLE_PARAMS, signals.ARM: ARM_PARAMS, signals.COUPLING: MOUNT_PARAMS}
 #: components a system may have besides the three: the DP controller (docs/station_keeping.md);
 #: the parameter set reaches them when the system has them
-OPTIONAL_PARAM_MAPS = {"dp": DP_PARAMS, "armctl": ARM_PARAMS, "env": MOUNT_PARAMS}
-#: ``[scenario] system`` may name a system of uvms_fmu.app.system.SYSTEMS instead of a file
-SYSTEM_FILES = {"uvms": "SystemStructure.ssd", "uvms_dp": "SystemStructureDP.ssd", "uvms_armctl": "SystemStructureArmCtl.ssd",
-                "uvms_contact": "SystemStructureContact.ssd"}
+OPTIONAL_PARAM_MAPS = {signals.DP: DP_PARAMS, signals.ARMCTL: ARM_PARAMS, signals.ENV: MOUNT_PARAMS}
+#: ``[scenario] system`` may name a system of uvms_fmu.app.system.SYSTEMS instead of a file: its SSD
+SYSTEM_FILES = {name: entry[2] for name, entry in SYSTEMS.items()}
 #: components stepped after the three (stateless, direct feedthrough: they read the arm's state of
 #: the communication point), in this order, when the system has them (docs/interventions.md)
-TRAILING_COMPONENTS = ("armctl", "env")
+TRAILING_COMPONENTS = (signals.ARMCTL, signals.ENV)
 #: coupling variant -> (vehicle.coupling, vehicle.extrapolation, iterated); docs/coupling.md
 COUPLINGS = {
     "delayed": (0, 0, False),
@@ -87,7 +88,7 @@ SCENARIO_KEYS = ("name", "system", "thesis_section", "parameter_set", "stop_time
 STARTS = ("rest", "trim")
 #: step = "auto": the output grid (s), the variables the tolerance bounds (rad) and its range
 AUTO_OUTPUT_INTERVAL = 0.01
-AUTO_VARS = ("vehicle.euler.roll", "vehicle.euler.pitch")
+AUTO_VARS = (signals.EULER["roll"], signals.EULER["pitch"])
 AUTO_SCALES = None
 AUTO_TOLERANCE_RANGE = (0.0, 0.1)   # rad, exclusive .. inclusive: above 0.1 rad (5.7 deg) it bounds nothing useful
 TRAJECTORY_KEYS = ("q_start_deg", "q_end_deg", "t_start", "duration", "profile")
@@ -525,25 +526,25 @@ def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str
             for inst, var in targets:
                 put(inst, var, ps[key])
     tr = scn.trajectory
-    put("arm", "mode", 0)
-    put("arm", "q_start", tr.q_start)
-    put("arm", "q_end", tr.q_end)
-    put("arm", "t_start", float(tr.t_start))
-    put("arm", "duration", float(tr.duration) if tr.duration > 0 else 1.0)
-    put("arm", "profile", PROFILES.index(tr.profile))
+    put(signals.ARM, "mode", 0)
+    put(signals.ARM, "q_start", tr.q_start)
+    put(signals.ARM, "q_end", tr.q_end)
+    put(signals.ARM, "t_start", float(tr.t_start))
+    put(signals.ARM, "duration", float(tr.duration) if tr.duration > 0 else 1.0)
+    put(signals.ARM, "profile", PROFILES.index(tr.profile))
     c, e, _ = COUPLINGS[coupling or scn.coupling]
-    put("vehicle", "coupling", c)
-    put("vehicle", "extrapolation", e)
+    put(signals.VEHICLE, "coupling", c)
+    put(signals.VEHICLE, "extrapolation", e)
     if scn.start == "trim":   # the vehicle at its trim attitude; under DP the integral preloaded to match
-        put("vehicle", "euler_0", initial_attitude(scn))
-        if "dp" in paths:
-            put("dp", "trim_start", True)
-    if "armctl" in paths:   # the joint torque controller follows the scenario's trajectory
-        put("armctl", "q_start", tr.q_start)
-        put("armctl", "q_end", tr.q_end)
-        put("armctl", "t_start", float(tr.t_start))
-        put("armctl", "duration", float(tr.duration) if tr.duration > 0 else 1.0)
-        put("armctl", "profile", PROFILES.index(tr.profile))
+        put(signals.VEHICLE, "euler_0", initial_attitude(scn))
+        if signals.DP in paths:
+            put(signals.DP, "trim_start", True)
+    if signals.ARMCTL in paths:   # the joint torque controller follows the scenario's trajectory
+        put(signals.ARMCTL, "q_start", tr.q_start)
+        put(signals.ARMCTL, "q_end", tr.q_end)
+        put(signals.ARMCTL, "t_start", float(tr.t_start))
+        put(signals.ARMCTL, "duration", float(tr.duration) if tr.duration > 0 else 1.0)
+        put(signals.ARMCTL, "profile", PROFILES.index(tr.profile))
     for k, v in scn.fmu_parameters.items():
         inst, var = k.split(".", 1)
         if inst not in paths:
@@ -567,39 +568,28 @@ def default_iteration():
 #: exchanged variables checked by the iterated coupling (base acceleration and wrench); the
 #: default tolerance is 1e-6 (m/s2, rad/s2, N, N m) + 1e-8 relative, above the round-off
 #: (~1e-9 N m) at which the fixed point stagnates
-ITERATION_VARS = [f"coupling.base_acceleration.{c}" for c in ("vx", "vy", "vz", "wx", "wy", "wz")] + [
-    f"coupling.tau_manipulator.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]
+ITERATION_VARS = signals.BASE_ACCELERATION + signals.TAU_MANIPULATOR
 
 
 RECORD = (
-    [f"vehicle.position_ned.{c}" for c in ("north", "east", "down")]
-    + [f"vehicle.euler.{c}" for c in ("roll", "pitch", "yaw")]
-    + [f"arm.q.{c}" for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
-    + [f"arm.qd.{c}" for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
-    + [f"arm.tau.{c}" for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
-    + [f"arm.ee_position.{c}" for c in "xyz"]
-    + ["coupling.mount_power"]
-    + [f"coupling.tau_manipulator.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]   # the response plot's wrench panels
+    signals.POSITION + signals.EULER + signals.Q + signals.QD + signals.TAU + signals.EE_POSITION
+    + [signals.MOUNT_POWER]
+    + signals.TAU_MANIPULATOR   # the response plot's wrench panels
 )
 
 
 #: recorded besides RECORD when the system has the DP controller
-RECORD_DP = (
-    [f"dp.thruster_force[{i}]" for i in range(1, 8)]
-    + [f"dp.thruster_saturated[{i}]" for i in range(1, 8)]
-    + [f"dp.tau_cmd.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]
-    + [f"dp.tau_feedforward.{c}" for c in ("X", "Y", "Z", "K", "M", "N")]
-    + [f"dp.reference_pose.{c}" for c in ("north", "east", "down", "roll", "pitch", "yaw")]
-)
+RECORD_DP = (signals.THRUSTER_FORCE + signals.THRUSTER_SATURATED + signals.TAU_CMD + signals.TAU_FEEDFORWARD
+             + signals.REFERENCE_POSE)
 
 
 #: recorded besides RECORD when the system has these components (issue 11, docs/interventions.md)
 RECORD_OPTIONAL = {
-    "armctl": [f"armctl.{v}.{c}" for v in ("q_ref", "tau", "saturated") for c in ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")]
-    + ["armctl.manipulability"],
-    "env": ([f"env.{v}.{c}" for v in ("penetration", "normal_force") for c in ("seabed", "panel")]
-            + [f"env.{v}.{c}" for v in ("contact_force_ned", "tip_ned") for c in ("north", "east", "down")]
-            + [f"arm.contact_wrench.{c}" for c in ("fx", "fy", "fz", "mx", "my", "mz")]),
+    signals.ARMCTL: [n for v in ("q_ref", "tau", "saturated") for n in signals.Group(signals.ARMCTL, v, JOINTS)]
+    + [signals.MANIPULABILITY],
+    signals.ENV: ([n for v in ("penetration", "normal_force") for n in signals.Group(signals.ENV, v, ("seabed", "panel"))]
+                  + [n for v in ("contact_force_ned", "tip_ned") for n in signals.Group(signals.ENV, v, NED)]
+                  + signals.CONTACT_WRENCH),
 }
 
 
@@ -630,7 +620,7 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
     from uvms_fmu.errors import SystemDefinitionError
     from uvms_fmu.cosim.master import simulate
     from uvms_fmu.cosim.ssp import read_ssd
-    from uvms_fmu.app.system import FMU_DIR, ensure_built
+    from uvms_fmu.app.system import ensure_built
 
     system = Path(system) if system else scn.system
     T = stop_time if stop_time is not None else scn.stop_time
@@ -680,13 +670,13 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
                 step="auto" if auto else h,
                 ordering=ordering or scn.ordering,
                 iterate=iterate,
-                record=(RECORD + (RECORD_DP if "dp" in spec.components else [])
+                record=(RECORD + (RECORD_DP if signals.DP in spec.components else [])
                         + [r for c, rr in RECORD_OPTIONAL.items() if c in spec.components for r in rr]) if record is None else record,
                 record_connections=record_connections,
                 progress=progress,
                 parameter_overrides=params,
                 output_csv=output_csv,
-                order=(["dp"] if "dp" in spec.components else []) + ["vehicle", "coupling", "arm"]
+                order=([signals.DP] if signals.DP in spec.components else []) + [signals.VEHICLE, signals.COUPLING, signals.ARM]
                 + [c for c in TRAILING_COMPONENTS if c in spec.components],
                 sink=sink,
                 record_every=record_every,
@@ -724,15 +714,16 @@ def summary_row(name: str, res) -> dict[str, float]:
     """Final depth and min/max roll, pitch, yaw (rad) of a master result: :class:`Results`,
     a :class:`uvms_fmu.cosim.results.ResultWriter` (its running min/max/last over every row),
     or the ``stats`` mapping of its sidecar (:func:`uvms_fmu.cosim.results.read_stats`)."""
-    if hasattr(res, "stats") or (isinstance(res, dict) and "vehicle.position_ned.down" in res):
+    depth = signals.POSITION["down"]
+    if hasattr(res, "stats") or (isinstance(res, dict) and depth in res):
         st = res.stats if hasattr(res, "stats") else res
-        row = {"scenario": name, "final_depth_m": st["vehicle.position_ned.down"]["last"]}
-        for a in ("roll", "pitch", "yaw"):
-            x = st[f"vehicle.euler.{a}"]
+        row = {"scenario": name, "final_depth_m": st[depth]["last"]}
+        for a in signals.EULER.components:
+            x = st[signals.EULER[a]]
             row[f"min_{a}_rad"], row[f"max_{a}_rad"] = x["min"], x["max"]
         return row
-    row = {"scenario": name, "final_depth_m": float(res["vehicle.position_ned.down"][-1])}
-    for a in ("roll", "pitch", "yaw"):
-        x = res[f"vehicle.euler.{a}"]
+    row = {"scenario": name, "final_depth_m": float(res[depth][-1])}
+    for a in signals.EULER.components:
+        x = res[signals.EULER[a]]
         row[f"min_{a}_rad"], row[f"max_{a}_rad"] = float(x.min()), float(x.max())
     return row

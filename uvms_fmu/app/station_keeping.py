@@ -15,16 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 
-NED = ("north", "east", "down")
-RPY = ("roll", "pitch", "yaw")
-DOF = ("u", "v", "w", "p", "q", "r")
-GEN = ("X", "Y", "Z", "K", "M", "N")
+from uvms_fmu.app.signals import (EULER, NU, POSITION, REFERENCE_POSE, TAU_ACHIEVED, TAU_FEEDFORWARD, TAU_MANIPULATOR,
+                                  THRUSTER_FORCE, THRUSTER_SATURATED)
+
 #: what a DP run must record for :func:`metrics`
-RECORD_SK = ([f"vehicle.position_ned.{c}" for c in NED] + [f"vehicle.euler.{c}" for c in RPY]
-             + [f"vehicle.nu.{c}" for c in DOF] + [f"dp.thruster_force[{i}]" for i in range(1, 8)]
-             + [f"dp.thruster_saturated[{i}]" for i in range(1, 8)] + [f"dp.tau_achieved.{c}" for c in GEN]
-             + [f"dp.reference_pose.{c}" for c in NED + RPY] + [f"coupling.tau_manipulator.{c}" for c in GEN]
-             + [f"dp.tau_feedforward.{c}" for c in GEN])
+RECORD_SK = (POSITION + EULER + NU + THRUSTER_FORCE + THRUSTER_SATURATED + TAU_ACHIEVED + REFERENCE_POSE
+             + TAU_MANIPULATOR + TAU_FEEDFORWARD)
 
 
 def _wrap(a):
@@ -36,18 +32,18 @@ def metrics(res) -> dict[str, float]:
     :data:`RECORD_SK` and ``time``)."""
     t = np.asarray(res["time"], float)
     dt = np.diff(t)
-    pos = np.column_stack([res[f"vehicle.position_ned.{c}"] for c in NED])
-    ang = np.column_stack([res[f"vehicle.euler.{c}"] for c in RPY])
-    ref = np.column_stack([res[f"dp.reference_pose.{c}"] for c in NED + RPY])
+    pos = POSITION.stack(res)
+    ang = EULER.stack(res)
+    ref = REFERENCE_POSE.stack(res)
     # the row of t0 holds the controller's start values (its first outputs appear one step later);
     # its reference starts at the pose measured at t0 (bumpless start), so the error there is 0
     ref[0] = np.concatenate([pos[0], ang[0]])
     ep = pos - ref[:, :3]
     ea = _wrap(ang - ref[:, 3:])
-    f = np.column_stack([res[f"dp.thruster_force[{i}]"] for i in range(1, 8)])
-    sat = np.column_stack([res[f"dp.thruster_saturated[{i}]"] for i in range(1, 8)]).any(axis=1)
-    tau = np.column_stack([res[f"dp.tau_achieved.{c}"] for c in GEN])
-    nu = np.column_stack([res[f"vehicle.nu.{c}"] for c in DOF])
+    f = THRUSTER_FORCE.stack(res)
+    sat = THRUSTER_SATURATED.stack(res).any(axis=1)
+    tau = TAU_ACHIEVED.stack(res)
+    nu = NU.stack(res)
     npos, nang = np.linalg.norm(ep, axis=1), np.linalg.norm(ea, axis=1)
     # a sample holds over the interval that follows it (zero-order hold)
     run, longest = 0.0, 0.0
@@ -99,7 +95,7 @@ COLUMNS = (
     ("max / RMS position error (m)", lambda m: f"{_g(m['max_position_error_m'])} / {_g(m['rms_position_error_m'])}"),
     ("max depth error (m)", lambda m: _g(m["max_depth_error_m"])),
     ("max / RMS attitude error (deg)", lambda m: f"{_g(m['max_attitude_error_deg'])} / {_g(m['rms_attitude_error_deg'])}"),
-    ("max roll / pitch / yaw error (deg)", lambda m: " / ".join(_g(m[f"max_{a}_error_deg"]) for a in RPY)),
+    ("max roll / pitch / yaw error (deg)", lambda m: " / ".join(_g(m[f"max_{a}_error_deg"]) for a in EULER.components)),
     ("peak thrust (N)", lambda m: f"{m['peak_thrust_N']:.0f}"),
     ("time saturated / longest (s)", lambda m: f"{m['time_saturated_s']:.2f} / {m['longest_saturated_s']:.2f}"),
     ("mechanical work (J)", lambda m: "0" if m["energy_J"] < 0.5 else f"{m['energy_J']:.0f}"),
@@ -170,12 +166,12 @@ def write_figures(rows: list[tuple[str, dict]], folder) -> list:
         fig, axes = plt.subplots(3, 1, figsize=(7.2, 8.0), sharex=True)
         for n in names:
             r, lab = res[n], n.rsplit("_", 1)[1]
-            axes[0].plot(r["time"], np.degrees(_wrap(r["vehicle.euler.pitch"] - r["dp.reference_pose.pitch"])), label=lab)
-            axes[1].plot(r["time"], r["vehicle.position_ned.down"] - r["dp.reference_pose.down"], label=lab)
+            axes[0].plot(r["time"], np.degrees(_wrap(r[EULER["pitch"]] - r[REFERENCE_POSE["pitch"]])), label=lab)
+            axes[1].plot(r["time"], r[POSITION["down"]] - r[REFERENCE_POSE["down"]], label=lab)
         for n, c in zip(names[:2], ("C0", "C1")):
             r = res[n]
-            for i in range(1, 8):
-                axes[2].plot(r["time"], r[f"dp.thruster_force[{i}]"], color=c, lw=0.9, label=n.rsplit("_", 1)[1] if i == 1 else None)
+            for i, name in enumerate(THRUSTER_FORCE, 1):
+                axes[2].plot(r["time"], r[name], color=c, lw=0.9, label=n.rsplit("_", 1)[1] if i == 1 else None)
         axes[0].set_title("8.2.2 extended, moving, under DP: feed-forward variants")
         for ax, yl in zip(axes, ("pitch error (deg)", "depth error (m)", "thruster forces (N)")):
             ax.set_ylabel(yl)
@@ -191,12 +187,12 @@ def write_figures(rows: list[tuple[str, dict]], folder) -> list:
         r = res[n]
         t = r["time"]
         fig, axes = plt.subplots(3, 1, figsize=(7.2, 7.2), sharex=True)
-        axes[0].plot(t, r["vehicle.position_ned.north"], label="north")
-        axes[0].plot(t, r["dp.reference_pose.north"], "--", label="reference")
-        axes[1].plot(t, np.degrees(r["vehicle.euler.yaw"]), label="yaw")
-        axes[1].plot(t, np.degrees(r["dp.reference_pose.yaw"]), "--", label="reference")
-        for i in range(1, 8):
-            axes[2].plot(t, r[f"dp.thruster_force[{i}]"], lw=0.9, label=f"f{i}")
+        axes[0].plot(t, r[POSITION["north"]], label="north")
+        axes[0].plot(t, r[REFERENCE_POSE["north"]], "--", label="reference")
+        axes[1].plot(t, np.degrees(r[EULER["yaw"]]), label="yaw")
+        axes[1].plot(t, np.degrees(r[REFERENCE_POSE["yaw"]]), "--", label="reference")
+        for i, name in enumerate(THRUSTER_FORCE, 1):
+            axes[2].plot(t, r[name], lw=0.9, label=f"f{i}")
         axes[0].set_title("manoeuvre: 1 m surge + 30 deg heading at t = 5 s while the arm moves (measured feed-forward)", fontsize=9)
         for ax, yl in zip(axes, ("m", "deg", "N")):
             ax.set_ylabel(yl)

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from uvms_fmu.app import scenario as sc
+from uvms_fmu.app.signals import EULER, POSITION
 
 STEPS = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1)
 VARIANTS = (
@@ -61,8 +62,8 @@ def _one(args):
         k = int(round(h / ref_dt))
         e = ref_euler[::k]
         p = ref_pos[::k]
-        errs = [float(np.abs(res[f"vehicle.euler.{a}"] - e[:, i]).max()) for i, a in enumerate(("roll", "pitch", "yaw"))]
-        pos = np.column_stack([res[f"vehicle.position_ned.{c}"] for c in ("north", "east", "down")])
+        errs = [float(np.abs(res[n] - e[:, i]).max()) for i, n in enumerate(EULER)]
+        pos = POSITION.stack(res)
         perr = float(np.abs(pos - p).max())
         ok = all(math.isfinite(x) for x in errs + [perr]) and max(errs) < STABLE_BOUND
         row.update(err_roll=errs[0], err_pitch=errs[1], err_yaw=errs[2], err_pos=perr, stable=ok)
@@ -108,7 +109,7 @@ def run_study(out_dir: Path, steps=STEPS, case_names=None, workers: int = 2, pro
             for h in steps:
                 if coupling == "iterated" and h < ITERATED_MIN_STEP:
                     continue
-                jobs.append((name, scn, coupling, ordering, h, ref.block("vehicle.euler"), ref.block("vehicle.position_ned"), ref_dt, system))
+                jobs.append((name, scn, coupling, ordering, h, EULER.stack(ref), POSITION.stack(ref), ref_dt, system))
         progress(f"reference of {name} done")
     rows = []
     with ProcessPoolExecutor(max_workers=workers) as ex:

@@ -29,15 +29,14 @@ import numpy as np
 
 from uvms_fmu.app import station_keeping as sk
 
-RPY = ("roll", "pitch", "yaw")
-GEN = ("X", "Y", "Z", "K", "M", "N")
-EULER = tuple(f"vehicle.euler.{a}" for a in RPY)
-WRENCH = tuple(f"coupling.tau_manipulator.{c}" for c in GEN)
-POS = tuple(f"vehicle.position_ned.{c}" for c in ("north", "east", "down"))
-THRUST = tuple(f"dp.thruster_force[{i}]" for i in range(1, 8))
-SATURATED = tuple(f"dp.thruster_saturated[{i}]" for i in range(1, 8))
-EE = tuple(f"arm.ee_position.{c}" for c in "xyz")
+from uvms_fmu.app import signals
 
+EULER = signals.EULER.names
+WRENCH = signals.TAU_MANIPULATOR.names
+POS = signals.POSITION.names
+THRUST = signals.THRUSTER_FORCE.names
+SATURATED = signals.THRUSTER_SATURATED.names
+EE = signals.EE_POSITION.names
 
 @dataclass
 class Context:
@@ -115,7 +114,7 @@ def _mean_thrust(res, ctx):
     return float(np.sum(f[:-1] * np.diff(t)) / (t[-1] - t[0]))   # zero-order hold, as station_keeping
 
 
-DP = ("dp",)
+DP = (signals.DP,)
 METRICS: dict[str, Metric] = {
     "steady_roll_deg": Metric(_steady(EULER[0]), "deg", "mean roll over the last steady_window s", EULER),
     "steady_pitch_deg": Metric(_steady(EULER[1]), "deg", "mean pitch over the last steady_window s", EULER),

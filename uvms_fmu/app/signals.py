@@ -1,0 +1,114 @@
+"""The names of the UVMS systems' signals, defined once: instance names and ``instance.variable``
+groups with their components, for every app module that records, reads or plots results.
+
+The components are the tuples of :mod:`uvms_fmu.boundary` that the FMU variable tables declare
+(``Var(..., NED)`` -> ``position_ned.north``, ...), the instance names those of the systems in
+:mod:`uvms_fmu.app.system`. ``tests/test_signals.py`` checks every group below against the built
+FMUs' model descriptions and that no other app module spells one of these names out.
+
+    from uvms_fmu.app.signals import EULER, POSITION
+    EULER.names                 # ('vehicle.euler.roll', 'vehicle.euler.pitch', 'vehicle.euler.yaw')
+    EULER["pitch"]              # 'vehicle.euler.pitch'
+    POSITION.stack(results)     # (n, 3) array of the north, east, down columns
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uvms_fmu.boundary import DOF, GEN, JOINTS, NED, QUAT, RPY, TW, WR, XYZ
+
+# ---- instance names (the keys of uvms_fmu.app.system.ALL_FMUS)
+VEHICLE = "vehicle"
+COUPLING = "coupling"
+ARM = "arm"
+DP = "dp"
+ARMCTL = "armctl"
+ENV = "env"
+
+
+@dataclass(frozen=True)
+class Group:
+    """A vector variable of one FMU instance: ``instance.variable.component`` for named
+    components, ``instance.variable[k]`` (k = 1..n) for indexed ones."""
+
+    instance: str
+    variable: str
+    components: tuple[str, ...] = ()
+    size: int = 0  # indexed elements [1..size] when there are no named components
+
+    @property
+    def prefix(self) -> str:
+        return f"{self.instance}.{self.variable}"
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        if self.components:
+            return tuple(f"{self.prefix}.{c}" for c in self.components)
+        return tuple(f"{self.prefix}[{k}]" for k in range(1, self.size + 1))
+
+    def __getitem__(self, key) -> str:
+        """The scalar name of a component (``"pitch"``) or of an index (1-based, as in FMI)."""
+        if isinstance(key, str):
+            if key not in self.components:
+                raise KeyError(f"{self.prefix} has no component {key!r} (components: {', '.join(self.components)})")
+            return f"{self.prefix}.{key}"
+        if not 1 <= key <= len(self.names):
+            raise KeyError(f"{self.prefix}: index {key} outside 1..{len(self.names)}")
+        return self.names[key - 1]
+
+    def __iter__(self):
+        return iter(self.names)
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def __add__(self, other) -> list[str]:
+        return list(self.names) + list(other)
+
+    def __radd__(self, other) -> list[str]:
+        return list(other) + list(self.names)
+
+    def stack(self, results) -> np.ndarray:
+        """The group's columns of a results table as an (n, len(group)) array."""
+        return np.column_stack([np.asarray(results[n], dtype=float) for n in self.names])
+
+    def present(self, names) -> bool:
+        """Whether every scalar of the group is among ``names`` (a results table's columns)."""
+        names = set(names)
+        return all(n in names for n in self.names)
+
+
+# ---- the vehicle (fmus/minerva2)
+POSITION = Group(VEHICLE, "position_ned", NED)          # m, NED
+QUATERNION = Group(VEHICLE, "quaternion", QUAT)         # body to NED
+EULER = Group(VEHICLE, "euler", RPY)                    # rad, ZYX
+NU = Group(VEHICLE, "nu", DOF)                          # m/s, rad/s, body frame
+NU_DOT = Group(VEHICLE, "nu_dot", DOF)                  # m/s2, rad/s2, body frame
+# ---- the arm (fmus/orion7r)
+Q = Group(ARM, "q", JOINTS)                             # rad
+QD = Group(ARM, "qd", JOINTS)                           # rad/s
+TAU = Group(ARM, "tau", JOINTS)                         # N.m
+EE_POSITION = Group(ARM, "ee_position", XYZ)            # m, frame 0
+CONTACT_WRENCH = Group(ARM, "contact_wrench", WR)       # N, N.m, frame 0
+# ---- the coupling (fmus/coupling)
+TAU_MANIPULATOR = Group(COUPLING, "tau_manipulator", GEN)       # N, N.m, body frame at CO
+BASE_ACCELERATION = Group(COUPLING, "base_acceleration", TW)    # m/s2, rad/s2, frame 0
+MOUNT_POWER = f"{COUPLING}.mount_power"                         # W
+# ---- the DP controller (fmus/dp)
+THRUSTER_FORCE = Group(DP, "thruster_force", size=7)            # N, Tables 1.3-1.4
+THRUSTER_SATURATED = Group(DP, "thruster_saturated", size=7)    # 1
+TAU_CMD = Group(DP, "tau_cmd", GEN)
+TAU_ACHIEVED = Group(DP, "tau_achieved", GEN)
+TAU_FEEDFORWARD = Group(DP, "tau_feedforward", GEN)
+REFERENCE_POSE = Group(DP, "reference_pose", NED + RPY)         # m, rad
+# ---- the arm controller (fmus/armctl)
+MANIPULABILITY = f"{ARMCTL}.manipulability"
+
+#: every group (the test checks each against the FMUs)
+GROUPS = (POSITION, QUATERNION, EULER, NU, NU_DOT, Q, QD, TAU, EE_POSITION, CONTACT_WRENCH,
+          TAU_MANIPULATOR, BASE_ACCELERATION, THRUSTER_FORCE, THRUSTER_SATURATED, TAU_CMD,
+          TAU_ACHIEVED, TAU_FEEDFORWARD, REFERENCE_POSE)
+#: single scalars
+SCALARS = (MOUNT_POWER, MANIPULABILITY)
