@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from tests.test_cli_robustness import assert_user_error, cli, write_scenario
-from uvms_fmu.app import plots, scenario, study
+from uvms_fmu.app import plots, scenario, signals, study
 from uvms_fmu.app.cli import num
 from uvms_fmu.app.system import SSD_NAME
 from uvms_fmu.cosim.results import Results, read_results, stats_path
@@ -189,10 +189,10 @@ def _response(yaw_rate: float, n: int = 201):
     cols["vehicle.euler.roll"] = 0.01 * np.sin(t)
     cols["vehicle.euler.pitch"] = -0.04 + 0.02 * np.cos(t)
     cols["vehicle.euler.yaw"] = yaw_rate * t
-    for j in plots.JOINTS:
-        cols[f"arm.q.{j}"] = 0.0 * t
-    for k, c in enumerate(plots.WRENCH):
-        cols[f"coupling.tau_manipulator.{c}"] = 10.0 * k + np.sin(t)
+    for name in signals.Q:
+        cols[name] = 0.0 * t
+    for k, name in enumerate(signals.TAU_MANIPULATOR):
+        cols[name] = 10.0 * k + np.sin(t)
     return Results.from_columns(cols)
 
 

@@ -71,6 +71,9 @@ def _name_strings(path: Path) -> list[tuple[int, str]]:
             first = node.body[0]
             if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant):
                 docstrings.add(id(first.value))
+    for node in ast.walk(tree):   # an f-string's literal parts are judged with the f-string
+        if isinstance(node, ast.JoinedStr):
+            docstrings.update(id(v) for v in node.values if isinstance(v, ast.Constant))
     prefixes = _prefixes()
     hits = []
     for node in ast.walk(tree):
