@@ -13,6 +13,7 @@ the error of each against the reference), the measurement behind the choice of e
     python benchmarks/auto_step.py [--tolerances 1e-4 1e-5] [--scenarios 8.3.2_downwards_moving.toml]
                                    [--stop-time 60] [--repeat 1] [--fmus DIR]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -30,7 +31,7 @@ from uvms_fmu.cosim import master
 
 _simulate = master.simulate
 _WALL = []
-_CPU = []   # CPU time of this process: what other jobs on a shared machine do not enter
+_CPU = []  # CPU time of this process: what other jobs on a shared machine do not enter
 
 
 def _timed_simulate(*args, **kw):
@@ -43,8 +44,14 @@ def _timed_simulate(*args, **kw):
         _WALL.append(time.perf_counter() - t0)
         _CPU.append(time.process_time() - c0)
 
-THESIS = ("8.1_stowed.toml", "8.2.1_extended_still.toml", "8.2.2_extended_moving.toml",
-          "8.3.1_downwards_still.toml", "8.3.2_downwards_moving.toml")
+
+THESIS = (
+    "8.1_stowed.toml",
+    "8.2.1_extended_still.toml",
+    "8.2.2_extended_moving.toml",
+    "8.3.1_downwards_still.toml",
+    "8.3.2_downwards_moving.toml",
+)
 
 
 class _Steps(logging.Handler):
@@ -61,7 +68,10 @@ class _Steps(logging.Handler):
 
 
 def attitude_error(res, ref) -> float:
-    return max(float(np.abs(res[f"vehicle.euler.{a}"] - ref[f"vehicle.euler.{a}"]).max()) for i, a in ((0, "roll"), (1, "pitch")))
+    return max(
+        float(np.abs(res[f"vehicle.euler.{a}"] - ref[f"vehicle.euler.{a}"]).max())
+        for i, a in ((0, "roll"), (1, "pitch"))
+    )
 
 
 def main(argv=None) -> int:
@@ -77,14 +87,18 @@ def main(argv=None) -> int:
         build_all(a.fmus)
     if a.estimate:
         scn = scenario.load_scenario("8.3.2_downwards_moving.toml")
-        print(f"{'H s':>6s} {'max|y_H - y_H/2| rad':>21s} {'err(y_H) rad':>13s} {'err(y_H/2) rad':>15s} {'diff/err(y_H)':>13s}")
+        print(
+            f"{'H s':>6s} {'max|y_H - y_H/2| rad':>21s} {'err(y_H) rad':>13s} {'err(y_H/2) rad':>15s} {'diff/err(y_H)':>13s}"
+        )
         T = a.stop_time or 20.0
         for H in (0.2, 0.1, 0.04, 0.02):
             r1 = scenario.run(scn, system=a.fmus / SSD_NAME, progress=False, stop_time=T, step=H)
             r2 = scenario.run(scn, system=a.fmus / SSD_NAME, progress=False, stop_time=T, step=H / 2)
             ref = scenario.reference(scn, t_eval=r1["time"], stop_time=T)
             r2 = r2[::2]
-            diff = max(float(np.abs(r1[f"vehicle.euler.{c}"] - r2[f"vehicle.euler.{c}"]).max()) for c in ("roll", "pitch"))
+            diff = max(
+                float(np.abs(r1[f"vehicle.euler.{c}"] - r2[f"vehicle.euler.{c}"]).max()) for c in ("roll", "pitch")
+            )
             e1, e2 = attitude_error(r1, ref), attitude_error(r2, ref)
             print(f"{H:6.3f} {diff:21.3g} {e1:13.3g} {e2:15.3g} {diff / e1:13.2f}")
         return 0
@@ -93,8 +107,10 @@ def main(argv=None) -> int:
     lg = logging.getLogger("uvms_fmu.cosim.master")
     lg.addHandler(handler)
     lg.setLevel(logging.INFO)
-    print(f"{'scenario':28s} {'step':>12s} {'wall s':>7s} {'CPU s':>6s} {'RTF':>6s} {'x fixed':>7s} {'max roll/pitch err rad':>22s} "
-          f"{'accepted':>8s} {'rejected':>8s} {'mean h s':>8s} {'step evals':>10s}")
+    print(
+        f"{'scenario':28s} {'step':>12s} {'wall s':>7s} {'CPU s':>6s} {'RTF':>6s} {'x fixed':>7s} {'max roll/pitch err rad':>22s} "
+        f"{'accepted':>8s} {'rejected':>8s} {'mean h s':>8s} {'step evals':>10s}"
+    )
     for name in a.scenarios:
         scn = scenario.load_scenario(name)
         T = a.stop_time or scn.stop_time
@@ -103,8 +119,14 @@ def main(argv=None) -> int:
         for tol in [None] + list(a.tolerances):
             best, best_cpu = np.inf, np.inf
             for _ in range(a.repeat):
-                res = scenario.run(scn, system=a.fmus / SSD_NAME, progress=False, stop_time=T,
-                                   step=0.01 if tol is None else "auto", tolerance=tol)
+                res = scenario.run(
+                    scn,
+                    system=a.fmus / SSD_NAME,
+                    progress=False,
+                    stop_time=T,
+                    step=0.01 if tol is None else "auto",
+                    tolerance=tol,
+                )
                 best, best_cpu = min(best, _WALL[-1]), min(best_cpu, _CPU[-1])
             if ref is None:
                 ref = scenario.reference(scn, t_eval=res["time"], stop_time=T)
@@ -113,10 +135,14 @@ def main(argv=None) -> int:
             rtf = T / best_cpu
             if tol is None:
                 fixed_cpu = best_cpu
-                print(f"{scn.slug:28s} {'10 ms':>12s} {best:7.2f} {best_cpu:6.2f} {rtf:6.1f} {1.0:7.2f} {err:22.3g} {int(round(T / 0.01)):8d} {0:8d} {0.01:8.4f} {int(round(T / 0.01)):10d}")
+                print(
+                    f"{scn.slug:28s} {'10 ms':>12s} {best:7.2f} {best_cpu:6.2f} {rtf:6.1f} {1.0:7.2f} {err:22.3g} {int(round(T / 0.01)):8d} {0:8d} {0.01:8.4f} {int(round(T / 0.01)):10d}"
+                )
             else:
                 acc, mean_h, rej = handler.last
-                print(f"{scn.slug:28s} {f'auto {tol:g}':>12s} {best:7.2f} {best_cpu:6.2f} {rtf:6.1f} {best_cpu / fixed_cpu:7.2f} {err:22.3g} {acc:8d} {rej:8d} {mean_h:8.4f} {3 * (acc + rej):10d}")
+                print(
+                    f"{scn.slug:28s} {f'auto {tol:g}':>12s} {best:7.2f} {best_cpu:6.2f} {rtf:6.1f} {best_cpu / fixed_cpu:7.2f} {err:22.3g} {acc:8d} {rej:8d} {mean_h:8.4f} {3 * (acc + rej):10d}"
+                )
     return 0
 
 

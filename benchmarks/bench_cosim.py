@@ -12,6 +12,7 @@
 Run: python benchmarks/bench_cosim.py [--quick]   (--quick: 10 ms only, no 1 ms runs)
 Per-step costs are slopes between two run lengths (instantiation cancels), best of 3.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,7 +41,9 @@ def _master(scn, ssd, coupling=None, step=None):
     kw = {}
     if sc.COUPLINGS[coupling][2]:
         kw = dict(ordering="jacobi", iterate=sc.default_iteration())
-    return Master(spec, record=sc.RECORD, parameter_overrides=params, order=["vehicle", "coupling", "arm"], **kw), step or scn.step
+    return Master(
+        spec, record=sc.RECORD, parameter_overrides=params, order=["vehicle", "coupling", "arm"], **kw
+    ), step or scn.step
 
 
 def master_step_cost(scn, ssd, coupling=None, n=(200, 1200)) -> float:
@@ -77,7 +80,9 @@ def raw_fmu_costs(scn, ssd, n_steps=2000) -> dict[str, float]:
         srcs = [f"{c[0]}.{c[1]}" for c in spec.connections if c[2] == inst]
         outs = list(dict.fromkeys(c[1] for c in spec.connections if c[0] == inst))
         d = extract(str(path), unzipdir=tempfile.mkdtemp())
-        f = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=inst)
+        f = FMU2Slave(
+            guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=inst
+        )
         f.instantiate()
         f.setupExperiment(startTime=0.0)
         f.enterInitializationMode()
@@ -109,7 +114,9 @@ def raw_fmu_costs(scn, ssd, n_steps=2000) -> dict[str, float]:
                 t += h
             best = min(best, (time.perf_counter() - t0) / n_steps)
             if st != 0:
-                raise RuntimeError(f"{inst}: fmi2DoStep returned status {st} at t = {t - h:g} s (the raw loop must step)")
+                raise RuntimeError(
+                    f"{inst}: fmi2DoStep returned status {st} at t = {t - h:g} s (the raw loop must step)"
+                )
         f.terminate()
         f.freeInstance()
         out[inst] = best
@@ -123,19 +130,23 @@ def main():
     d = Path(tempfile.mkdtemp(prefix="uvms_bench_"))
     build_all(d)
     ssd = d / SSD_NAME
-    print(f"uvms_fmu co-simulation benchmark, {time.strftime('%Y-%m-%d')}, {platform.machine()}, Python {platform.python_version()}, numpy {np.__version__}")
+    print(
+        f"uvms_fmu co-simulation benchmark, {time.strftime('%Y-%m-%d')}, {platform.machine()}, Python {platform.python_version()}, numpy {np.__version__}"
+    )
     print(f"\n{'scenario':26s} {'step':>6s} {'wall s':>8s} {'RTF':>7s} {'reference s':>12s} {'cosim/ref':>10s}")
     for p in sc.list_scenarios():
         scn = sc.load_scenario(p)
         t0 = time.perf_counter()
         sc.reference(scn)
         t_ref = time.perf_counter() - t0
-        for h in ((0.01,) if args.quick else (0.01, 0.001)):
+        for h in (0.01,) if args.quick else (0.01, 0.001):
             m, _ = _master(scn, ssd)
             t0 = time.perf_counter()
             m.run(scn.stop_time, h, progress=False)
             wall = time.perf_counter() - t0
-            print(f"{p.stem:26s} {h * 1000:4g}ms {wall:8.2f} {scn.stop_time / wall:7.1f} {t_ref:12.2f} {wall / t_ref:10.2f}")
+            print(
+                f"{p.stem:26s} {h * 1000:4g}ms {wall:8.2f} {scn.stop_time / wall:7.1f} {t_ref:12.2f} {wall / t_ref:10.2f}"
+            )
     scn = sc.load_scenario("8.3.2_downwards_moving.toml")
     raw = raw_fmu_costs(scn, ssd)
     per_step = master_step_cost(scn, ssd)
@@ -145,7 +156,9 @@ def main():
     s = sum(raw.values())
     print(f"  {'sum of FMUs':10s}                   {s * 1e6:8.1f}")
     print(f"  {'master':10s} (rest of the step)    {(per_step - s) * 1e6:8.1f}")
-    print(f"  {'total':10s}                         {per_step * 1e6:8.1f}   master / raw FMI calls = {per_step / s:.2f}x")
+    print(
+        f"  {'total':10s}                         {per_step * 1e6:8.1f}   master / raw FMI calls = {per_step / s:.2f}x"
+    )
     print("\ncoupling variants, us per macro step (8.3.2, Gauss-Seidel except iterated):")
     base = None
     for c in ("delayed", "delayed+extrapolation", "interface-inertia", "interface-inertia+extrapolation", "iterated"):

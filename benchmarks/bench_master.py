@@ -11,6 +11,7 @@ fmi2GetFMUstate/fmi2SetFMUstate and 2-3 evaluations per step.
 
     PYTHONPATH=.:tests /work/venv/bin/python benchmarks/bench_master.py [--steps 20000]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,8 +40,9 @@ def raw_per_fmu_step(spec, n_steps: int, h: float) -> float:
     for name, path in spec.components.items():
         md = read_model_description(path)
         d = extract(path, unzipdir=tempfile.mkdtemp())
-        f = FMU2Slave(guid=md.guid, unzipDirectory=d,
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        f = FMU2Slave(
+            guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name
+        )
         f.instantiate()
         f.setupExperiment(startTime=0.0)
         vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -53,15 +55,27 @@ def raw_per_fmu_step(spec, n_steps: int, h: float) -> float:
         bi = (ctypes.c_double * len(inputs[name]))()
         vo = (ctypes.c_uint * len(outputs[name]))(*[vr[n] for n in outputs[name]])
         bo = (ctypes.c_double * len(outputs[name]))()
-        ops.append((f.dll.fmi2SetReal, f.dll.fmi2DoStep, f.dll.fmi2GetReal, f.component,
-                    vi, len(inputs[name]), bi, vo, len(outputs[name]), bo))
+        ops.append(
+            (
+                f.dll.fmi2SetReal,
+                f.dll.fmi2DoStep,
+                f.dll.fmi2GetReal,
+                f.component,
+                vi,
+                len(inputs[name]),
+                bi,
+                vo,
+                len(outputs[name]),
+                bo,
+            )
+        )
         fmus.append(f)
     best = math.inf
     for rep in range(REPEAT):
         t0 = time.perf_counter()
         for k in range(n_steps):
             t = (rep * n_steps + k) * h
-            for (sr, ds, gr, c, vi, ni, bi, vo, no, bo) in ops:
+            for sr, ds, gr, c, vi, ni, bi, vo, no, bo in ops:
                 sr(c, vi, ni, bi)
                 ds(c, t, h, 1)
                 gr(c, vo, no, bo)
@@ -97,11 +111,13 @@ def main() -> None:
         raw = raw_per_fmu_step(spec, args.steps, h)
         rows = [("raw ctypes set+step+get", raw)]
         for ordering in ("jacobi-delayed", "jacobi", "gauss-seidel"):
-            rows.append((f"master {ordering}",
-                         master_per_fmu_step(spec, args.steps, h, ordering=ordering)))
-        rows.append(("master jacobi iterated (mean)",
-                     master_per_fmu_step(spec, args.steps // 4, h, ordering="jacobi",
-                                         iterate=IterationOptions(hold="mean"))))
+            rows.append((f"master {ordering}", master_per_fmu_step(spec, args.steps, h, ordering=ordering)))
+        rows.append(
+            (
+                "master jacobi iterated (mean)",
+                master_per_fmu_step(spec, args.steps // 4, h, ordering="jacobi", iterate=IterationOptions(hold="mean")),
+            )
+        )
     print(f"{'loop':34s} {'us per FMU step':>16s} {'ratio to raw':>13s}")
     for name, s in rows:
         print(f"{name:34s} {s * 1e6:16.2f} {s / raw:13.2f}")

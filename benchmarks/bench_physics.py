@@ -4,6 +4,7 @@
 Run: python benchmarks/bench_physics.py   (timings are best of 5 repeats; ratios matter here,
 the machine is noisy)
 """
+
 from __future__ import annotations
 
 import platform
@@ -34,8 +35,14 @@ def main():
     rows = [
         ("vehicle state derivative, still water", best_us(lambda: veh.state_derivative(m.vehicle, x, tau, vc0), 20000)),
         ("vehicle state derivative, with current", best_us(lambda: veh.state_derivative(m.vehicle, x, tau, vc), 20000)),
-        ("arm inverse dynamics, moving base, no drag", best_us(lambda: arm.inverse_dynamics(A_nd, q, qd, qdd, V0, A0, g0, vw))),
-        ("arm inverse dynamics, moving base, Morison drag", best_us(lambda: arm.inverse_dynamics(A_d, q, qd, qdd, V0, A0, g0, vw))),
+        (
+            "arm inverse dynamics, moving base, no drag",
+            best_us(lambda: arm.inverse_dynamics(A_nd, q, qd, qdd, V0, A0, g0, vw)),
+        ),
+        (
+            "arm inverse dynamics, moving base, Morison drag",
+            best_us(lambda: arm.inverse_dynamics(A_d, q, qd, qdd, V0, A0, g0, vw)),
+        ),
         ("arm forward kinematics", best_us(lambda: arm.forward_kinematics(A_nd, q))),
         ("arm locked inertia (6x6 at base)", best_us(lambda: arm.locked_inertia(A_nd, q))),
     ]
@@ -47,14 +54,18 @@ def main():
         pd = pm.createData()
         qf = np.concatenate([[0, 0, 0, 0, 0, 0, 1.0], q])
         vf, af = np.concatenate([V0, qd]), np.concatenate([A0, qdd])
-        rows.append(("Pinocchio rnea, floating base (C++ via Python)", best_us(lambda: pin.rnea(pm, pd, qf, vf, af), 20000)))
+        rows.append(
+            ("Pinocchio rnea, floating base (C++ via Python)", best_us(lambda: pin.rnea(pm, pd, qf, vf, af), 20000))
+        )
     except ImportError:
         rows.append(("Pinocchio rnea: not installed (pip install pin)", float("nan")))
     t0 = timeit.default_timer()
     tr = JointTrajectory(np.radians([0, -60, 60, 0, -90, 0]), np.radians([0, 0, 0, 0, -90, 0]), 0, 10, "constant-rate")
     MonolithicUVMS(m.with_drag(False), tr).simulate(60.0)
     t_ref = timeit.default_timer() - t0
-    print(f"uvms_fmu physics benchmark on {platform.machine()} {platform.processor() or ''}, Python {platform.python_version()}, numpy {np.__version__}")
+    print(
+        f"uvms_fmu physics benchmark on {platform.machine()} {platform.processor() or ''}, Python {platform.python_version()}, numpy {np.__version__}"
+    )
     ref = rows[-1][1]
     print(f"{'call':55s} {'us/call':>9s} {'x Pinocchio':>12s}")
     for name, us in rows:

@@ -12,6 +12,7 @@ over the five thesis scenarios at their 60 s and 10 ms (6001 rows each):
 Run: python benchmarks/bench_summary.py [--results DIR]   (DIR: an existing `uvms run-all --out`
 folder; default: run the five scenarios into a temporary folder first, a few minutes)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -37,8 +38,9 @@ def _best(fn, n=3) -> float:
 
 
 def _summary_cmd(folder: Path) -> None:
-    r = subprocess.run([sys.executable, "-m", "uvms_fmu.app.cli", "summary", "--out", str(folder)],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "uvms_fmu.app.cli", "summary", "--out", str(folder)], capture_output=True, text=True
+    )
     if r.returncode != 0:
         raise SystemExit(r.stderr)
 
@@ -51,8 +53,11 @@ def main() -> None:
     try:
         if args.results is None:
             src = tmp / "run"
-            subprocess.run([sys.executable, "-m", "uvms_fmu.app.cli", "run-all", "--no-plot", "--quiet", "--out", str(src)],
-                           check=True, capture_output=True)
+            subprocess.run(
+                [sys.executable, "-m", "uvms_fmu.app.cli", "run-all", "--no-plot", "--quiet", "--out", str(src)],
+                check=True,
+                capture_output=True,
+            )
         else:
             src = args.results
         with_stats = tmp / "with"
@@ -75,10 +80,14 @@ def main() -> None:
         t_csv = _best(lambda: [summary_row(p.parent.name, read_results(p)) for p in csvs])
         t_npz = _best(lambda: [summary_row(p.parent.name, read_results(p)) for p in sorted(npz.glob("*/results.npz"))])
         side = sum(stats_path(p).stat().st_size for p in csvs)
-        print(f"{platform.node()} {platform.machine()}, Python {platform.python_version()}, {time.strftime('%Y-%m-%d')}")
+        print(
+            f"{platform.node()} {platform.machine()}, Python {platform.python_version()}, {time.strftime('%Y-%m-%d')}"
+        )
         print(f"{len(csvs)} results, {rows} rows, CSV {mb:.1f} MiB, sidecars {side / 1024:.1f} KiB")
         print(f"{'':34s}{'from the sidecars':>20s}{'re-reading the CSVs':>22s}{'ratio':>8s}")
-        print(f"{'uvms summary (fresh process), s':34s}{t_cmd_stats:20.3f}{t_cmd_csv:22.3f}{t_cmd_csv / t_cmd_stats:7.1f}x")
+        print(
+            f"{'uvms summary (fresh process), s':34s}{t_cmd_stats:20.3f}{t_cmd_csv:22.3f}{t_cmd_csv / t_cmd_stats:7.1f}x"
+        )
         print(f"{'in-process summary rows, s':34s}{t_stats:20.4f}{t_csv:22.3f}{t_csv / t_stats:7.0f}x")
         print(f"{'in-process from npz copies, s':34s}{'':20s}{t_npz:22.3f}")
     finally:

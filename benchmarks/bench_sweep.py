@@ -12,6 +12,7 @@
 Run: ``python benchmarks/bench_sweep.py [--cases 200] [--quick]``. The machine's load average is
 printed with the figures: the 2-core machine is shared, and a busy neighbour halves a speed-up.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -52,9 +53,13 @@ def crash_task(case):
     os.kill(os.getpid(), signal.SIGSEGV)
 
 
-def write_spec(d: Path, name: str, n1: int, n2: int, stop=2.0, step=0.02, fixed="", base="8.3.1_downwards_still.toml") -> Path:
+def write_spec(
+    d: Path, name: str, n1: int, n2: int, stop=2.0, step=0.02, fixed="", base="8.3.1_downwards_still.toml"
+) -> Path:
     p = d / f"{name}.toml"
-    p.write_text(SPEC.format(name=name, base=REPO / "scenarios" / base, stop=stop, step=step, fixed=fixed, n1=n1, n2=n2))
+    p.write_text(
+        SPEC.format(name=name, base=REPO / "scenarios" / base, stop=stop, step=step, fixed=fixed, n1=n1, n2=n2)
+    )
     return p
 
 
@@ -76,8 +81,10 @@ def main():
 
     ensure_built(FMU_DIR)
     d = Path(tempfile.mkdtemp(prefix="uvms_bench_sweep_"))
-    print(f"# bench_sweep  {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}  {platform.node()}  {os.cpu_count()} cores  "
-          f"python {platform.python_version()}")
+    print(
+        f"# bench_sweep  {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}  {platform.node()}  {os.cpu_count()} cores  "
+        f"python {platform.python_version()}"
+    )
     print(f"load average at start: {os.getloadavg()[0]:.2f}")
     try:
         spec = write_spec(d, "speed", n1, n2)
@@ -85,7 +92,7 @@ def main():
         # the serial loop, before and after the one-worker sweep (the machine's load drifts)
         k = 5 if args.quick else 20
         cases = sweep.build_cases(sweep.load_spec(spec))[:k]
-        sweep.run_case(cases[0])   # the first FMU load of a process imports the FMU bundle: not counted
+        sweep.run_case(cases[0])  # the first FMU load of a process imports the FMU bundle: not counted
 
         def serial_pass():
             t = time.perf_counter()
@@ -101,7 +108,10 @@ def main():
         w2, r2 = timed_sweep(spec, d / "w2", 2)
         la2 = os.getloadavg()[0]
         assert r1.failed == 0 and r2.failed == 0, (r1.frame["error"].unique(), r2.frame["error"].unique())
-        same = all(np.array_equal(r1.frame[m].to_numpy(), r2.frame[m].to_numpy()) for m in ("steady_pitch_deg", "peak_mount_moment_Nm"))
+        same = all(
+            np.array_equal(r1.frame[m].to_numpy(), r2.frame[m].to_numpy())
+            for m in ("steady_pitch_deg", "peak_mount_moment_Nm")
+        )
         print(f"\n## {ncase}-case sweep (2 s at 20 ms each), local cluster")
         print(f"{'workers':>8s} {'wall s':>8s} {'s/case':>8s} {'in-task s/case':>15s} {'load avg':>9s}")
         print(f"{1:8d} {w1:8.1f} {w1 / ncase:8.3f} {r1.frame['wall_s'].mean():15.3f} {la1:9.2f}")
@@ -115,29 +125,63 @@ def main():
         runs = []
         for _ in range(reps):
             t = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "uvms_fmu", "run", str(d / "case.toml"), "--out", str(d / "run"), "--no-plot", "--quiet"],
-                           check=True, capture_output=True)
+            subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "uvms_fmu",
+                    "run",
+                    str(d / "case.toml"),
+                    "--out",
+                    str(d / "run"),
+                    "--no-plot",
+                    "--quiet",
+                ],
+                check=True,
+                capture_output=True,
+            )
             runs.append(time.perf_counter() - t)
         uvms_run = float(np.median(runs))
         per_case = w1 / ncase
         print("\n## per-case cost (one worker)")
         print(f"sweep, 1 worker, wall / cases       {per_case:8.3f} s")
         in_task = r1.frame["wall_s"].mean()
-        print(f"  of which the case in its task       {in_task:8.3f} s;  Dask, store, start-up: {per_case - in_task:.3f} s "
-              f"({100 * (per_case / in_task - 1):+.1f} % of the task, measured in the same run)")
-        print(f"serial run_case in one process      {serial:8.3f} s   (before / after the sweep: {s_before:.3f} / {s_after:.3f} s; "
-              f"sweep overhead {100 * (per_case / serial - 1):+.1f} %)")
-        print(f"one `uvms run` of the same case     {uvms_run:8.3f} s   (sweep / uvms run = {per_case / uvms_run:.2f}; "
-              f"overhead against it {100 * (per_case / uvms_run - 1):+.1f} %, target <= +10 %)")
+        print(
+            f"  of which the case in its task       {in_task:8.3f} s;  Dask, store, start-up: {per_case - in_task:.3f} s "
+            f"({100 * (per_case / in_task - 1):+.1f} % of the task, measured in the same run)"
+        )
+        print(
+            f"serial run_case in one process      {serial:8.3f} s   (before / after the sweep: {s_before:.3f} / {s_after:.3f} s; "
+            f"sweep overhead {100 * (per_case / serial - 1):+.1f} %)"
+        )
+        print(
+            f"one `uvms run` of the same case     {uvms_run:8.3f} s   (sweep / uvms run = {per_case / uvms_run:.2f}; "
+            f"overhead against it {100 * (per_case / uvms_run - 1):+.1f} %, target <= +10 %)"
+        )
 
         # 3. failed cases
         print("\n## cost of a failed case (local cluster, 1 worker; 4 cases each)")
         kinds = {
             "ok (reference)": (write_spec(d, "ok", 2, 2), sweep.run_case),
-            "FMU rejects a parameter at initialisation": (write_spec(d, "init", 2, 2, fixed='"fmu_parameters.vehicle.n_substeps" = 0'), sweep.run_case),
-            "diverges (an exchanged value leaves its range)": (write_spec(d, "div", 2, 2, stop=20.0, step=0.1, fixed='"scenario.coupling" = "delayed"\n'
-                                                       '"parameters.orion7r.mass_air" = 1620.0\n"parameters.orion7r.mass_water" = 1140.0\n'
-                                                       '"parameters.orion7r.gripper_mass" = 180.0', base="8.3.2_downwards_moving.toml"), sweep.run_case),
+            "FMU rejects a parameter at initialisation": (
+                write_spec(d, "init", 2, 2, fixed='"fmu_parameters.vehicle.n_substeps" = 0'),
+                sweep.run_case,
+            ),
+            "diverges (an exchanged value leaves its range)": (
+                write_spec(
+                    d,
+                    "div",
+                    2,
+                    2,
+                    stop=20.0,
+                    step=0.1,
+                    fixed='"scenario.coupling" = "delayed"\n'
+                    '"parameters.orion7r.mass_air" = 1620.0\n"parameters.orion7r.mass_water" = 1140.0\n'
+                    '"parameters.orion7r.gripper_mass" = 180.0',
+                    base="8.3.2_downwards_moving.toml",
+                ),
+                sweep.run_case,
+            ),
             "kills its worker (retried once)": (write_spec(d, "crash", 2, 2), crash_task),
         }
         print(f"{'case kind':44s} {'wall s':>8s} {'vs ok, s/case':>14s}  status / error")

@@ -12,6 +12,7 @@ run with a saved file column by column with ``np.array_equal`` (bit-identical, N
 ``--fmus`` is a folder the FMUs are built into once and reused (so both runs use the same FMU
 files); default a folder under the system's temporary directory.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,8 +30,13 @@ from uvms_fmu.app import scenario  # noqa: E402
 from uvms_fmu.app.system import SSD_NAME, build_all  # noqa: E402
 from uvms_fmu.cosim.master import IterationOptions, simulate  # noqa: E402
 
-THESIS = ("8.1_stowed.toml", "8.2.1_extended_still.toml", "8.2.2_extended_moving.toml",
-          "8.3.1_downwards_still.toml", "8.3.2_downwards_moving.toml")
+THESIS = (
+    "8.1_stowed.toml",
+    "8.2.1_extended_still.toml",
+    "8.2.2_extended_moving.toml",
+    "8.3.1_downwards_still.toml",
+    "8.3.2_downwards_moving.toml",
+)
 
 
 def runs(fmus: Path):
@@ -42,13 +48,21 @@ def runs(fmus: Path):
     spec = two_mass_system(paths)
     for ordering in ("gauss-seidel", "jacobi", "jacobi-delayed"):
         for init in ("resolved", "as-read"):
-            yield f"toy/{ordering}/{init}", simulate(spec, 2.0, 1e-3, ordering=ordering, initialization=init,
-                                                    record=["mass1.F"], progress=False)
+            yield (
+                f"toy/{ordering}/{init}",
+                simulate(spec, 2.0, 1e-3, ordering=ordering, initialization=init, record=["mass1.F"], progress=False),
+            )
     for hold in ("mean", "end"):
-        yield f"toy/iterated/{hold}", simulate(spec, 2.0, 1e-3, ordering="jacobi", progress=False,
-                                               iterate=IterationOptions(hold=hold))
-    yield "toy/gs/record_every", simulate(spec, 2.0, 1e-3, record_every=7, progress=False,
-                                          record_connections=False, record=["mass2.x", "spring.F"])
+        yield (
+            f"toy/iterated/{hold}",
+            simulate(spec, 2.0, 1e-3, ordering="jacobi", progress=False, iterate=IterationOptions(hold=hold)),
+        )
+    yield (
+        "toy/gs/record_every",
+        simulate(
+            spec, 2.0, 1e-3, record_every=7, progress=False, record_connections=False, record=["mass2.x", "spring.F"]
+        ),
+    )
     if not (fmus / SSD_NAME).is_file():
         build_all(fmus)
     for name in THESIS:
@@ -75,9 +89,11 @@ def main(argv=None) -> int:
             missing = [k for k in saved if k.startswith(case + "|") and k not in cols]
             ok = not diff and not missing
             bad += not ok
-            print(f"{case:45s} {len(res):6d} rows {len(cols):3d} columns: "
-                  f"{'bit-identical' if ok else f'DIFFERS in {len(diff) + len(missing)} columns, e.g. {(diff + missing)[:3]}'}"
-                  f" ({wall:.1f} s)")
+            print(
+                f"{case:45s} {len(res):6d} rows {len(cols):3d} columns: "
+                f"{'bit-identical' if ok else f'DIFFERS in {len(diff) + len(missing)} columns, e.g. {(diff + missing)[:3]}'}"
+                f" ({wall:.1f} s)"
+            )
         else:
             print(f"{case:45s} {len(res):6d} rows {len(cols):3d} columns ({wall:.1f} s)")
     if a.mode == "save":

@@ -11,6 +11,7 @@ drag, with gravity/buoyancy, moving base, locked inertia) three ways, side by si
 Also: the first-call cost of each compiled path (C: compiling kernels.c with cc; numba: JIT,
 then loading from its cache in a fresh process). Run: python benchmarks/proto_rne.py
 """
+
 from __future__ import annotations
 
 import os
@@ -29,7 +30,7 @@ from uvms_fmu.app.reference import UVMSModel
 from uvms_fmu.physics import kernels
 from uvms_fmu.physics import manipulator as arm
 
-NUMBA_SRC = textwrap.dedent('''
+NUMBA_SRC = textwrap.dedent("""
     import math
     import numpy as np
     from numba import njit
@@ -76,7 +77,7 @@ NUMBA_SRC = textwrap.dedent('''
         for i in range(6):
             mc += mass[i] * cs[i]; msum += mass[i]
         out[12] = msum; out[13:16] = mc
-''')
+""")
 
 
 def best_us(fn, number=2000, repeat=5):
@@ -102,8 +103,12 @@ def main():
         blob, inp, out, ab, ai, ao = kernels._arm_pack(A)
         f = kernels.LIB.uvms_arm_rnea
         t_raw = best_us(lambda: f(ab, ai, 39, ao))
-        print(f"  C via ctypes (the package call) {t_c:8.2f}   {t_np / t_c:5.1f}x faster   (first build: cc {t_cc:.2f} s, once)")
-        print(f"  C via ctypes, bare call          {t_raw:8.2f}   (the kernel itself plus ctypes' call; the rest is packing and copying)")
+        print(
+            f"  C via ctypes (the package call) {t_c:8.2f}   {t_np / t_c:5.1f}x faster   (first build: cc {t_cc:.2f} s, once)"
+        )
+        print(
+            f"  C via ctypes, bare call          {t_raw:8.2f}   (the kernel itself plus ctypes' call; the rest is packing and copying)"
+        )
     else:
         print(f"  C: unavailable ({kernels.REASON})")
     try:
@@ -115,7 +120,7 @@ def main():
         mod = Path(d) / "proto_numba_rne.py"
         mod.write_text(NUMBA_SRC)
         env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(d) / "cache"), PYTHONPATH=d)
-        bench = textwrap.dedent('''
+        bench = textwrap.dedent("""
             import time, timeit, numpy as np
             t0 = time.perf_counter()
             import proto_numba_rne as p
@@ -130,12 +135,18 @@ def main():
             t1 = time.perf_counter(); p.rnea(*args); t2 = time.perf_counter()
             us = min(timeit.repeat(lambda: p.rnea(*args), number=2000, repeat=5)) / 2000 * 1e6
             print(f"{t1 - t0:.2f} {t2 - t1:.2f} {us:.2f}")
-        ''')
-        runs = [subprocess.run([sys.executable, "-c", bench], env=env, capture_output=True, text=True, check=True).stdout.split()
-                for _ in range(2)]
+        """)
+        runs = [
+            subprocess.run(
+                [sys.executable, "-c", bench], env=env, capture_output=True, text=True, check=True
+            ).stdout.split()
+            for _ in range(2)
+        ]
         (imp1, jit1, us1), (imp2, jit2, us2) = runs
-        print(f"  numba @njit, array arguments    {float(us2):8.2f}   {t_np / float(us2):5.1f}x faster   "
-              f"(first call in a fresh process: import {imp1} s + JIT {jit1} s; with its cache: import {imp2} s + {jit2} s)")
+        print(
+            f"  numba @njit, array arguments    {float(us2):8.2f}   {t_np / float(us2):5.1f}x faster   "
+            f"(first call in a fresh process: import {imp1} s + JIT {jit1} s; with its cache: import {imp2} s + {jit2} s)"
+        )
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ master (real FMUs, FMPy). Recorded: vehicle position (m), Euler angles and quate
 torques (N.m), the arm's base wrench (N, N.m, frame 0) and its wrench at CO (body frame b).
 ``compare`` prints, per scenario and group, the largest absolute difference over the run.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -20,8 +21,13 @@ import numpy as np
 
 from uvms_fmu.app import scenario as sc
 
-THESIS = ("8.1_stowed", "8.2.1_extended_still", "8.2.2_extended_moving", "8.3.1_downwards_still",
-          "8.3.2_downwards_moving")
+THESIS = (
+    "8.1_stowed",
+    "8.2.1_extended_still",
+    "8.2.2_extended_moving",
+    "8.3.1_downwards_still",
+    "8.3.2_downwards_moving",
+)
 GROUPS = {
     "position m": ["vehicle.position_ned.*"],
     "euler rad": ["vehicle.euler.*"],
@@ -54,8 +60,11 @@ def compare(a_path: str, b_path: str) -> None:
     for name in THESIS:
         row = []
         for pats in GROUPS.values():
-            keys = [k for k in a.files if k.startswith(name + "|")
-                    and any(fnmatch.fnmatchcase(k.split("|", 1)[1], p) for p in pats)]
+            keys = [
+                k
+                for k in a.files
+                if k.startswith(name + "|") and any(fnmatch.fnmatchcase(k.split("|", 1)[1], p) for p in pats)
+            ]
             row.append(max(float(np.max(np.abs(a[k] - b[k]))) for k in keys))
         print(f"{name:26s} " + " ".join(f"{x:22.3e}" for x in row))
 

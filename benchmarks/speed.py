@@ -15,6 +15,7 @@ Each backend runs in its own subprocess (an FMU's code reads ``UVMS_KERNELS`` wh
 first imported in a process). Run: python benchmarks/speed.py [--quick]  (--quick: 8.3.2 only,
 no engines)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,9 +36,14 @@ from uvms_fmu.app import scenario as sc
 from uvms_fmu.app.system import FMU_BUNDLE, FMUS, REPO, SSD_NAME, build_all
 from uvms_fmu.fmi.build import build_fmu
 
-THESIS = ("8.1_stowed", "8.2.1_extended_still", "8.2.2_extended_moving", "8.3.1_downwards_still",
-          "8.3.2_downwards_moving")
-FLOOR_PATCH = '''
+THESIS = (
+    "8.1_stowed",
+    "8.2.1_extended_still",
+    "8.2.2_extended_moving",
+    "8.3.1_downwards_still",
+    "8.3.2_downwards_moving",
+)
+FLOOR_PATCH = """
 
 # ---- no-physics floor (benchmarks/speed.py): the same variable table, nothing computed
 from uvms_fmu.fmi.slave import TableSlave as _FloorBase
@@ -46,7 +52,7 @@ from uvms_fmu.fmi.slave import TableSlave as _FloorBase
 {cls}.compute_outputs = _FloorBase.compute_outputs
 {cls}.hidden_state = _FloorBase.hidden_state
 {cls}.restore_hidden_state = _FloorBase.restore_hidden_state
-'''
+"""
 
 
 def build_floor(real_dir: Path, floor_dir: Path) -> None:
@@ -61,8 +67,12 @@ def build_floor(real_dir: Path, floor_dir: Path) -> None:
 
 
 def attitude_error(res, ref) -> float:
-    return max(float(np.abs(np.asarray(res[f"vehicle.euler.{a}"]) - ref[:len(np.asarray(res[f"vehicle.euler.{a}"])), i]).max())
-               for i, a in enumerate(("roll", "pitch", "yaw")))
+    return max(
+        float(
+            np.abs(np.asarray(res[f"vehicle.euler.{a}"]) - ref[: len(np.asarray(res[f"vehicle.euler.{a}"])), i]).max()
+        )
+        for i, a in enumerate(("roll", "pitch", "yaw"))
+    )
 
 
 def worker(fmu_dir: Path, floor_dir: Path, refs: Path, quick: bool) -> dict:
@@ -79,13 +89,18 @@ def worker(fmu_dir: Path, floor_dir: Path, refs: Path, quick: bool) -> dict:
 
     out = {"backend": "c" if kernels.LIB is not None else "numpy", "reason": kernels.REASON, "scenarios": {}}
     R = np.load(refs)
-    for name in (THESIS[-1:] if quick else THESIS):
+    for name in THESIS[-1:] if quick else THESIS:
         scn = sc.load_scenario(sc.SCENARIO_DIR / f"{name}.toml")
         m, h = bc._master(scn, fmu_dir / SSD_NAME)
         t0, c0 = time.perf_counter(), time.process_time()
         res = m.run(scn.stop_time, h, progress=False)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        out["scenarios"][name] = {"wall": wall, "cpu": cpu, "rtf": scn.stop_time / cpu, "att_err": attitude_error(res, R[name])}
+        out["scenarios"][name] = {
+            "wall": wall,
+            "cpu": cpu,
+            "rtf": scn.stop_time / cpu,
+            "att_err": attitude_error(res, R[name]),
+        }
     scn = sc.load_scenario(sc.SCENARIO_DIR / "8.3.2_downwards_moving.toml")
     # real and floor interleaved, best of two rounds of bench_cosim's best-of-3 (a noisy machine)
     for _ in range(2):
@@ -105,8 +120,11 @@ def worker(fmu_dir: Path, floor_dir: Path, refs: Path, quick: bool) -> dict:
                     t0 = time.perf_counter()
                     res = run_scenario(scn, eng, archive)
                     wall = time.perf_counter() - t0
-                    out["engines"][eng] = {"wall": wall, "rtf": scn.stop_time / wall,
-                                           "att_err": attitude_error(res, R["8.3.2_downwards_moving"])}
+                    out["engines"][eng] = {
+                        "wall": wall,
+                        "rtf": scn.stop_time / wall,
+                        "att_err": attitude_error(res, R["8.3.2_downwards_moving"]),
+                    }
                 except Exception as e:  # noqa: BLE001 - an engine missing here is reported, not fatal
                     out["engines"][eng] = {"error": f"{type(e).__name__}: {str(e)[:200]}"}
     return out
@@ -126,8 +144,10 @@ def main():
     t0 = time.perf_counter()
     build_all(d / "real")
     build_floor(d / "real", d / "floor")
-    print(f"uvms_fmu speed benchmark, {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()}, {os.cpu_count()} cores, "
-          f"Python {platform.python_version()}, numpy {np.__version__}; build {time.perf_counter() - t0:.0f} s")
+    print(
+        f"uvms_fmu speed benchmark, {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}, numpy {np.__version__}; build {time.perf_counter() - t0:.0f} s"
+    )
     print(f"compiled kernels in this process: {kernels.REASON}")
     refs, t_ref = {}, {}
     for name in THESIS:
@@ -149,16 +169,24 @@ def main():
         runs[backend] = json.loads(r.stdout.strip().splitlines()[-1])
     c, n = runs["c"], runs["numpy"]
     print(f"worker backends: {c['backend']} ({c['reason']}); {n['backend']}")
-    print("\nwhole 60 s runs at 10 ms, the project's master; CPU s of the process (wall s), real-time factor on CPU time;"
-          " attitude error: max |euler - reference| rad; reference: monolithic DOP853 in-process (CPU s)")
-    print(f"{'scenario':26s} {'compiled s':>15s} {'RTF':>6s} {'numpy s':>15s} {'RTF':>6s} {'speed-up':>8s}"
-          f" {'att. err c':>11s} {'att. err np':>11s} {'reference s':>11s}")
+    print(
+        "\nwhole 60 s runs at 10 ms, the project's master; CPU s of the process (wall s), real-time factor on CPU time;"
+        " attitude error: max |euler - reference| rad; reference: monolithic DOP853 in-process (CPU s)"
+    )
+    print(
+        f"{'scenario':26s} {'compiled s':>15s} {'RTF':>6s} {'numpy s':>15s} {'RTF':>6s} {'speed-up':>8s}"
+        f" {'att. err c':>11s} {'att. err np':>11s} {'reference s':>11s}"
+    )
     for name in c["scenarios"]:
         a, b = c["scenarios"][name], n["scenarios"][name]
-        print(f"{name:26s} {a['cpu']:6.2f} ({a['wall']:6.2f}) {a['rtf']:6.1f} {b['cpu']:6.2f} ({b['wall']:6.2f}) {b['rtf']:6.1f}"
-              f" {b['cpu'] / a['cpu']:7.2f}x {a['att_err']:11.2e} {b['att_err']:11.2e} {t_ref[name]:11.2f}")
-    print("\none 10 ms macro step of 8.3.2, CPU us (raw = set + doStep + get of the FMU's connected variables;"
-          " physics = raw - raw of its no-physics floor copy):")
+        print(
+            f"{name:26s} {a['cpu']:6.2f} ({a['wall']:6.2f}) {a['rtf']:6.1f} {b['cpu']:6.2f} ({b['wall']:6.2f}) {b['rtf']:6.1f}"
+            f" {b['cpu'] / a['cpu']:7.2f}x {a['att_err']:11.2e} {b['att_err']:11.2e} {t_ref[name]:11.2f}"
+        )
+    print(
+        "\none 10 ms macro step of 8.3.2, CPU us (raw = set + doStep + get of the FMU's connected variables;"
+        " physics = raw - raw of its no-physics floor copy):"
+    )
     print(f"  {'part':34s} {'compiled':>9s} {'numpy':>9s}")
     for inst in ("arm", "vehicle", "coupling"):
         pc, pn = (x["raw"][inst] - x["raw_floor"][inst] for x in (c, n))
@@ -171,14 +199,16 @@ def main():
     print(f"  {'no-physics floor, whole step':34s} {c['step_floor'] * 1e6:9.1f} {n['step_floor'] * 1e6:9.1f}")
     print(f"  {'whole step':34s} {c['step'] * 1e6:9.1f} {n['step'] * 1e6:9.1f}   ({n['step'] / c['step']:.2f}x)")
     if "engines" in c:
-        print("\nthird-party engines, 8.3.2 SSP at 10 ms (compiled kernels; Jacobi with one step of delay; wall time,"
-              " libcosim runs in a subprocess):")
+        print(
+            "\nthird-party engines, 8.3.2 SSP at 10 ms (compiled kernels; Jacobi with one step of delay; wall time,"
+            " libcosim runs in a subprocess):"
+        )
         for eng, e in c["engines"].items():
             if "error" in e:
                 print(f"  {eng:10s} unavailable: {e['error']}")
             else:
                 print(f"  {eng:10s} {e['wall']:7.2f} s  RTF {e['rtf']:6.1f}  attitude error {e['att_err']:.2e} rad")
-    print("\nauto step (step=\"auto\" in the master): not measured here (placeholder in docs/benchmarks.md)")
+    print('\nauto step (step="auto" in the master): not measured here (placeholder in docs/benchmarks.md)')
     shutil.rmtree(d, ignore_errors=True)
     if math.isnan(c["step"]):
         sys.exit(1)

@@ -1,4 +1,5 @@
 """Shared fixtures: the default parameter set and its models."""
+
 import numpy as np
 import pytest
 

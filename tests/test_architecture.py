@@ -9,6 +9,7 @@ co-simulation host: master, SSP, results, third-party engines; it knows FMI and 
 vehicles or arms); ``app`` (the UVMS application). Checked by parsing every module's imports
 (no import-linter dependency needed for six layers).
 """
+
 from __future__ import annotations
 
 import ast
@@ -27,7 +28,7 @@ ALLOWED = {
     "boundary": {"errors", "physics"},
     "cosim": {"errors", "fmi"},
     "app": {"errors", "physics", "fmi", "boundary", "cosim"},
-    "": {"errors", "physics", "fmi", "boundary", "cosim", "app"},   # uvms_fmu/__init__, __main__
+    "": {"errors", "physics", "fmi", "boundary", "cosim", "app"},  # uvms_fmu/__init__, __main__
 }
 #: modules of a layer that may use more than numpy and the standard library
 NOT_NUMPY_ONLY_OK = {"fmi": {"build"}}
@@ -74,8 +75,7 @@ def test_imports_run_one_way(path):
     for mod, line in imports_of(path):
         parts = mod.split(".")
         if parts[0] != "uvms_fmu":
-            if me in ("physics", "boundary") or (me == "fmi" and path.stem not in
-                                                   NOT_NUMPY_ONLY_OK["fmi"]):
+            if me in ("physics", "boundary") or (me == "fmi" and path.stem not in NOT_NUMPY_ONLY_OK["fmi"]):
                 if parts[0] not in FMU_SIDE_THIRD_PARTY and not _stdlib(parts[0]):
                     bad.append(f"line {line}: {mod} (the FMU host has only numpy)")
             continue
@@ -106,10 +106,12 @@ def test_bundle_allow_list_is_the_fmu_side_layers():
     it in tests/test_robustness.py::TestIsolation::test_bundle_is_the_allow_list."""
     from uvms_fmu.app.system import FMU_BUNDLE
 
-    files = [p.relative_to(PKG).as_posix() for p in PKG.rglob("*")
-             if p.is_file() and "__pycache__" not in p.parts]
+    files = [p.relative_to(PKG).as_posix() for p in PKG.rglob("*") if p.is_file() and "__pycache__" not in p.parts]
     bundled = {f for f in files if any(fnmatch.fnmatch(f, pat) for pat in FMU_BUNDLE)}
-    expected = {f for f in files if f.startswith("physics/") or f in (
-        "__init__.py", "errors.py", "boundary.py", "fmi/__init__.py", "fmi/interface.py",
-        "fmi/slave.py")}
+    expected = {
+        f
+        for f in files
+        if f.startswith("physics/")
+        or f in ("__init__.py", "errors.py", "boundary.py", "fmi/__init__.py", "fmi/interface.py", "fmi/slave.py")
+    }
     assert bundled == expected, (sorted(bundled - expected), sorted(expected - bundled))

@@ -9,6 +9,7 @@
 * Input: the scenario file and the CLI accept step = "auto" with a tolerance and reject a bad one
   with an error naming the value, its unit and where it came from.
 """
+
 import subprocess
 import sys
 from dataclasses import replace
@@ -23,25 +24,32 @@ from uvms_fmu.cosim.master import Master
 from uvms_fmu.cosim.ssp import read_ssd
 from uvms_fmu.errors import ScenarioError
 
-SCN = "8.3.2_downwards_moving.toml"   # the arm moves for the first 10 s (thesis 8.3.2)
+SCN = "8.3.2_downwards_moving.toml"  # the arm moves for the first 10 s (thesis 8.3.2)
 
 
 def _uvms_master(uvms_fmus, adaptive):
     scn = scenario.load_scenario(SCN)
     spec = read_ssd(uvms_fmus / SSD_NAME)
-    return Master(spec, order=["vehicle", "coupling", "arm"], record=scenario.RECORD,
-                  parameter_overrides=scenario.fmu_parameters(scn, spec, scn.coupling), adaptive=adaptive)
+    return Master(
+        spec,
+        order=["vehicle", "coupling", "arm"],
+        record=scenario.RECORD,
+        parameter_overrides=scenario.fmu_parameters(scn, spec, scn.coupling),
+        adaptive=adaptive,
+    )
 
 
 def test_auto_step_meets_its_tolerance_against_the_reference(uvms_fmus):
     scn = scenario.load_scenario(SCN)
     T, tol = 4.0, 1e-5
-    m = _uvms_master(uvms_fmus, AdaptiveStep(tolerance=tol, vars=scenario.AUTO_VARS))   # as scenario.run sets it
+    m = _uvms_master(uvms_fmus, AdaptiveStep(tolerance=tol, vars=scenario.AUTO_VARS))  # as scenario.run sets it
     res = m.run(T, "auto")
     # rows on the fixed 10 ms output grid, comparable with a fixed-step run
     assert np.allclose(res["time"], np.linspace(0.0, T, 401), rtol=0, atol=1e-12)
     ref = scenario.reference(scn, t_eval=res["time"], stop_time=T)
-    err = max(np.abs(res[f"vehicle.euler.{a}"] - ref[f"vehicle.euler.{a}"]).max() for i, a in ((0, "roll"), (1, "pitch")))
+    err = max(
+        np.abs(res[f"vehicle.euler.{a}"] - ref[f"vehicle.euler.{a}"]).max() for i, a in ((0, "roll"), (1, "pitch"))
+    )
     assert err <= tol, err
     # not trivially accurate: the vehicle pitches by more than 1000 tolerances; and the step
     # grew beyond the fixed 10 ms (fewer than half the 400 fixed steps)
@@ -56,7 +64,7 @@ def test_rejected_steps_roll_back_completely(uvms_fmus):
     res = m.run(T, "auto")
     acc, rej = m.auto_step.accepted, m.auto_step.rejected
     assert len(rej) >= 1 and rej[0] == (0.0, 0.1)
-    assert abs(sum(h for _, h in acc) - T) < 1e-9 and len({h for _, h in acc}) > 3   # the step varied
+    assert abs(sum(h for _, h in acc) - T) < 1e-9 and len({h for _, h in acc}) > 3  # the step varied
     again = _uvms_master(uvms_fmus, replace(opt, replay=tuple(acc))).run(T, "auto")
     for name in res.dtype.names:
         assert np.array_equal(res[name], again[name]), name
@@ -73,14 +81,17 @@ def test_scenario_accepts_step_auto(tmp_path):
     assert scn.tolerance == 1e-5 and scn.step == scenario.AUTO_OUTPUT_INTERVAL
 
 
-@pytest.mark.parametrize("extra,problem", [
-    ('step = "auto"', "missing"),
-    ('step = "auto"\ntolerance = 0.0', "0.0 rad"),
-    ('step = "auto"\ntolerance = -1e-5', "-1e-05 rad"),
-    ('step = "auto"\ntolerance = 0.5', "0.5 rad"),
-    ('step = "auto"\ntolerance = "tight"', "'tight' rad"),
-    ('step = 0.01\ntolerance = 1e-5', 'only with step = "auto"'),
-])
+@pytest.mark.parametrize(
+    "extra,problem",
+    [
+        ('step = "auto"', "missing"),
+        ('step = "auto"\ntolerance = 0.0', "0.0 rad"),
+        ('step = "auto"\ntolerance = -1e-5', "-1e-05 rad"),
+        ('step = "auto"\ntolerance = 0.5', "0.5 rad"),
+        ('step = "auto"\ntolerance = "tight"', "'tight' rad"),
+        ("step = 0.01\ntolerance = 1e-5", 'only with step = "auto"'),
+    ],
+)
 def test_bad_tolerance_names_file_field_value_and_unit(tmp_path, extra, problem):
     p = _scenario_file(tmp_path, extra)
     with pytest.raises(ScenarioError) as e:
@@ -91,8 +102,12 @@ def test_bad_tolerance_names_file_field_value_and_unit(tmp_path, extra, problem)
 
 def test_cli_step_auto_with_a_bad_tolerance_is_a_one_line_error(tmp_path):
     p = _scenario_file(tmp_path, "step = 0.01")
-    r = subprocess.run([sys.executable, "-m", "uvms_fmu.app.cli", "run", str(p), "--step", "auto", "--tolerance", "-1"],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "uvms_fmu.app.cli", "run", str(p), "--step", "auto", "--tolerance", "-1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
     assert "--tolerance" in lines[0] and "-1.0 rad" in lines[0] and str(p) in lines[0]
@@ -125,20 +140,74 @@ def test_vehicle_mid_step_inertia_follows_a_varying_step(model):
     w, tau = np.zeros(6), np.zeros(6)
     h_prev, h = 0.02, 0.05
     M_prev, M_now = M0, M0 + h_prev * dM
-    out = veh.manipulator_coupled_step(model.vehicle, x, h, 1, tau, w, np.zeros(3), interface=True, extrapolation=2,
-                                       w_prev=None, M_b=M_now, M_prev=M_prev, w_rate=np.zeros(6), h_prev=h_prev)
+    out = veh.manipulator_coupled_step(
+        model.vehicle,
+        x,
+        h,
+        1,
+        tau,
+        w,
+        np.zeros(3),
+        interface=True,
+        extrapolation=2,
+        w_prev=None,
+        M_b=M_now,
+        M_prev=M_prev,
+        w_rate=np.zeros(6),
+        h_prev=h_prev,
+    )
     M_mid = M_now + 0.5 * h * dM
     # the same step with the exact mid-step inertia given directly (no previous value: M_b is used as it is)
-    exact = veh.manipulator_coupled_step(model.vehicle, x, h, 1, tau, w, np.zeros(3), interface=True, extrapolation=2,
-                                         w_prev=None, M_b=M_mid, M_prev=None, w_rate=np.zeros(6))
-    for got, want in ((out[0], exact[0]), (out[2], exact[2])):   # state and end-of-step acceleration
+    exact = veh.manipulator_coupled_step(
+        model.vehicle,
+        x,
+        h,
+        1,
+        tau,
+        w,
+        np.zeros(3),
+        interface=True,
+        extrapolation=2,
+        w_prev=None,
+        M_b=M_mid,
+        M_prev=None,
+        w_rate=np.zeros(6),
+    )
+    for got, want in ((out[0], exact[0]), (out[2], exact[2])):  # state and end-of-step acceleration
         assert np.allclose(got, want, rtol=1e-12, atol=1e-15)
-    assert np.abs(out[2]).max() > 1e-3   # the step does accelerate (restoring and damping)
+    assert np.abs(out[2]).max() > 1e-3  # the step does accelerate (restoring and damping)
     # the equal-step formula (1.5 M_b - 0.5 M_prev) is what the same call gives with h_prev = h
-    out_eq = veh.manipulator_coupled_step(model.vehicle, x, h, 1, tau, w, np.zeros(3), interface=True, extrapolation=2,
-                                          w_prev=None, M_b=M_now, M_prev=M_prev, w_rate=np.zeros(6), h_prev=h)
-    eq = veh.manipulator_coupled_step(model.vehicle, x, h, 1, tau, w, np.zeros(3), interface=True, extrapolation=2,
-                                      w_prev=None, M_b=1.5 * M_now - 0.5 * M_prev, M_prev=None, w_rate=np.zeros(6))
+    out_eq = veh.manipulator_coupled_step(
+        model.vehicle,
+        x,
+        h,
+        1,
+        tau,
+        w,
+        np.zeros(3),
+        interface=True,
+        extrapolation=2,
+        w_prev=None,
+        M_b=M_now,
+        M_prev=M_prev,
+        w_rate=np.zeros(6),
+        h_prev=h,
+    )
+    eq = veh.manipulator_coupled_step(
+        model.vehicle,
+        x,
+        h,
+        1,
+        tau,
+        w,
+        np.zeros(3),
+        interface=True,
+        extrapolation=2,
+        w_prev=None,
+        M_b=1.5 * M_now - 0.5 * M_prev,
+        M_prev=None,
+        w_rate=np.zeros(6),
+    )
     assert np.array_equal(out_eq[0], eq[0]) and np.array_equal(out_eq[2], eq[2])
 
 
@@ -152,4 +221,4 @@ def test_a_step_failing_at_h_min_is_a_clear_error(uvms_fmus):
         m.run(1.0, "auto")
     err = e.value
     assert err.time == 0.0 and err.step == pytest.approx(0.005) and err.variable in scenario.AUTO_VARS
-    assert "h_min = 0.005 s" in str(err) and len(err.results) == 1   # the row at t = 0
+    assert "h_min = 0.005 s" in str(err) and len(err.results) == 1  # the row at t = 0

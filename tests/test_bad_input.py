@@ -1,4 +1,5 @@
 """Bad input gets a clear error and loses nothing (issue 3, item 6)."""
+
 import subprocess
 import sys
 
@@ -27,13 +28,20 @@ def test_nan_input_stops_naming_fmu_variable_time_and_keeps_results(uvms_fmus, t
     spec.connections.append(("signal", "F", "vehicle", "tau_control.X"))
     csv = tmp_path / "partial.csv"
     with pytest.raises(CoSimulationError) as e:
-        simulate(spec, 1.0, 0.01, progress=False, output_csv=csv, order=["signal", "vehicle", "coupling", "arm"],
-                 parameter_overrides={"signal.F_nan_time": 0.2995})
+        simulate(
+            spec,
+            1.0,
+            0.01,
+            progress=False,
+            output_csv=csv,
+            order=["signal", "vehicle", "coupling", "arm"],
+            parameter_overrides={"signal.F_nan_time": 0.2995},
+        )
     err = e.value
     assert (err.instance, err.variable) == ("signal", "F")
     assert err.time == pytest.approx(0.29, abs=1e-9)
     assert "signal" in str(err) and "'F' = nan" in str(err)
-    data = read_results(csv)      # its header quotes the structured names with commas (added_mass[1,2])
+    data = read_results(csv)  # its header quotes the structured names with commas (added_mass[1,2])
     assert len(data) == 30 and data["time"][-1] == pytest.approx(0.29)
 
 
@@ -45,28 +53,52 @@ def scenario_run_with(uvms_fmus, override):
     return simulate(spec, 0.1, 0.01, progress=False, parameter_overrides=params)
 
 
-@pytest.mark.parametrize("override,param", [
-    ({"vehicle.mass": -1.0}, "mass"),
-    ({"vehicle.volume": -0.5}, "volume"),
-    ({f"vehicle.added_mass[{i},{j}]": (-1.0 if i == j == 1 else 0.0) for i in range(1, 7) for j in range(1, 7)}, "added_mass"),
-    ({"arm.q_start.shoulder_pitch": 1.5}, "q_start"),  # 86 deg, outside Table 1.2's +-60 deg
-    ({"arm.mass_air": 0.0}, "mass_air"),
-])
+@pytest.mark.parametrize(
+    "override,param",
+    [
+        ({"vehicle.mass": -1.0}, "mass"),
+        ({"vehicle.volume": -0.5}, "volume"),
+        (
+            {f"vehicle.added_mass[{i},{j}]": (-1.0 if i == j == 1 else 0.0) for i in range(1, 7) for j in range(1, 7)},
+            "added_mass",
+        ),
+        ({"arm.q_start.shoulder_pitch": 1.5}, "q_start"),  # 86 deg, outside Table 1.2's +-60 deg
+        ({"arm.mass_air": 0.0}, "mass_air"),
+    ],
+)
 def test_invalid_parameter_fails_at_initialisation_naming_it(uvms_fmus, override, param):
     with pytest.raises(InitializationError) as e:
         scenario_run_with(uvms_fmus, override)
     assert f"parameter '{param}'" in str(e.value), str(e.value)
 
 
-@pytest.mark.parametrize("text,field", [
-    ("[scenario]\nstop_time = 10.0\n", "[scenario] step"),
-    ("[scenario]\nstop_time = 10.0\nstep = 0.01\n[trajectory]\nq_start_deg = [0, 90, 0, 0, -90, 0]\n", "[trajectory] q_start_deg"),
-    ("[scenario]\nstop_time = 10.0\nstep = 0.01\n[trajectory]\nq_start_deg = [0, 0, 0]\n", "[trajectory] q_start_deg"),
-    ("[scenario]\nstop_time = 10.0\nstep = 0.01\nordering = 'random'\n[trajectory]\nq_start_deg = [0,0,0,0,-90,0]\n", "[scenario] ordering"),
-    ("[scenario]\nstop_time = 10.0\nstep = 0.01\nsystem = 'nowhere.ssd'\n[trajectory]\nq_start_deg = [0,0,0,0,-90,0]\n", "[scenario] system"),
-    ("[scenario]\nstop_time = 10.0\nstep = 0.01\n[parameters]\n'minerva2.mass' = -3.0\n[trajectory]\nq_start_deg = [0,0,0,0,-90,0]\n", "[parameters] minerva2.mass"),
-    ("[scenario\n", "<file>"),
-])
+@pytest.mark.parametrize(
+    "text,field",
+    [
+        ("[scenario]\nstop_time = 10.0\n", "[scenario] step"),
+        (
+            "[scenario]\nstop_time = 10.0\nstep = 0.01\n[trajectory]\nq_start_deg = [0, 90, 0, 0, -90, 0]\n",
+            "[trajectory] q_start_deg",
+        ),
+        (
+            "[scenario]\nstop_time = 10.0\nstep = 0.01\n[trajectory]\nq_start_deg = [0, 0, 0]\n",
+            "[trajectory] q_start_deg",
+        ),
+        (
+            "[scenario]\nstop_time = 10.0\nstep = 0.01\nordering = 'random'\n[trajectory]\nq_start_deg = [0,0,0,0,-90,0]\n",
+            "[scenario] ordering",
+        ),
+        (
+            "[scenario]\nstop_time = 10.0\nstep = 0.01\nsystem = 'nowhere.ssd'\n[trajectory]\nq_start_deg = [0,0,0,0,-90,0]\n",
+            "[scenario] system",
+        ),
+        (
+            "[scenario]\nstop_time = 10.0\nstep = 0.01\n[parameters]\n'minerva2.mass' = -3.0\n[trajectory]\nq_start_deg = [0,0,0,0,-90,0]\n",
+            "[parameters] minerva2.mass",
+        ),
+        ("[scenario\n", "<file>"),
+    ],
+)
 def test_malformed_scenario_names_file_and_field(tmp_path, text, field):
     p = tmp_path / "bad.toml"
     p.write_text(text)
@@ -79,7 +111,9 @@ def test_cli_reports_a_user_error_in_one_line(tmp_path):
     p = tmp_path / "bad.toml"
     p.write_text("[scenario]\nstop_time = -1.0\nstep = 0.01\n")
     for args in (["run", str(p)], ["run", str(tmp_path / "missing.toml")]):
-        r = subprocess.run([sys.executable, "-m", "uvms_fmu.app.cli", *args], capture_output=True, text=True, timeout=60)
+        r = subprocess.run(
+            [sys.executable, "-m", "uvms_fmu.app.cli", *args], capture_output=True, text=True, timeout=60
+        )
         assert r.returncode == 2
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and "Traceback" not in r.stderr
@@ -92,5 +126,7 @@ def test_cli_help_on_every_command():
     p = build_parser()
     sub = next(a for a in p._actions if a.dest == "command")
     for name in sub.choices:
-        r = subprocess.run([sys.executable, "-m", "uvms_fmu.app.cli", name, "--help"], capture_output=True, text=True, timeout=60)
+        r = subprocess.run(
+            [sys.executable, "-m", "uvms_fmu.app.cli", name, "--help"], capture_output=True, text=True, timeout=60
+        )
         assert r.returncode == 0 and "usage: uvms " + name in r.stdout

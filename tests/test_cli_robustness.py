@@ -6,6 +6,7 @@ exactly one stderr line, no traceback, and that the line names the offending fil
 value. Scenarios are written into tmp_path with short stop times and point at a session copy
 of the built FMUs (``uvms_fmus``), so no case rebuilds the repository's fmus/.
 """
+
 from __future__ import annotations
 
 import json
@@ -34,17 +35,32 @@ REPO = Path(__file__).resolve().parents[1]
 GOOD_TRAJ = "[trajectory]\nq_start_deg = [0, 0, 0, 0, -90, 0]\n"
 
 
-def write_scenario(tmp_path: Path, system: Path, body: str = "", *, name: str = "case",
-                   stop_time: float = 0.2, step: float = 0.01, traj: str = GOOD_TRAJ) -> Path:
+def write_scenario(
+    tmp_path: Path,
+    system: Path,
+    body: str = "",
+    *,
+    name: str = "case",
+    stop_time: float = 0.2,
+    step: float = 0.01,
+    traj: str = GOOD_TRAJ,
+) -> Path:
     p = tmp_path / f"{name}.toml"
-    p.write_text(f'[scenario]\nname = "{name}"\nsystem = "{system}"\nstop_time = {stop_time!r}\n'
-                 f"step = {step!r}\n{body}\n{traj}")
+    p.write_text(
+        f'[scenario]\nname = "{name}"\nsystem = "{system}"\nstop_time = {stop_time!r}\nstep = {step!r}\n{body}\n{traj}'
+    )
     return p
 
 
 def cli(*args, cwd=None, env=None, timeout=120) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "uvms_fmu.app.cli", *map(str, args)], cwd=cwd,
-                          env=env, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "uvms_fmu.app.cli", *map(str, args)],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def assert_user_error(r: subprocess.CompletedProcess, *needles: str) -> str:
@@ -90,13 +106,33 @@ class TestMalformedScenario:
         # (id, body added to [scenario], trajectory, needles)
         ("misspelt-key", 'orderin = "jacobi"', GOOD_TRAJ, ["[scenario] orderin", "did you mean 'ordering'"]),
         ("unknown-key", "colour = 3", GOOD_TRAJ, ["[scenario] colour", "unknown key"]),
-        ("misspelt-trajectory-key", "", GOOD_TRAJ + "duraton = 3.0\n", ["[trajectory] duraton", "did you mean 'duration'"]),
+        (
+            "misspelt-trajectory-key",
+            "",
+            GOOD_TRAJ + "duraton = 3.0\n",
+            ["[trajectory] duraton", "did you mean 'duration'"],
+        ),
         ("bad-ordering", 'ordering = "random"', GOOD_TRAJ, ["[scenario] ordering", "'random'"]),
         ("bad-coupling", 'coupling = "glue"', GOOD_TRAJ, ["[scenario] coupling", "'glue'"]),
         ("string-stop", "", GOOD_TRAJ, ["[scenario] stop_time"]),
-        ("q-start-short", "", "[trajectory]\nq_start_deg = [0, 0, 0]\n", ["[trajectory] q_start_deg", "6 joint angles"]),
-        ("q-start-out-of-range", "", "[trajectory]\nq_start_deg = [0, 90, 0, 0, -90, 0]\n", ["[trajectory] q_start_deg"]),
-        ("fmu-param-misspelt", '[fmu_parameters]\n"vehicle.n_substep" = 2\n[scenario_]\n', GOOD_TRAJ, ["[scenario_]", "unknown section"]),
+        (
+            "q-start-short",
+            "",
+            "[trajectory]\nq_start_deg = [0, 0, 0]\n",
+            ["[trajectory] q_start_deg", "6 joint angles"],
+        ),
+        (
+            "q-start-out-of-range",
+            "",
+            "[trajectory]\nq_start_deg = [0, 90, 0, 0, -90, 0]\n",
+            ["[trajectory] q_start_deg"],
+        ),
+        (
+            "fmu-param-misspelt",
+            '[fmu_parameters]\n"vehicle.n_substep" = 2\n[scenario_]\n',
+            GOOD_TRAJ,
+            ["[scenario_]", "unknown section"],
+        ),
     ]
 
     @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
@@ -117,8 +153,12 @@ class TestMalformedScenario:
 
     def test_unknown_fmu_parameter_is_named_with_a_did_you_mean(self, tmp_path, ssd):
         p = write_scenario(tmp_path, ssd, '[fmu_parameters]\n"vehicle.n_substep" = 2\n')
-        assert_user_error(cli("run", p, "--no-plot", "--out", tmp_path / "o"), str(p),
-                          "[fmu_parameters] vehicle.n_substep", "did you mean 'n_substeps'")
+        assert_user_error(
+            cli("run", p, "--no-plot", "--out", tmp_path / "o"),
+            str(p),
+            "[fmu_parameters] vehicle.n_substep",
+            "did you mean 'n_substeps'",
+        )
 
     def test_fmu_parameter_rejected_by_the_fmu_gives_one_line(self, tmp_path, ssd):
         """The FMU's log (and the master's logger) used to add lines; the error quotes the FMU
@@ -129,8 +169,7 @@ class TestMalformedScenario:
 
     def test_fmu_parameter_of_wrong_type_is_named(self, tmp_path, ssd):
         p = write_scenario(tmp_path, ssd, '[fmu_parameters]\n"vehicle.n_substeps" = "two"\n')
-        assert_user_error(cli("run", p, "--no-plot", "--out", tmp_path / "o"), str(p),
-                          "vehicle.n_substeps", "'two'")
+        assert_user_error(cli("run", p, "--no-plot", "--out", tmp_path / "o"), str(p), "vehicle.n_substeps", "'two'")
 
 
 # ------------------------------------------------------------------------------------------
@@ -138,32 +177,52 @@ class TestStepAndStopTime:
     """Steps must be positive, finite and divide the stop time (|n*h - T| <= 1e-9*T); runs
     of more than scenario.MAX_STEPS steps are refused before they start."""
 
-    @pytest.mark.parametrize("step,needle", [("-0.01", "positive"), ("nan", "positive"), ("inf", "positive"),
-                                             ("0", "positive"), ("abc", "'abc'"), ("0.03", "does not divide")])
+    @pytest.mark.parametrize(
+        "step,needle",
+        [
+            ("-0.01", "positive"),
+            ("nan", "positive"),
+            ("inf", "positive"),
+            ("0", "positive"),
+            ("abc", "'abc'"),
+            ("0.03", "does not divide"),
+        ],
+    )
     def test_bad_step_option(self, tmp_path, ssd, step, needle):
         p = write_scenario(tmp_path, ssd, stop_time=1.0)
         line = assert_user_error(cli("run", p, "--step", step, "--no-plot", "--out", tmp_path / "o"), "--step", needle)
-        if step == "0.03":   # the step that does not divide the stop time is named with the file
+        if step == "0.03":  # the step that does not divide the stop time is named with the file
             assert str(p) in line and "0.03" in line
 
     def test_step_in_file_that_does_not_divide(self, tmp_path, ssd):
         p = write_scenario(tmp_path, ssd, stop_time=1.0, step=0.03)
-        assert_user_error(cli("run", p, "--no-plot", "--out", tmp_path / "o"), str(p), "[scenario] step", "does not divide")
+        assert_user_error(
+            cli("run", p, "--no-plot", "--out", tmp_path / "o"), str(p), "[scenario] step", "does not divide"
+        )
 
     def test_huge_stop_time_is_refused_before_allocating(self, tmp_path, ssd):
         """stop_time = 1e12 s at 10 ms (1e14 steps) used to end in MemoryError '121 PiB'."""
         p = write_scenario(tmp_path, ssd, stop_time=1e12)
-        assert_user_error(cli("run", p, "--no-plot", "--out", tmp_path / "o"), str(p), "stop_time", "1e+14 macro steps", "limit")
-        assert not (tmp_path / "o").exists()   # refused before anything was written
+        assert_user_error(
+            cli("run", p, "--no-plot", "--out", tmp_path / "o"), str(p), "stop_time", "1e+14 macro steps", "limit"
+        )
+        assert not (tmp_path / "o").exists()  # refused before anything was written
 
     def test_tiny_step_option_over_the_step_limit(self, tmp_path, ssd):
         p = write_scenario(tmp_path, ssd, stop_time=1.0)
         assert_user_error(cli("run", p, "--step", "1e-12", "--no-plot", "--out", tmp_path / "o"), "--step", "limit")
 
-    @pytest.mark.parametrize("args,needle", [(["--record-every", "0"], "--record-every"), (["--precision", "18"], "--precision"),
-                                             (["--record", "vehicle.nu.uu"], "did you mean 'vehicle.nu.u'"),
-                                             (["--record", "sub.*"], "'sub.*'"), (["--record", "a,,b"], "empty pattern"),
-                                             (["--format", "xlsx"], "--format")])
+    @pytest.mark.parametrize(
+        "args,needle",
+        [
+            (["--record-every", "0"], "--record-every"),
+            (["--precision", "18"], "--precision"),
+            (["--record", "vehicle.nu.uu"], "did you mean 'vehicle.nu.u'"),
+            (["--record", "sub.*"], "'sub.*'"),
+            (["--record", "a,,b"], "empty pattern"),
+            (["--format", "xlsx"], "--format"),
+        ],
+    )
     def test_bad_recording_options(self, tmp_path, ssd, args, needle):
         p = write_scenario(tmp_path, ssd)
         assert_user_error(cli("run", p, *args, "--no-plot", "--out", tmp_path / "o"), needle)
@@ -195,7 +254,9 @@ class TestMalformedSystem:
     def test_truncated_fmu(self, tmp_path, system_copy):
         f = system_copy / "Minerva2Hydrodynamics.fmu"
         f.write_bytes(f.read_bytes()[: f.stat().st_size // 2])
-        assert_user_error(self.run_on(tmp_path, system_copy / SSD_NAME), "component 'vehicle'", "Minerva2Hydrodynamics.fmu")
+        assert_user_error(
+            self.run_on(tmp_path, system_copy / SSD_NAME), "component 'vehicle'", "Minerva2Hydrodynamics.fmu"
+        )
 
     def test_fmu_without_binaries(self, tmp_path, system_copy):
         f = system_copy / "Orion7RDynamics.fmu"
@@ -228,7 +289,13 @@ class TestMalformedSystem:
     def test_connector_of_wrong_kind(self, tmp_path, system_copy):
         s = system_copy / SSD_NAME
         text = s.read_text()
-        s.write_text(text.replace('<ssd:Connector name="quaternion.eta" kind="output">', '<ssd:Connector name="quaternion.eta" kind="input">', 1))
+        s.write_text(
+            text.replace(
+                '<ssd:Connector name="quaternion.eta" kind="output">',
+                '<ssd:Connector name="quaternion.eta" kind="input">',
+                1,
+            )
+        )
         assert_user_error(self.run_on(tmp_path, s), str(s), "'quaternion.eta'", "kind 'input'")
 
     def test_connector_of_wrong_unit(self, tmp_path, system_copy):
@@ -236,16 +303,20 @@ class TestMalformedSystem:
         text = s.read_text()
         a = text.index('<ssd:Connector name="nu.u" kind="output">')
         b = text.index('unit="m/s"', a)
-        s.write_text(text[:b] + 'unit="km/h"' + text[b + len('unit="m/s"'):])
+        s.write_text(text[:b] + 'unit="km/h"' + text[b + len('unit="m/s"') :])
         assert_user_error(self.run_on(tmp_path, s), str(s), "'nu.u'", "unit 'km/h'", "'m/s'")
 
     def test_system_without_the_arm(self, tmp_path, system_copy):
         spec = read_ssd(system_copy / SSD_NAME)
         from uvms_fmu.cosim.ssp import SystemSpec, write_ssd
+
         comps = {k: v for k, v in spec.components.items() if k != "arm"}
         conns = [c for c in spec.connections if "arm" not in (c[0], c[2])]
-        out = write_ssd(SystemSpec(comps, conns, {}, "noarm"), system_copy / "noarm.ssd",
-                        {k: system_copy / v for k, v in comps.items()})
+        out = write_ssd(
+            SystemSpec(comps, conns, {}, "noarm"),
+            system_copy / "noarm.ssd",
+            {k: system_copy / v for k, v in comps.items()},
+        )
         assert_user_error(self.run_on(tmp_path, out), "noarm.ssd", "component 'arm'", "missing")
 
 
@@ -282,9 +353,22 @@ class TestRecording:
         the default 10 digits is within 1e-9 relative; --record adds columns and the summary
         columns stay; npz is exact."""
         p = write_scenario(tmp_path, ssd, stop_time=0.5)
-        r = cli("run", p, "--no-plot", "--quiet", "--precision", "full", "--record", "vehicle.nu.*", "--out", tmp_path / "full")
+        r = cli(
+            "run",
+            p,
+            "--no-plot",
+            "--quiet",
+            "--precision",
+            "full",
+            "--record",
+            "vehicle.nu.*",
+            "--out",
+            tmp_path / "full",
+        )
         assert r.returncode == 0, r.stderr
-        r2 = cli("run", p, "--no-plot", "--quiet", "--format", "npz", "--record", "vehicle.nu.*", "--out", tmp_path / "npz")
+        r2 = cli(
+            "run", p, "--no-plot", "--quiet", "--format", "npz", "--record", "vehicle.nu.*", "--out", tmp_path / "npz"
+        )
         assert r2.returncode == 0, r2.stderr
         r3 = cli("run", p, "--no-plot", "--quiet", "--record", "vehicle.nu.*", "--out", tmp_path / "d10")
         assert r3.returncode == 0, r3.stderr
@@ -292,7 +376,9 @@ class TestRecording:
         npz = read_results(tmp_path / "npz" / "case" / "results.npz")
         d10 = read_results(tmp_path / "d10" / "case" / "results.csv")
         scn = scenario.load_scenario(p)
-        mem = scenario.run(scn, progress=False, record=list(scenario.SUMMARY_RECORD) + ["vehicle.nu.*"], record_connections=False)
+        mem = scenario.run(
+            scn, progress=False, record=list(scenario.SUMMARY_RECORD) + ["vehicle.nu.*"], record_connections=False
+        )
         assert full.dtype.names == mem.dtype.names == npz.dtype.names
         assert full.dtype.names[:13] == ("time", *scenario.SUMMARY_RECORD) and "vehicle.nu.r" in full.dtype.names
         for n in mem.dtype.names:
@@ -364,8 +450,16 @@ class TestRecording:
         before = target.read_bytes()
         w = ResultWriter(target, stop_time=1.0)
         with pytest.raises(CoSimulationError) as e:
-            simulate(spec, 1.0, 0.01, progress=False, order=["signal", "vehicle", "coupling", "arm"], sink=w,
-                     parameter_overrides={"signal.F_nan_time": 0.2995}, record=["vehicle.euler.pitch"])
+            simulate(
+                spec,
+                1.0,
+                0.01,
+                progress=False,
+                order=["signal", "vehicle", "coupling", "arm"],
+                sink=w,
+                parameter_overrides={"signal.F_nan_time": 0.2995},
+                record=["vehicle.euler.pitch"],
+            )
         assert target.read_bytes() == before
         part = read_results(tmp_path / "results.partial.csv")
         info = json.loads((tmp_path / "results.partial.json").read_text())
@@ -413,9 +507,24 @@ class TestInterrupt:
         complete = tmp_path / "o" / "long" / "results.csv"
         before = complete.read_bytes()
         long = write_scenario(tmp_path, ssd, name="long", stop_time=600.0)
-        proc = subprocess.Popen([sys.executable, "-m", "uvms_fmu.app.cli", "run", str(long), "--no-plot", "--quiet", "--out", str(tmp_path / "o")],
-                                env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        first = proc.stdout.readline()        # printed just before the run starts
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "uvms_fmu.app.cli",
+                "run",
+                str(long),
+                "--no-plot",
+                "--quiet",
+                "--out",
+                str(tmp_path / "o"),
+            ],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        first = proc.stdout.readline()  # printed just before the run starts
         assert "600 s" in first
         # signal once the first chunk (4096 rows, ~41 s of simulated time) is on disk, i.e.
         # well inside the step loop (a couple of seconds)

@@ -6,6 +6,7 @@ KKT system, partial-fraction step responses), independent solvers (scipy.optimiz
 brute-force enumeration of active sets, scipy.linalg.expm), or simulation with
 :mod:`uvms_fmu.physics.vehicle`.
 """
+
 import itertools
 import math
 
@@ -169,16 +170,25 @@ def test_thruster_step_exact_against_fine_integration():
     fl = ctl.thruster_step(f, fc, 0.3, Tf, np.inf)
     assert np.allclose(fl, fc + (f - fc) * math.exp(-0.3 / Tf), rtol=0, atol=1e-9)
     # composition: two half steps = one step (exact solution of an autonomous ODE)
-    assert np.allclose(ctl.thruster_step(ctl.thruster_step(f, fc, 0.15, Tf, r), fc, 0.15, Tf, r),
-                       ctl.thruster_step(f, fc, 0.3, Tf, r), rtol=0, atol=1e-9)
+    assert np.allclose(
+        ctl.thruster_step(ctl.thruster_step(f, fc, 0.15, Tf, r), fc, 0.15, Tf, r),
+        ctl.thruster_step(f, fc, 0.3, Tf, r),
+        rtol=0,
+        atol=1e-9,
+    )
 
 
 # ------------------------------------------------------------------------------ reference model
 def _ref_cfg(dp, **kw):
-    c = ctl.ReferenceModelConfig(dp["reference_omega"].value, dp["reference_zeta"].value,
-                                 dp["reference_velocity_max"].value, dp["reference_acceleration_max"].value,
-                                 dp["reference_substep_ratio"].value)
+    c = ctl.ReferenceModelConfig(
+        dp["reference_omega"].value,
+        dp["reference_zeta"].value,
+        dp["reference_velocity_max"].value,
+        dp["reference_acceleration_max"].value,
+        dp["reference_substep_ratio"].value,
+    )
     from dataclasses import replace
+
     return replace(c, **kw)
 
 
@@ -241,7 +251,10 @@ def test_pid_law_signs_feedforward_and_wrap(vm):
     tau, e = ctl.pid_wrench(cfg, eta, np.zeros(6), ref, np.zeros(6), tau_ff=w)
     assert np.allclose(tau, ctl.restoring(cfg, eta) - w, atol=1e-9)
     from uvms_fmu.physics.rotations import euler_to_rot
-    assert np.allclose(ctl.restoring(cfg, eta), veh.restoring_force(vm.W, vm.B, vm.r_g, vm.r_b, euler_to_rot(*eta[3:])), atol=1e-9)
+
+    assert np.allclose(
+        ctl.restoring(cfg, eta), veh.restoring_force(vm.W, vm.B, vm.r_g, vm.r_b, euler_to_rot(*eta[3:])), atol=1e-9
+    )
     eta2 = np.r_[0, 0, 0, 0, 0, math.radians(179)]
     ref2 = ctl.reference_init(np.r_[0, 0, 0, 0, 0, math.radians(-179)])
     tau2, e2 = ctl.pid_wrench(cfg, eta2, np.zeros(6), ref2, np.zeros(6))
@@ -371,7 +384,9 @@ def test_momentum_observer_converges_to_constant_disturbance(vm, dp):
         x = veh.integrate(vm, x, h, 2, tau_thr + tau_ext, v_c)
         obs = ctl.observer_step(vm, obs, x[3:7], x[7:], tau_thr, h, K, v_c)
         if j == 49:
-            assert np.allclose(obs.d_hat, tau_ext * (1 - np.exp(-K * 0.5)), rtol=0.02, atol=0.02 * np.abs(tau_ext).max() * 0.1)
+            assert np.allclose(
+                obs.d_hat, tau_ext * (1 - np.exp(-K * 0.5)), rtol=0.02, atol=0.02 * np.abs(tau_ext).max() * 0.1
+            )
     assert np.max(np.abs(obs.d_hat - tau_ext)) < 1e-3 * np.abs(tau_ext).max()
     # preload: starts at d_hat0
     o2 = ctl.observer_init(vm, x[3:7], x[7:], tau_thr, K, v_c, d_hat0=tau_ext)
@@ -427,13 +442,18 @@ def test_anti_windup_bounds_integral(vm, dp):
     Kz = np.abs(zs * cfg.gains.Ki)
     assert np.all(Kz <= cfg.integral_limit * (1 + 1e-9))
     # clamping alone (conditional integration off) holds the integral at the limit exactly
-    clamp = ctl.build_config(vm, ctl.load_dp_parameters(overrides={"conditional_integration": False}), use_reference_model=False)
+    clamp = ctl.build_config(
+        vm, ctl.load_dp_parameters(overrides={"conditional_integration": False}), use_reference_model=False
+    )
     zc, _, _ = _heave_with_allocation(vm, clamp, 4000.0, 120.0)
     Kzc = np.abs(zc * clamp.gains.Ki)
     assert np.all(Kzc <= clamp.integral_limit * (1 + 1e-9))
     assert Kzc[:, 2].max() == pytest.approx(clamp.integral_limit[2], rel=1e-9)
-    loose = ctl.build_config(vm, ctl.load_dp_parameters(overrides={"integral_limit_fraction": 1.0, "conditional_integration": False}),
-                             use_reference_model=False)
+    loose = ctl.build_config(
+        vm,
+        ctl.load_dp_parameters(overrides={"integral_limit_fraction": 1.0, "conditional_integration": False}),
+        use_reference_model=False,
+    )
     zs2, _, _ = _heave_with_allocation(vm, loose, 4000.0, 120.0)
     assert np.abs(zs2[:, 2] * loose.gains.Ki[2]).max() > 1.5 * cfg.integral_limit[2]
     zs3, sat3, x3 = _heave_with_allocation(vm, cfg, 1000.0, 300.0)
@@ -470,7 +490,11 @@ def test_dp_parameters_validated(tmp_path):
     """A dp.toml entry without a source, or with a wrong shape, is rejected naming the key."""
     text = ctl.DP_FILE.read_text()
     bad = text.replace('[ki_ratio]\nvalue = 0.1\nunit = "-"\n', '[ki_ratio]\nvalue = 0.1\nunit = "-"\nsource = ""\n', 1)
-    bad = bad.replace('source = "Fossen (2011), section 12.2 (PID pole placement for a mass-damper-spring system): K_i', 'note = "x', 1)
+    bad = bad.replace(
+        'source = "Fossen (2011), section 12.2 (PID pole placement for a mass-damper-spring system): K_i',
+        'note = "x',
+        1,
+    )
     p = tmp_path / "dp.toml"
     p.write_text(bad)
     with pytest.raises(ParameterError, match="ki_ratio"):

@@ -3,6 +3,7 @@
 Expected values: the monolithic reference (uvms_fmu.app.reference) and the energy balance of the
 coupled equations (an analytic property: energy change = work of damping, thrusters, joints).
 """
+
 import dataclasses
 
 import numpy as np
@@ -39,7 +40,9 @@ def test_heavy_arm_delayed_diverges_interface_inertia_stays_accurate(uvms_fmus):
     except CoSimulationError as exc:
         diverged = "not finite" in str(exc) or "outside its range" in str(exc)
     assert diverged
-    res = scenario.run(scn, system=uvms_fmus / SSD_NAME, stop_time=T, coupling="interface-inertia+extrapolation", progress=False)
+    res = scenario.run(
+        scn, system=uvms_fmus / SSD_NAME, stop_time=T, coupling="interface-inertia+extrapolation", progress=False
+    )
     err = max(np.abs(res[f"vehicle.euler.{a}"] - ref[f"vehicle.euler.{a}"]).max() for a in ("roll", "pitch", "yaw"))
     assert err < 1e-3
 
@@ -85,7 +88,8 @@ def test_energy_balance_reference_and_cosimulation(uvms_fmus, coupling, rel_tol)
     assert np.abs(bc.residual).max() < rel_tol * bc.scale
     # the power through the mount is recorded and its work matches the reference's within 1e-3
     W_mount = np.trapezoid(res["coupling.mount_power"], res["time"])
-    W_ref = np.trapezoid(np.einsum("ij,ij->i", r.block("coupling.tau_manipulator"), r.block("vehicle.nu"))[::2],
-                         r.time[::2])  # tau . nu = F0 . V0
+    W_ref = np.trapezoid(
+        np.einsum("ij,ij->i", r.block("coupling.tau_manipulator"), r.block("vehicle.nu"))[::2], r.time[::2]
+    )  # tau . nu = F0 . V0
     assert W_mount > 100.0
     assert abs(W_mount - W_ref) < 1e-3 * abs(W_ref)

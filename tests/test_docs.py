@@ -1,4 +1,5 @@
 """Generated documentation is up to date with the variable tables and the parameter files."""
+
 from uvms_fmu.app.docgen import stale
 
 

@@ -17,6 +17,7 @@ Measured 2026-12-14 on the project's 2-core machine (Debian 12, CPython 3.11, FM
   8.3.2: 6e-12 (m, rad, N) without and with model-based feed-forward (asserted 1e-9); with the
   measured feed-forward 2.7e-5 N, from the initial value of the sensor (ENGINE_TOL_DP).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -30,8 +31,8 @@ from uvms_fmu.physics import control as ctl
 from uvms_fmu.physics.params import load_parameters
 from uvms_fmu.physics.vehicle import VehicleModel
 
-H = 0.01     # s, macro step
-TS = 0.05    # s, the dp.toml default sampling period
+H = 0.01  # s, macro step
+TS = 0.05  # s, the dp.toml default sampling period
 NED, RPY = ("north", "east", "down"), ("roll", "pitch", "yaw")
 DOF, GEN = ("u", "v", "w", "p", "q", "r"), ("X", "Y", "Z", "K", "M", "N")
 
@@ -67,20 +68,40 @@ def test_alone_in_fmpy_equals_the_physics(dp_fmu):
     T = 2.0
     t = np.round(np.arange(0.0, T + H / 2, H), 12)
     pos, eul, nu, ff = _signals(t)
-    cols = ([(f"position_ned.{c}", pos[:, i]) for i, c in enumerate(NED)] + [(f"euler.{c}", eul[:, i]) for i, c in enumerate(RPY)]
-            + [(f"nu.{c}", nu[:, i]) for i, c in enumerate(DOF)] + [(f"tau_ff.{c}", ff[:, i]) for i, c in enumerate(GEN)])
+    cols = (
+        [(f"position_ned.{c}", pos[:, i]) for i, c in enumerate(NED)]
+        + [(f"euler.{c}", eul[:, i]) for i, c in enumerate(RPY)]
+        + [(f"nu.{c}", nu[:, i]) for i, c in enumerate(DOF)]
+        + [(f"tau_ff.{c}", ff[:, i]) for i, c in enumerate(GEN)]
+    )
     inp = np.zeros(len(t), dtype=[("time", float)] + [(n, float) for n, _ in cols])
     inp["time"] = t
     for n, x in cols:
         inp[n] = x
-    outs = [f"thruster_force[{i}]" for i in range(1, 8)] + [f"tau_cmd.{c}" for c in GEN] + [f"position_error.{c}" for c in NED]
-    res = simulate_fmu(str(dp_fmu), start_time=0.0, stop_time=T, output_interval=H, input=inp, output=outs,
-                       start_values={"feedforward_mode": 1, "setpoint_position.north": 0.1})
+    outs = (
+        [f"thruster_force[{i}]" for i in range(1, 8)]
+        + [f"tau_cmd.{c}" for c in GEN]
+        + [f"position_error.{c}" for c in NED]
+    )
+    res = simulate_fmu(
+        str(dp_fmu),
+        start_time=0.0,
+        stop_time=T,
+        output_interval=H,
+        input=inp,
+        output=outs,
+        start_values={"feedforward_mode": 1, "setpoint_position.north": 0.1},
+    )
     # direct calls
     model = VehicleModel.from_parameters(load_parameters())
     dp = ctl.load_dp_parameters()
-    cfg = ctl.build_config(model, dp, gains=ctl.tune_vehicle(model, dp["omega_n"].value, dp["zeta"].value, dp["ki_ratio"].value,
-                                                             dp["restoring_compensation"].value))
+    cfg = ctl.build_config(
+        model,
+        dp,
+        gains=ctl.tune_vehicle(
+            model, dp["omega_n"].value, dp["zeta"].value, dp["ki_ratio"].value, dp["restoring_compensation"].value
+        ),
+    )
     sp = np.array([0.1, 0, 0, 0, 0, 0])
     state = None
     rows = [np.zeros(16)]
@@ -95,7 +116,7 @@ def test_alone_in_fmpy_equals_the_physics(dp_fmu):
     assert got.shape == ref.shape
     scale = np.abs(ref).max(axis=0) + 1e-300
     assert np.all(np.abs(got - ref).max(axis=0) <= 1e-12 * scale), np.abs(got - ref).max(axis=0)
-    assert np.abs(ref[:, :7]).max() > 10.0   # not trivial
+    assert np.abs(ref[:, :7]).max() > 10.0  # not trivial
 
 
 def test_state_rollback_is_bit_for_bit(dp_fmu):
@@ -103,15 +124,26 @@ def test_state_rollback_is_bit_for_bit(dp_fmu):
     (the hidden controller and observer state included); serialised state too."""
     from tests.test_fmus import Fmu
 
-    fmu = Fmu(dp_fmu, {"feedforward_mode": 3, "integral_preload": [10, 0, 50, 0, 5, 0],
-                       "position_noise": [0.01, 0.01, 0.02], "attitude_noise": [0.001] * 3, "noise_seed": 7})
+    fmu = Fmu(
+        dp_fmu,
+        {
+            "feedforward_mode": 3,
+            "integral_preload": [10, 0, 50, 0, 5, 0],
+            "position_noise": [0.01, 0.01, 0.02],
+            "attitude_noise": [0.001] * 3,
+            "noise_seed": 7,
+        },
+    )
     t = np.arange(0, 80) * H
     pos, eul, nu, ff = _signals(t)
 
     def run(k0, k1):
         out = []
         for k in range(k0, k1):
-            fmu.set("position_ned", pos[k]); fmu.set("euler", eul[k]); fmu.set("nu", nu[k]); fmu.set("tau_ff", ff[k])
+            fmu.set("position_ned", pos[k])
+            fmu.set("euler", eul[k])
+            fmu.set("nu", nu[k])
+            fmu.set("tau_ff", ff[k])
             fmu.step(t[k], H)
             out.append(np.concatenate([fmu.get("thruster_force"), fmu.get("tau_feedforward"), fmu.get("tau_cmd")]))
         return np.array(out)
@@ -126,24 +158,28 @@ def test_state_rollback_is_bit_for_bit(dp_fmu):
         fmu.f.setFMUstate(fmu.f.deSerializeFMUstate(blob))
         c = run(30, 70)
         assert np.array_equal(a, b) and np.array_equal(a, c)
-        assert np.abs(a[:, 7:13]).max() > 1.0   # the observer estimates something
+        assert np.abs(a[:, 7:13]).max() > 1.0  # the observer estimates something
         fmu.f.freeFMUstate(s)
     finally:
         fmu.close()
 
 
-@pytest.mark.parametrize("name, value, text", [
-    ("zeta.u", 0.0, "parameter 'zeta'"),
-    ("sample_period", 0.0, "parameter 'sample_period'"),
-    ("restoring_compensation.p", 0.5, "restoring_compensation"),
-])
+@pytest.mark.parametrize(
+    "name, value, text",
+    [
+        ("zeta.u", 0.0, "parameter 'zeta'"),
+        ("sample_period", 0.0, "parameter 'sample_period'"),
+        ("restoring_compensation.p", 0.5, "restoring_compensation"),
+    ],
+)
 def test_bad_parameter_is_fmi2error(uvms_fmus, name, value, text):
     """Rejected at fmi2ExitInitializationMode with fmi2Error (3) naming the parameter; the
     instance can still be terminated, reset and initialised with its defaults."""
     from tests.test_robustness import result, run_clean
 
     path = str(fmu_paths(uvms_fmus, "uvms_dp")["dp"])
-    r = run_clean("""
+    r = run_clean(
+        """
         i = Inst(sys.argv[1])
         i.fmu.setupExperiment(startTime=0.0)
         i.fmu.enterInitializationMode()
@@ -156,7 +192,11 @@ def test_bad_parameter_is_fmi2error(uvms_fmus, name, value, text):
         out['step'] = i.st('doStep', 0.0, 0.01)[0]
         i.fmu.terminate(); i.fmu.freeInstance()
         print(json.dumps(out))
-    """, path, name, repr(value))
+    """,
+        path,
+        name,
+        repr(value),
+    )
     res = result(r)
     assert (res["set"], res["exit"]) == (0, 3), res
     assert any(text in m for m in res["msgs"]), res["msgs"]
@@ -172,7 +212,8 @@ def test_macro_step_longer_than_the_sampling_period_is_refused(dp_fmu):
         with pytest.raises(FMICallException):
             fmu.step(0.0, 0.05)
     finally:
-        fmu.f.terminate(); fmu.f.freeInstance()
+        fmu.f.terminate()
+        fmu.f.freeInstance()
 
 
 # ------------------------------------------------------------------------------------------
@@ -192,7 +233,7 @@ def test_closed_loop_station_keeping_8_3_2(uvms_fmus, variant, pos_bound, ang_bo
     p, a = _max_errors(res)
     assert p < pos_bound and a < ang_bound, (p, a)
     f = np.column_stack([res[f"dp.thruster_force[{i}]"] for i in range(1, 8)])
-    assert 50.0 < np.abs(f).max() < 1000.0   # N: the thrusters work, below the 1000 N bound
+    assert 50.0 < np.abs(f).max() < 1000.0  # N: the thrusters work, below the 1000 N bound
 
 
 # ------------------------------------------------------------------------------------------
@@ -200,6 +241,7 @@ def _engines_missing():
     try:
         import libcosimpy  # noqa: F401
         from uvms_fmu.cosim import engines
+
         engines._preload_tbb()
         import ecospy  # noqa: F401
     except Exception as e:  # pragma: no cover
@@ -231,9 +273,14 @@ def test_four_fmu_ssp_in_libcosim_and_ecos_equals_jacobi_delayed(uvms_fmus, tmp_
     spec.parameters = _typed_parameters(scenario.fmu_parameters(scn, spec), paths)
     spec.stop_time = T
     ssp = write_ssp_archive(spec, paths, tmp_path / "dp.ssp")
-    V = ([f"vehicle.position_ned.{c}" for c in NED] + [f"vehicle.euler.{c}" for c in RPY]
-         + [f"dp.thruster_force[{i}]" for i in range(1, 8)])
-    jd = scenario.run(scn, system=uvms_fmus / SSD_NAME_DP, ordering="jacobi-delayed", stop_time=T, progress=False, record=V)
+    V = (
+        [f"vehicle.position_ned.{c}" for c in NED]
+        + [f"vehicle.euler.{c}" for c in RPY]
+        + [f"dp.thruster_force[{i}]" for i in range(1, 8)]
+    )
+    jd = scenario.run(
+        scn, system=uvms_fmus / SSD_NAME_DP, ordering="jacobi-delayed", stop_time=T, progress=False, record=V
+    )
     for run in (engines.run_libcosim, engines.run_ecos):
         r = run(ssp, T, scn.step, V)
         assert len(r["time"]) == len(jd["time"]) == 1001
@@ -270,15 +317,19 @@ def test_vehicle_thruster_lag_equals_the_physics(uvms_fmus):
                 fm.step(k * H, H)
             f_end = ctl.thruster_step(f, cmd, H, Tf, r)
             tau = veh.thrust(model, 0.5 * (f + f_end))
-            x, *_ = veh.manipulator_coupled_step(model, x, H, 1, tau, np.zeros(6), np.zeros(3), interface=False,
-                                                 extrapolation=0, w_prev=None)
+            x, *_ = veh.manipulator_coupled_step(
+                model, x, H, 1, tau, np.zeros(6), np.zeros(3), interface=False, extrapolation=0, w_prev=None
+            )
             f = f_end
-            got.append(lag.get("nu")); ref.append(x[7:13].copy()); nolag.append(direct.get("nu"))
+            got.append(lag.get("nu"))
+            ref.append(x[7:13].copy())
+            nolag.append(direct.get("nu"))
     finally:
-        lag.close(); direct.close()
+        lag.close()
+        direct.close()
     got, ref, nolag = map(np.array, (got, ref, nolag))
     assert np.abs(got - ref).max() <= 1e-12 * np.abs(ref).max()
-    assert np.abs(nolag - got).max() > 0.1 * np.abs(nolag).max()   # the lag matters over 0.6 s
+    assert np.abs(nolag - got).max() > 0.1 * np.abs(nolag).max()  # the lag matters over 0.6 s
 
 
 def test_sensor_noise_and_delay(dp_fmu):
@@ -291,22 +342,33 @@ def test_sensor_noise_and_delay(dp_fmu):
 
     sig = np.array([0.01, 0.02, 0.03, 0.001, 0.002, 0.003])
     sig_ff = np.array([1.0, 2.0, 3.0, 0.1, 0.2, 0.3])
-    fmu = Fmu(dp_fmu, {"feedforward_mode": 1, "position_noise": sig[:3], "attitude_noise": sig[3:], "tau_ff_noise": sig_ff,
-                       "tau_ff_delay": 0.1, "noise_seed": 11, "reference_model": False})
+    fmu = Fmu(
+        dp_fmu,
+        {
+            "feedforward_mode": 1,
+            "position_noise": sig[:3],
+            "attitude_noise": sig[3:],
+            "tau_ff_noise": sig_ff,
+            "tau_ff_delay": 0.1,
+            "noise_seed": 11,
+            "reference_model": False,
+        },
+    )
     try:
         ffs, errs, used = [], [], []
-        for k in range(40):                       # 40 macro steps of 10 ms = 8 samples
+        for k in range(40):  # 40 macro steps of 10 ms = 8 samples
             ff = np.full(6, 10.0 * k)
             fmu.set("tau_ff", ff)
             fmu.step(k * H, H)
-            if k % 5 == 0:                        # a sample was taken in this step
-                ffs.append(ff); used.append(fmu.get("tau_feedforward"))
+            if k % 5 == 0:  # a sample was taken in this step
+                ffs.append(ff)
+                used.append(fmu.get("tau_feedforward"))
                 errs.append(np.concatenate([fmu.get("position_error"), fmu.get("attitude_error")]))
     finally:
         fmu.close()
-    np.testing.assert_array_equal(errs[0], np.zeros(6))   # bumpless start: reference = first reading
-    for j, e in enumerate(errs[1:], 1):                    # then the setpoint (no reference model)
-        np.testing.assert_allclose(e, noise(11, 2 * j, sig), rtol=0, atol=1e-15)   # angle wrapping rounds
+    np.testing.assert_array_equal(errs[0], np.zeros(6))  # bumpless start: reference = first reading
+    for j, e in enumerate(errs[1:], 1):  # then the setpoint (no reference model)
+        np.testing.assert_allclose(e, noise(11, 2 * j, sig), rtol=0, atol=1e-15)  # angle wrapping rounds
     meas = [f + noise(11, 2 * j + 1, sig_ff) for j, f in enumerate(ffs)]
     for j, u in enumerate(used):
         np.testing.assert_array_equal(u, meas[max(j - 2, 0)])

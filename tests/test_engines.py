@@ -25,6 +25,7 @@ libcosimpy 0.0.6 / libcosim 0.11.2, ecospy 0.7.2). Bounds are about twice the me
 * Orderings and reference: JD_VS_GS, JD_VS_REF (max over 60 s), measured, bound = 2x.
 * Archive (.ssp) and folder forms give bit-identical results in both engines (20 s).
 """
+
 from __future__ import annotations
 
 import os
@@ -48,24 +49,32 @@ POS = [q for q in V if ".position_ned." in q]
 ANG = [q for q in V if ".euler." in q]
 TAU = [q for q in V if ".tau." in q]
 #: the open-loop thesis scenarios (three-FMU system); closed-loop ones: tests/test_dp_fmu.py
-SCENARIOS = [p.stem for p in scenario.list_scenarios()
-             if scenario.load_scenario(p).system.name == SSD_NAME and scenario.load_scenario(p).thesis_section]
-ENGINE_TOL = 1e-9              # m, rad, N.m; measured <= 4.8e-12
-FOLDER_STOP = 20.0             # s, folder-form runs (compared with the first 20 s of the archive's)
+SCENARIOS = [
+    p.stem
+    for p in scenario.list_scenarios()
+    if scenario.load_scenario(p).system.name == SSD_NAME and scenario.load_scenario(p).thesis_section
+]
+ENGINE_TOL = 1e-9  # m, rad, N.m; measured <= 4.8e-12
+FOLDER_STOP = 20.0  # s, folder-form runs (compared with the first 20 s of the archive's)
 
 # (position m, angle rad), max over 60 s, measured 2026-12-14 (after the FMUs computed their
 # calculated outputs in initialisation mode; 2026-12-13: 4.58e-3 .. 5.27e-2 m); bound = 2x. 'gs' is
 # the master's default Gauss-Seidel ordering with the scenarios' coupling (interface inertia +
 # extrapolation)
-JD_VS_GS = {"8.1_stowed": (3.35e-3, 4.31e-4), "8.2.1_extended_still": (5.46e-3, 6.68e-4),
-            "8.2.2_extended_moving": (5.43e-2, 1.43e-2), "8.3.1_downwards_still": (5.28e-3, 7.26e-4),
-            "8.3.2_downwards_moving": (3.74e-3, 6.53e-4)}
+JD_VS_GS = {
+    "8.1_stowed": (3.35e-3, 4.31e-4),
+    "8.2.1_extended_still": (5.46e-3, 6.68e-4),
+    "8.2.2_extended_moving": (5.43e-2, 1.43e-2),
+    "8.3.1_downwards_still": (5.28e-3, 7.26e-4),
+    "8.3.2_downwards_moving": (3.74e-3, 6.53e-4),
+}
 JD_VS_REF = JD_VS_GS  # the default run is within 1e-5 rad of the reference (tests/test_scenarios.py)
 
 
 def _engines_available() -> str | None:
     try:
         import libcosimpy  # noqa: F401
+
         engines._preload_tbb()
         import ecospy  # noqa: F401
     except Exception as e:  # pragma: no cover - CI installs them (.ci/run)
@@ -75,8 +84,10 @@ def _engines_available() -> str | None:
 
 _MISSING = _engines_available()
 if _MISSING:  # pragma: no cover
-    print(f"test_engines: skipped, an engine cannot be imported: {_MISSING}; "
-          f"`pip install -e .[test]` installs libcosimpy, ecospy and tbb")
+    print(
+        f"test_engines: skipped, an engine cannot be imported: {_MISSING}; "
+        f"`pip install -e .[test]` installs libcosimpy, ecospy and tbb"
+    )
 pytestmark = pytest.mark.skipif(_MISSING is not None, reason=f"engine not installed: {_MISSING}")
 
 
@@ -102,8 +113,10 @@ def runs(uvms_fmus, tmp_path_factory):
             scn = scenario.load_scenario(name + ".toml")
             archive, folder = engine_runs.write_scenario_ssp(scn, d, uvms_fmus)
             out[name] = {"scn": scn, "archive": archive, "folder": folder}
-            jobs[name] = (pool.submit(engines.run_libcosim, archive, scn.stop_time, scn.step, V),
-                          pool.submit(engines.run_libcosim, folder, FOLDER_STOP, scn.step, V))
+            jobs[name] = (
+                pool.submit(engines.run_libcosim, archive, scn.stop_time, scn.step, V),
+                pool.submit(engines.run_libcosim, folder, FOLDER_STOP, scn.step, V),
+            )
         for name in SCENARIOS:
             r = out[name]
             scn = r["scn"]
@@ -112,7 +125,7 @@ def runs(uvms_fmus, tmp_path_factory):
             r["jd"] = scenario.run(scn, system=ssd, ordering="jacobi-delayed", progress=False)
             r["gs"] = scenario.run(scn, system=ssd, ordering="gauss-seidel", progress=False)
             ref = scenario.reference(scn, t_eval=r["gs"]["time"])
-            r["ref"] = ref   # Results under the master's names (POS, ANG)
+            r["ref"] = ref  # Results under the master's names (POS, ANG)
         for name in SCENARIOS:
             out[name]["libcosim"], out[name]["libcosim_folder"] = (j.result() for j in jobs[name])
     return out
@@ -128,7 +141,9 @@ def test_scenario_ssp_carries_the_masters_parameters(runs, uvms_fmus):
     assert {"vehicle.coupling", "vehicle.extrapolation", "arm.mode", "arm.profile"} <= set(alias)
     for name in SCENARIOS:
         r = runs[name]
-        expected = {alias.get(k, k): v for k, v in scenario.fmu_parameters(r["scn"], read_ssd(uvms_fmus / SSD_NAME)).items()}
+        expected = {
+            alias.get(k, k): v for k, v in scenario.fmu_parameters(r["scn"], read_ssd(uvms_fmus / SSD_NAME)).items()
+        }
         for form in ("archive", "folder"):
             got = engines.ssp_parameter_sets(r[form])
             assert list(got) == ["default"]
@@ -149,7 +164,7 @@ def test_ecos_equals_master_jacobi_delayed(runs, name):
     r = runs[name]
     ec, jd = r["ecos"], r["jd"]
     assert len(ec["time"]) == 6001
-    np.testing.assert_allclose(ec["time"], jd["time"], rtol=0, atol=1e-11)   # float drift
+    np.testing.assert_allclose(ec["time"], jd["time"], rtol=0, atol=1e-11)  # float drift
     for group, key in ((POS, "pos"), (ANG, "ang"), (TAU, "tau")):
         assert maxdiff(ec, jd, group, start=ECOS_START[key]) < ENGINE_TOL, group
 
@@ -191,7 +206,7 @@ def _uvms_env_exports() -> str:
 
 def test_uvms_env_prints_the_host_environment():
     text = _uvms_env_exports()
-    exports = dict(line[len("export "):].split("=", 1) for line in text.splitlines() if line.startswith("export "))
+    exports = dict(line[len("export ") :].split("=", 1) for line in text.splitlines() if line.startswith("export "))
     host = engines.python_host_env()
     assert {k: shlex.split(v)[0] for k, v in exports.items()} == host
     lib, _ = engines.find_libpython()
@@ -213,7 +228,7 @@ def test_ecos_cli_non_python_host_matches_the_master(runs, tmp_path):
     p = subprocess.run(["bash", "-c", script], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     rows = (tmp_path / f"{r['archive'].stem}.csv").read_text().splitlines()
-    assert len(rows) == 6002                                  # header + t = 0 ... 60 s
+    assert len(rows) == 6002  # header + t = 0 ... 60 s
     (tmp_path / "trim.csv").write_text("\n".join(rows) + "\n")
     cli = engines.read_ecos_csv(tmp_path / "trim.csv", V)
     assert isinstance(cli, Results) and cli.names == ("time", *V)
@@ -233,13 +248,34 @@ def test_uvms_engines_command_writes_the_engine_csv(uvms_fmus, tmp_path):
     equal to the master's 'jacobi-delayed' run of the same scenario to 1e-9 (the engine tests
     above; the CSV carries 17 significant digits)."""
     name = "8.3.1_downwards_still"
-    r = subprocess.run([sys.executable, "-m", "uvms_fmu.app.cli", "engines", f"{name}.toml", "--engine", "ecos",
-                        "--stop-time", "1.0", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "uvms_fmu.app.cli",
+            "engines",
+            f"{name}.toml",
+            "--engine",
+            "ecos",
+            "--stop-time",
+            "1.0",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     data = np.genfromtxt(tmp_path / name / "ecos.csv", delimiter=",", names=True, deletechars="")
     assert len(data) == 101
-    jd = scenario.run(scenario.load_scenario(name + ".toml"), system=uvms_fmus / SSD_NAME,
-                      ordering="jacobi-delayed", stop_time=1.0, progress=False)
+    jd = scenario.run(
+        scenario.load_scenario(name + ".toml"),
+        system=uvms_fmus / SSD_NAME,
+        ordering="jacobi-delayed",
+        stop_time=1.0,
+        progress=False,
+    )
     for q in V:
         k = ECOS_START["tau"] if ".tau." in q else 0
         assert np.abs(data[q][k:] - jd[q][k:]).max() < ENGINE_TOL, q
@@ -268,9 +304,22 @@ def test_ecos_header_keeps_structured_names_whole():
     comma splits it in two tokens, which the reader joins again."""
     from uvms_fmu.cosim.engines.ecos import _ecos_header
 
-    tokens = ["iterations", " time", " vehicle::added_mass[4", "1][REAL]", " vehicle::thruster_force[4][REAL]",
-              " vehicle::coupling_code[INT]", " arm::tau.base_yaw[REAL]"]
-    assert _ecos_header(tokens) == ["iterations", "time", "vehicle.added_mass[4,1]", "vehicle.thruster_force[4]",
-                                    "vehicle.coupling_code", "arm.tau.base_yaw"]
+    tokens = [
+        "iterations",
+        " time",
+        " vehicle::added_mass[4",
+        "1][REAL]",
+        " vehicle::thruster_force[4][REAL]",
+        " vehicle::coupling_code[INT]",
+        " arm::tau.base_yaw[REAL]",
+    ]
+    assert _ecos_header(tokens) == [
+        "iterations",
+        "time",
+        "vehicle.added_mass[4,1]",
+        "vehicle.thruster_force[4]",
+        "vehicle.coupling_code",
+        "arm.tau.base_yaw",
+    ]
     with pytest.raises(ValueError, match="no \\[TYPE\\] suffix"):
         _ecos_header(["time", " vehicle::added_mass[4"])

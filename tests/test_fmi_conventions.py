@@ -6,6 +6,7 @@ names ``added_mass[i,j]`` for the 6x6 matrices; one short description per scalar
 
 Expected values come from the FMI 2.0 standard (the checkers), the data files (start values of
 the matrices) and the physics modules' own tables of modes (PROFILES, EXTRAPOLATIONS)."""
+
 import functools
 import io
 import logging
@@ -102,7 +103,12 @@ ENUMS = [
     ("Orion7RDynamics", "mode", "ArmMode", ("trajectory", "inputs", "torque")),
     ("Orion7RDynamics", "profile", "TrajectoryProfile", tuple(p.replace("-", "_") for p in PROFILES)),
     ("Minerva2Hydrodynamics", "coupling", "ManipulatorCoupling", ("delayed_wrench", "interface_inertia")),
-    ("Minerva2Hydrodynamics", "extrapolation", "WrenchExtrapolation", tuple(e.replace("-", "_") for e in veh.EXTRAPOLATIONS)),
+    (
+        "Minerva2Hydrodynamics",
+        "extrapolation",
+        "WrenchExtrapolation",
+        tuple(e.replace("-", "_") for e in veh.EXTRAPOLATIONS),
+    ),
     ("ArmController", "controller", "ControlLaw", ("computed_torque", "pd_gravity")),
     ("ArmController", "reference_source", "ReferenceSource", ("trajectory", "waypoints", "task_waypoints")),
     ("ArmController", "profile", "TrajectoryProfile", ("hold", "constant_rate", "quintic")),
@@ -155,9 +161,14 @@ def test_angles_and_rates_display_in_degrees(uvms_fmus, mid):
     assert n > 0
 
 
-MATRICES = [("Minerva2Hydrodynamics", "added_mass"), ("Minerva2Hydrodynamics", "interface_inertia"),
-            ("DPController", "added_mass"), ("Orion7RDynamics", "locked_inertia"),
-            ("MountCoupling", "locked_inertia"), ("MountCoupling", "interface_inertia")]
+MATRICES = [
+    ("Minerva2Hydrodynamics", "added_mass"),
+    ("Minerva2Hydrodynamics", "interface_inertia"),
+    ("DPController", "added_mass"),
+    ("Orion7RDynamics", "locked_inertia"),
+    ("MountCoupling", "locked_inertia"),
+    ("MountCoupling", "interface_inertia"),
+]
 
 
 @pytest.mark.parametrize("mid,var", MATRICES, ids=[f"{m}.{v}" for m, v in MATRICES])
@@ -190,7 +201,7 @@ def test_each_element_has_its_own_short_description(uvms_fmus, mid):
         assert len(set(got)) == v.size, v.name
         for n, d in zip(v.scalar_names(), got):
             assert v.description not in d, n
-            elem = n[len(v.name) + 1:].rstrip("]")
+            elem = n[len(v.name) + 1 :].rstrip("]")
             assert elem.split(",")[0] in d, (n, d)
 
 
@@ -200,8 +211,11 @@ def test_fmus_carry_the_win64_binary_of_pythonfmu_and_the_guard_for_linux64(uvms
     for mid in MIDS:
         with zipfile.ZipFile(uvms_fmus / f"{mid}.fmu") as z:
             names = set(z.namelist())
-        assert {f"binaries/win64/{mid}.dll", f"binaries/linux64/{mid}.so",
-                f"binaries/linux64/{mid}.pythonfmu.so"} <= names, mid
+        assert {
+            f"binaries/win64/{mid}.dll",
+            f"binaries/linux64/{mid}.so",
+            f"binaries/linux64/{mid}.pythonfmu.so",
+        } <= names, mid
 
 
 def test_result_csv_quotes_structured_names_with_commas(tmp_path):
@@ -223,8 +237,11 @@ def test_result_csv_quotes_structured_names_with_commas(tmp_path):
     w.open(names)
     w.write(rows)
     w.commit()
-    paths = [to_csv(arr, tmp_path / "m.csv"), write_csv({n: rows[:, j] for j, n in enumerate(names)}, tmp_path / "e.csv"),
-             tmp_path / "w.csv"]
+    paths = [
+        to_csv(arr, tmp_path / "m.csv"),
+        write_csv({n: rows[:, j] for j, n in enumerate(names)}, tmp_path / "e.csv"),
+        tmp_path / "w.csv",
+    ]
     for p in paths:
         assert p.read_text().splitlines()[0] == 'time,"vehicle.added_mass[1,2]",vehicle.nu.u', p
         back = read_results(p)
@@ -249,5 +266,7 @@ def test_master_sets_an_enumeration_by_item_name(uvms_fmus):
         np.testing.assert_array_equal(by_name[n], by_value[n])
     assert any(by_name[n][2] != by_name[n][0] for n in by_name.dtype.names if n.startswith("arm.wrench_base."))
     for bad in ("quintik", 3):
-        with pytest.raises(SystemDefinitionError, match=r"TrajectoryProfile \(0 = hold, 1 = constant_rate, 2 = quintic\)"):
+        with pytest.raises(
+            SystemDefinitionError, match=r"TrajectoryProfile \(0 = hold, 1 = constant_rate, 2 = quintic\)"
+        ):
             simulate(spec, 0.05, 0.01, progress=False, parameter_overrides={"arm.profile": bad})

@@ -1,5 +1,6 @@
 """The three UVMS FMUs through FMPy's FMI calls: validation, units, outputs against direct calls
 of the physics core (same inputs; tolerances a few ulps unless stated), state rollback, errors."""
+
 import atexit
 import shutil
 import xml.etree.ElementTree as ET
@@ -27,8 +28,13 @@ class Fmu:
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.types = {v.name: v.type for v in self.md.modelVariables}
         self.unzip = extract(str(path))
-        atexit.register(shutil.rmtree, self.unzip, True)   # FMPy's extract() leaves it behind
-        self.f = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip, modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance)
+        atexit.register(shutil.rmtree, self.unzip, True)  # FMPy's extract() leaves it behind
+        self.f = FMU2Slave(
+            guid=self.md.guid,
+            unzipDirectory=self.unzip,
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+            instanceName=instance,
+        )
         self.f.instantiate(loggingOn=True)
         self.f.setupExperiment(startTime=0.0)
         self.f.enterInitializationMode()
@@ -89,8 +95,16 @@ def test_vehicle_fmu_equals_physics_core(uvms_fmus, model):
     V = model.vehicle
     try:
         for k in range(4):
-            f, tm, tc, vc = rng.normal(size=7) * 100, rng.normal(size=6) * 50, rng.normal(size=6) * 20, rng.normal(size=3) * 0.3
-            fmu.set("thruster_force", f); fmu.set("tau_manipulator", tm); fmu.set("tau_control", tc); fmu.set("current_ned", vc)
+            f, tm, tc, vc = (
+                rng.normal(size=7) * 100,
+                rng.normal(size=6) * 50,
+                rng.normal(size=6) * 20,
+                rng.normal(size=3) * 0.3,
+            )
+            fmu.set("thruster_force", f)
+            fmu.set("tau_manipulator", tm)
+            fmu.set("tau_control", tc)
+            fmu.set("current_ned", vc)
             fmu.step(0.05 * k, 0.05)
             tau = tm + tc + veh.thrust(V, f)
             x = veh.integrate(V, x, 0.05, 3, tau, vc)
@@ -109,14 +123,29 @@ def test_arm_fmu_equals_physics_core(uvms_fmus, model):
     rng = np.random.default_rng(2)
     A = replace(model.arm, drag_enabled=True)
     qs, qe = np.radians([0, -60, 60, 0, -90, 0]), np.radians([30, -20, 90, 10, -60, 20])
-    fmu = Fmu(fmu_paths(uvms_fmus)["arm"], {"mode": 0, "q_start": qs, "q_end": qe, "t_start": 0.1, "duration": 1.0, "profile": 2, "drag_enabled": True})
+    fmu = Fmu(
+        fmu_paths(uvms_fmus)["arm"],
+        {"mode": 0, "q_start": qs, "q_end": qe, "t_start": 0.1, "duration": 1.0, "profile": 2, "drag_enabled": True},
+    )
     from uvms_fmu.physics.trajectory import JointTrajectory
 
     tr = JointTrajectory(qs, qe, 0.1, 1.0, "quintic")
     try:
         for k in range(5):
-            V0, A0, g0, vw, Fe = rng.normal(size=6), rng.normal(size=6), np.array([0.3, -0.2, -9.8]), rng.normal(size=3) * 0.2, rng.normal(size=6) * 10
-            for n, val in (("base_twist", V0), ("base_acceleration", A0), ("gravity_base", g0), ("water_velocity_base", vw), ("wrench_ee", Fe)):
+            V0, A0, g0, vw, Fe = (
+                rng.normal(size=6),
+                rng.normal(size=6),
+                np.array([0.3, -0.2, -9.8]),
+                rng.normal(size=3) * 0.2,
+                rng.normal(size=6) * 10,
+            )
+            for n, val in (
+                ("base_twist", V0),
+                ("base_acceleration", A0),
+                ("gravity_base", g0),
+                ("water_velocity_base", vw),
+                ("wrench_ee", Fe),
+            ):
                 fmu.set(n, val)
             fmu.step(0.2 * k, 0.2)
             q, qd, qdd = tr(0.2 * (k + 1))
@@ -127,7 +156,12 @@ def test_arm_fmu_equals_physics_core(uvms_fmus, model):
             # interface-inertia outputs: locked inertia (eq. 6.23) and the wrench at A0 = [w0 x v0, 0]
             assert np.allclose(fmu.get("locked_inertia"), arm.locked_inertia(A, q).ravel(), rtol=1e-12, atol=1e-12)
             A0f = np.concatenate([np.cross(V0[3:], V0[:3]), np.zeros(3)])
-            assert np.allclose(fmu.get("wrench_base_free"), arm.inverse_dynamics(A, q, qd, qdd, V0, A0f, g0, vw, Fe)[1], rtol=1e-10, atol=1e-9)
+            assert np.allclose(
+                fmu.get("wrench_base_free"),
+                arm.inverse_dynamics(A, q, qd, qdd, V0, A0f, g0, vw, Fe)[1],
+                rtol=1e-10,
+                atol=1e-9,
+            )
             p, R = arm.end_effector_pose(A, q)
             assert np.allclose(fmu.get("ee_position"), p, atol=1e-14)
             assert np.allclose(fmu.get("ee_euler_zyz"), arm.zyz_euler(R), atol=1e-12)
@@ -141,10 +175,15 @@ def test_arm_fmu_equals_physics_core(uvms_fmus, model):
         for n, val in (("tau_in", tq), ("base_twist", V0), ("base_acceleration", A0), ("gravity_base", g0)):
             fmu.set(n, val)
         fmu.step(0.0, 0.01)
-        f = lambda y: np.concatenate([y[6:], arm.forward_dynamics(A, y[:6], y[6:], tq, V0, A0, g0, np.zeros(3), np.zeros(6))])
+        f = lambda y: np.concatenate(
+            [y[6:], arm.forward_dynamics(A, y[:6], y[6:], tq, V0, A0, g0, np.zeros(3), np.zeros(6))]
+        )
         y, dt = np.concatenate([qs, np.zeros(6)]), 0.0025
         for _ in range(4):
-            k1 = f(y); k2 = f(y + dt / 2 * k1); k3 = f(y + dt / 2 * k2); k4 = f(y + dt * k3)
+            k1 = f(y)
+            k2 = f(y + dt / 2 * k1)
+            k3 = f(y + dt / 2 * k2)
+            k4 = f(y + dt * k3)
             y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         assert np.allclose(fmu.get("q"), y[:6], atol=1e-13)
         assert np.allclose(fmu.get("qd"), y[6:], atol=1e-11)
@@ -165,7 +204,9 @@ def test_coupling_fmu_equals_mount_functions_with_feedthrough(uvms_fmus, model):
                 fmu.set(n, val)
             assert np.allclose(fmu.get("base_twist"), mnt.base_twist(M, nu), atol=1e-14)
             assert np.allclose(fmu.get("base_acceleration"), mnt.base_acceleration(M, nu, nud), atol=1e-13)
-            assert np.allclose(fmu.get("gravity_base"), mnt.ned_vector_in_base(M, quat, np.array([0, 0, 9.81])), atol=1e-13)
+            assert np.allclose(
+                fmu.get("gravity_base"), mnt.ned_vector_in_base(M, quat, np.array([0, 0, 9.81])), atol=1e-13
+            )
             assert np.allclose(fmu.get("water_velocity_base"), mnt.ned_vector_in_base(M, quat, vc), atol=1e-14)
             assert np.allclose(fmu.get("tau_manipulator"), mnt.wrench_to_body(M, F0), atol=1e-12)
             assert np.isclose(fmu.get("mount_power")[0], F0 @ mnt.base_twist(M, nu), rtol=1e-12)
@@ -173,10 +214,13 @@ def test_coupling_fmu_equals_mount_functions_with_feedthrough(uvms_fmus, model):
         fmu.close()
 
 
-@pytest.mark.parametrize("name,params", [
-    ("vehicle", {"nu_0": [0.3, 0.1, 0.0, 0.0, 0.1, 0.2]}),
-    ("arm", {"mode": 2, "qd_0": [0.3, -0.2, 0.1, 0.5, 0.2, -0.4]}),
-])
+@pytest.mark.parametrize(
+    "name,params",
+    [
+        ("vehicle", {"nu_0": [0.3, 0.1, 0.0, 0.0, 0.1, 0.2]}),
+        ("arm", {"mode": 2, "qd_0": [0.3, -0.2, 0.1, 0.5, 0.2, -0.4]}),
+    ],
+)
 def test_state_rollback_is_bit_for_bit(uvms_fmus, name, params):
     """getFMUstate, 20 steps, setFMUstate, the same 20 steps: identical outputs (hidden state too)."""
     fmu = Fmu(fmu_paths(uvms_fmus)[name], params)

@@ -12,27 +12,57 @@ Expected values and where they come from:
 * IK: targets made by forward kinematics of random joint angles inside Table 1.2;
 * manipulability: sqrt(det(J J^T)) of a central-difference Jacobian of forward kinematics.
 """
+
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from uvms_fmu.errors import ParameterError, ReachError
-from uvms_fmu.physics.manipulator import ArmModel, forward_dynamics, forward_kinematics, inverse_dynamics, jacobian, mass_matrix
+from uvms_fmu.physics.manipulator import (
+    ArmModel,
+    forward_dynamics,
+    forward_kinematics,
+    inverse_dynamics,
+    jacobian,
+    mass_matrix,
+)
 from uvms_fmu.physics.intervention import load_intervention
 from uvms_fmu.physics.intervention.arm_control import (
-    computed_torque, gains_from_parameters, gravity_buoyancy_torque, pd_gravity, saturate, tune_gains,
+    computed_torque,
+    gains_from_parameters,
+    gravity_buoyancy_torque,
+    pd_gravity,
+    saturate,
+    tune_gains,
 )
 from uvms_fmu.physics.intervention.contact import (
-    ContactParameters, contact_parameters, default_surfaces, end_effector_contact_wrench, end_effector_state,
-    panel, plane_contact_force, seabed,
+    ContactParameters,
+    contact_parameters,
+    default_surfaces,
+    end_effector_contact_wrench,
+    end_effector_state,
+    panel,
+    plane_contact_force,
+    seabed,
 )
 from uvms_fmu.physics.intervention.ik import rotation_matrix, rotation_vector, solve_ik
 from uvms_fmu.physics.intervention.payload import (
-    Payload, arm_model_at, attach_payload, end_effector_motion, is_attached, payload_from_parameters, payload_wrench,
+    Payload,
+    arm_model_at,
+    attach_payload,
+    end_effector_motion,
+    is_attached,
+    payload_from_parameters,
+    payload_wrench,
 )
 from uvms_fmu.physics.intervention.planning import (
-    path_manipulability, path_peaks, plan_joint_path, plan_to_pose, sample_path, task_space_move,
+    path_manipulability,
+    path_peaks,
+    plan_joint_path,
+    plan_to_pose,
+    sample_path,
+    task_space_move,
 )
 from uvms_fmu.physics.params import load_parameters
 
@@ -56,6 +86,7 @@ def rk4_closed_loop(model, law, y0, t_end, dt, base=lambda t: (None, None), brea
     """Integrate qdd = FD(q, qd, law(t, q, qd)) with RK4 (the law evaluated at every stage),
     steps of about dt s that land on every breakpoint (where the reference's jerk jumps, so
     that each step sees a smooth right-hand side). Yields (t, y) after every step."""
+
     def f(t, y):
         V0, A0 = base(t)
         tau = law(t, y[:6], y[6:])
@@ -68,7 +99,10 @@ def rk4_closed_loop(model, law, y0, t_end, dt, base=lambda t: (None, None), brea
         h = (tb - ta) / n
         for i in range(n):
             t = ta + i * h
-            k1 = f(t, y); k2 = f(t + h / 2, y + h / 2 * k1); k3 = f(t + h / 2, y + h / 2 * k2); k4 = f(t + h, y + h * k3)
+            k1 = f(t, y)
+            k2 = f(t + h / 2, y + h / 2 * k1)
+            k3 = f(t + h / 2, y + h / 2 * k2)
+            k4 = f(t + h, y + h * k3)
             y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             yield ta + (i + 1) * h, y
 
@@ -154,7 +188,8 @@ def test_rotation_vector_roundtrip(rng):
 def fd_jacobian(model, q, h=1e-6):
     J = np.empty((6, 6))
     for i in range(6):
-        dq = np.zeros(6); dq[i] = h
+        dq = np.zeros(6)
+        dq[i] = h
         kp, km = forward_kinematics(model, q + dq), forward_kinematics(model, q - dq)
         J[:3, i] = (kp.o[6] - km.o[6]) / (2 * h)
         J[3:, i] = rotation_vector(kp.R[6] @ km.R[6].T) / (2 * h)
@@ -167,8 +202,18 @@ def test_task_space_move_and_manipulability(arm, ip):
     the manipulability it reports equals sqrt(det(J J^T)) of a central-difference Jacobian of
     forward kinematics (relative 1e-7, the O(h^2) difference error)."""
     kt = forward_kinematics(arm, D([20, -30, 90, 30, -50, 40]))
-    M = task_space_move(arm, EXTENDED, kt.o[6], kt.R[6], 3.0, dt=ip["task_time_step"], gain=ip["task_clik_gain"],
-                        settle=1.0, sigma_threshold=ip["ik_sigma_threshold"], damping_max=ip["ik_damping_max"])
+    M = task_space_move(
+        arm,
+        EXTENDED,
+        kt.o[6],
+        kt.R[6],
+        3.0,
+        dt=ip["task_time_step"],
+        gain=ip["task_clik_gain"],
+        settle=1.0,
+        sigma_threshold=ip["ik_sigma_threshold"],
+        damping_max=ip["ik_damping_max"],
+    )
     assert M.error_position[-1] < 1e-8 and M.error_orientation[-1] < 1e-8
     assert M.error_position.max() < 1e-3 and M.error_orientation.max() < 1e-3
     kf = forward_kinematics(arm, M.q[-1])
@@ -245,6 +290,7 @@ def test_computed_torque_exact_model_zero_error(arm, ip, moving):
             qr, qdr, qddr = P(t)
             V0, A0 = base(t)
             return computed_torque(ctrl_model, gains, q, qd, qr, qdr, qddr, V0, A0, G0)[0]
+
         y0 = np.concatenate(P(0.0)[:2])
         err = 0.0
         for t, y in rk4_closed_loop(arm, law, y0, P.duration + 0.2, dt, base, P.times):
@@ -273,8 +319,13 @@ def test_pd_gravity_compensation_converges(arm, ip):
     *_, (t, y) = rk4_closed_loop(arm, law, np.concatenate([EXTENDED, np.zeros(6)]), 4.0, 4e-3)
     assert np.abs(y[:6] - q_set).max() < 1e-4 and np.abs(y[6:]).max() < 1e-3
     assert not any(sat_any)
-    *_, (t, y) = rk4_closed_loop(arm, lambda t, q, qd: pd_gravity(arm, gains, q, qd, q_set, None, None)[0],
-                                 np.concatenate([EXTENDED, np.zeros(6)]), 4.0, 4e-3)
+    *_, (t, y) = rk4_closed_loop(
+        arm,
+        lambda t, q, qd: pd_gravity(arm, gains, q, qd, q_set, None, None)[0],
+        np.concatenate([EXTENDED, np.zeros(6)]),
+        4.0,
+        4e-3,
+    )
     e = q_set - y[:6]
     assert np.abs(e).max() > 1e-3
     assert np.abs(gains.kp * e - gravity_buoyancy_torque(arm, y[:6], G0)).max() < 1e-2 * np.abs(gains.kp * e).max()
@@ -390,7 +441,9 @@ def test_contact_force_law():
     f, d, Fn = plane_contact_force(pl, cp, np.array([0.99, 0, 0]), np.zeros(3))
     assert f.tolist() == [0, 0, 0] and d < 0
     f, d, Fn = plane_contact_force(pl, cp, np.array([1.002, 0, 0]), np.zeros(3))
-    assert d == pytest.approx(0.002, abs=1e-15) and Fn == pytest.approx(200.0, rel=1e-12) and f[0] == pytest.approx(-200.0)
+    assert (
+        d == pytest.approx(0.002, abs=1e-15) and Fn == pytest.approx(200.0, rel=1e-12) and f[0] == pytest.approx(-200.0)
+    )
     f, d, Fn = plane_contact_force(pl, cp, np.array([1.002, 0, 0]), np.array([0.5, 0, 0]))  # pressing in at 0.5 m/s
     assert Fn == pytest.approx(200.0 * (1 + 0.2 * 0.5), rel=1e-12)
     f, d, Fn = plane_contact_force(pl, cp, np.array([1.002, 0, 0]), np.array([-10.0, 0, 0]))  # leaving at 10 m/s
@@ -456,7 +509,10 @@ def test_contact_steady_force_equals_static_balance(arm, ip):
 
     y, dt = np.concatenate([q0, np.zeros(6)]), 2e-3
     for _ in range(750):
-        k1 = f(y); k2 = f(y + dt / 2 * k1); k3 = f(y + dt / 2 * k2); k4 = f(y + dt * k3)
+        k1 = f(y)
+        k2 = f(y + dt / 2 * k1)
+        k3 = f(y + dt / 2 * k2)
+        k4 = f(y + dt * k3)
         y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     W, st = wrench(y[:6], y[6:])
     assert np.abs(y[6:]).max() < 1e-9

@@ -18,6 +18,7 @@ Measured 2026-12-14 on the project's 2-core machine (libcosimpy 0.0.6, ecospy 0.
   panel surface (penetration ~0): whether it touches in the first steps depends on those start-up
   differences, and the valve engages only in contact, hence the larger joint difference there.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -49,6 +50,7 @@ def _engines_missing() -> str | None:
     try:
         import libcosimpy  # noqa: F401
         from uvms_fmu.cosim import engines
+
         engines._preload_tbb()
         import ecospy  # noqa: F401
     except Exception as e:  # pragma: no cover
@@ -80,15 +82,24 @@ def test_intervention_system_ssp_in_libcosim_and_ecos(uvms_fmus, tmp_path, case)
     alias = {f"{i}.{a}": f"{i}.{b}" for i, p in paths.items() for a, b in integer_aliases(p).items()}
     assert engines.ssp_parameter_sets(ssp)["default"] == {alias.get(k, k): float(v) for k, v in params.items()}
     V = POS + ANG + Q
-    jd = scenario.run(scn, system=uvms_fmus / SYSTEMS[system][2], ordering="jacobi-delayed", coupling=COUPLING,
-                      stop_time=T, progress=False, record=V)
+    jd = scenario.run(
+        scn,
+        system=uvms_fmus / SYSTEMS[system][2],
+        ordering="jacobi-delayed",
+        coupling=COUPLING,
+        stop_time=T,
+        progress=False,
+        record=V,
+    )
     n = int(round(T / scn.step)) + 1
     motion = max(float(np.ptp(np.asarray(jd[q]))) for q in Q)
     for eng, run in (("libcosim", engines.run_libcosim), ("ecos", engines.run_ecos)):
         r = run(ssp, T, scn.step, V)
         assert len(r["time"]) == len(jd["time"]) == n
         d = [max(float(np.abs(np.asarray(r[q]) - np.asarray(jd[q])).max()) for q in grp) for grp in (POS, ANG, Q)]
-        print(f"{name} {eng} vs master jacobi-delayed: position {d[0]:.3g} m, attitude {d[1]:.3g} rad, joints {d[2]:.3g} rad "
-              f"(joint motion {motion:.3g} rad)")
+        print(
+            f"{name} {eng} vs master jacobi-delayed: position {d[0]:.3g} m, attitude {d[1]:.3g} rad, joints {d[2]:.3g} rad "
+            f"(joint motion {motion:.3g} rad)"
+        )
         for got, bound in zip(d, CASES[case][eng]):
             assert got < bound, (eng, d, CASES[case][eng])

@@ -11,6 +11,7 @@ Measured 2026-12-14 on the project's 2-core machine (Debian 12, CPython 3.11, FM
 * int_push_panel (200 N command, k = 1e5 N/m in the arm's sub-steps): steady normal force
   197.8 N (1.1 % below, target 5 %); normal force = k d at rest to 0.01 %.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -80,13 +81,26 @@ def test_arm_controller_alone_equals_physics(paths):
         vw = np.column_stack([0.2 + 0 * tt[:, 0], 0.1 * np.sin(w * tt[:, 0]), 0 * tt[:, 0]])
         return np.hstack([q, qd, V0, A0, g, vw])
 
-    names = [f"q.{j}" for j in JOINTS] + [f"qd.{j}" for j in JOINTS] + [f"base_twist.{c}" for c in TW] \
-        + [f"base_acceleration.{c}" for c in TW] + [f"gravity_base.{c}" for c in "xyz"] + [f"water_velocity_base.{c}" for c in "xyz"]
+    names = (
+        [f"q.{j}" for j in JOINTS]
+        + [f"qd.{j}" for j in JOINTS]
+        + [f"base_twist.{c}" for c in TW]
+        + [f"base_acceleration.{c}" for c in TW]
+        + [f"gravity_base.{c}" for c in "xyz"]
+        + [f"water_velocity_base.{c}" for c in "xyz"]
+    )
     start = {"profile": 2, "duration": 0.8, "t_start": 0.1, "drag_enabled": True}
     start.update({f"q_start.{j}": float(v) for j, v in zip(JOINTS, q0)})
     start.update({f"q_end.{j}": float(v) for j, v in zip(JOINTS, q1)})
-    res = simulate_fmu(str(paths["armctl"]), stop_time=1.0, output_interval=H, step_size=H, start_values=start,
-                       input=_inputs(names, t, sig), output=[f"tau.{j}" for j in JOINTS] + [f"q_ref.{j}" for j in JOINTS])
+    res = simulate_fmu(
+        str(paths["armctl"]),
+        stop_time=1.0,
+        output_interval=H,
+        step_size=H,
+        start_values=start,
+        input=_inputs(names, t, sig),
+        output=[f"tau.{j}" for j in JOINTS] + [f"q_ref.{j}" for j in JOINTS],
+    )
     ps = load_parameters(overrides={"orion7r.drag_enabled": True})
     model = arm.ArmModel.from_parameters(ps)
     gains = ac.gains_from_parameters(model, IP, "computed-torque")
@@ -113,15 +127,35 @@ def test_environment_alone_equals_physics(paths):
         pos = np.column_stack([0.01 * np.sin(3 * tt), 0.005 * np.cos(2 * tt), 0.0 * tt])
         quat = np.array([euler_to_quat(0.01 * np.sin(tt[i]), 0.02 * np.cos(tt[i]), 0.03 * tt[i]) for i in range(n)])
         ee = tip0 + np.column_stack([0.004 * np.sin(5 * tt), 0.01 * tt, 0.0 * tt])
-        vel = np.column_stack([0.02 * np.cos(5 * tt), 0.01 + 0 * tt, 0.003 * np.sin(tt), 0.1 + 0 * tt, 0 * tt, 0.05 * np.cos(tt)])
+        vel = np.column_stack(
+            [0.02 * np.cos(5 * tt), 0.01 + 0 * tt, 0.003 * np.sin(tt), 0.1 + 0 * tt, 0 * tt, 0.05 * np.cos(tt)]
+        )
         z6 = np.tile([0.0, 1.0, 0.0], (n, 1))
         return np.hstack([pos, quat, ee, vel, z6])
 
-    names = [f"position_ned.{c}" for c in ("north", "east", "down")] + [f"quaternion.{c}" for c in ("eta", "eps1", "eps2", "eps3")] \
-        + [f"ee_position.{c}" for c in "xyz"] + [f"ee_velocity.{c}" for c in TW] + [f"ee_z_axis.{c}" for c in "xyz"]
-    start = {"placement": 0, "panel_point.north": 2.5675, "panel_point.east": 0.0, "panel_point.down": 0.0, "tool_offset": 0.05}
-    res = simulate_fmu(str(paths["env"]), stop_time=1.0, output_interval=H, step_size=H, start_values=start,
-                       input=_inputs(names, t, sig), output=[f"wrench_ee.{c}" for c in WR] + ["normal_force.panel"])
+    names = (
+        [f"position_ned.{c}" for c in ("north", "east", "down")]
+        + [f"quaternion.{c}" for c in ("eta", "eps1", "eps2", "eps3")]
+        + [f"ee_position.{c}" for c in "xyz"]
+        + [f"ee_velocity.{c}" for c in TW]
+        + [f"ee_z_axis.{c}" for c in "xyz"]
+    )
+    start = {
+        "placement": 0,
+        "panel_point.north": 2.5675,
+        "panel_point.east": 0.0,
+        "panel_point.down": 0.0,
+        "tool_offset": 0.05,
+    }
+    res = simulate_fmu(
+        str(paths["env"]),
+        stop_time=1.0,
+        output_interval=H,
+        step_size=H,
+        start_values=start,
+        input=_inputs(names, t, sig),
+        output=[f"wrench_ee.{c}" for c in WR] + ["normal_force.panel"],
+    )
     cp = ct.contact_parameters(IP)
     planes = [ct.seabed(IP["seabed_depth"]), ct.panel([2.5675, 0.0, 0.0], IP["panel_normal"])]
     U = sig(t)
@@ -131,7 +165,9 @@ def test_environment_alone_equals_physics(paths):
         p_n0, R_n0 = ct.base_pose_ned(u[:3], quat_to_rot(u[3:7]), mount.r, mount.R_b0)
         R_e = np.zeros((3, 3))
         R_e[:, 2] = R_n0 @ u[16:19]
-        w, st = ct.end_effector_contact_wrench(planes, cp, p_n0 + R_n0 @ u[7:10], R_e, R_n0 @ u[10:13], R_n0 @ u[13:16], R_n0, 0.05)
+        w, st = ct.end_effector_contact_wrench(
+            planes, cp, p_n0 + R_n0 @ u[7:10], R_e, R_n0 @ u[10:13], R_n0 @ u[13:16], R_n0, 0.05
+        )
         assert _rel([res[f"wrench_ee.{c}"][k] for c in WR], w) < 1e-12, k
         in_contact += st.normal_force[1] > 0
     assert 10 < in_contact < len(t) - 10  # the signals enter and leave contact (the test exercises both)
@@ -147,19 +183,31 @@ def test_arm_with_contact_alone_equals_physics(paths):
     cp = ct.contact_parameters(IP)
     surf = np.zeros(14)
     surf[7:14] = [tip[0] + 0.002, 0, 0, -1.0, 0, 0, 1.0]  # a panel 2 mm ahead of the tip in frame 0
-    start = {"mode": 2, **{f"q_start.{j}": float(v) for j, v in zip(JOINTS, q0)}, **{f"tau_in.{j}": float(v) for j, v in zip(JOINTS, tau)}}
+    start = {
+        "mode": 2,
+        **{f"q_start.{j}": float(v) for j, v in zip(JOINTS, q0)},
+        **{f"tau_in.{j}": float(v) for j, v in zip(JOINTS, tau)},
+    }
     law = ct.pack_law(cp, 0.0)
     names = ("stiffness", "exponent", "damping", "mu", "v_slip", "viscous", "tool_offset", "model")
     start.update({f"contact_law.{n}": float(x) for n, x in zip(names, law)})
     snames = [f"s{i}_{c}" for i in (1, 2) for c in ("px", "py", "pz", "nx", "ny", "nz", "active")]
     start.update({f"contact_surfaces.{n}": float(x) for n, x in zip(snames, surf)})
-    res = simulate_fmu(str(paths["arm"]), stop_time=1.0, output_interval=H, step_size=H, start_values=start,
-                       output=[f"q.{j}" for j in JOINTS] + [f"qd.{j}" for j in JOINTS] + ["contact_wrench.fx"])
+    res = simulate_fmu(
+        str(paths["arm"]),
+        stop_time=1.0,
+        output_interval=H,
+        step_size=H,
+        start_values=start,
+        output=[f"q.{j}" for j in JOINTS] + [f"qd.{j}" for j in JOINTS] + ["contact_wrench.fx"],
+    )
     y = np.concatenate([q0, np.zeros(6)])
     g0 = np.array([0.0, 0.0, -9.81])
     planes = ct.unpack_surfaces(surf)
     for k in range(1, len(res)):
-        y = ct.integrate_torque_mode_contact(model, y, H, 4, tau, np.zeros(6), np.zeros(6), g0, np.zeros(3), np.zeros(6), planes, cp, 0.0)
+        y = ct.integrate_torque_mode_contact(
+            model, y, H, 4, tau, np.zeros(6), np.zeros(6), g0, np.zeros(3), np.zeros(6), planes, cp, 0.0
+        )
         got = np.concatenate([[res[f"q.{j}"][k] for j in JOINTS], [res[f"qd.{j}"][k] for j in JOINTS]])
         assert _rel(got, y) < 1e-12, k
     assert res["contact_wrench.fx"].min() < -1.0  # the panel pushed back (N): contact was reached
@@ -207,7 +255,9 @@ def test_animate_writes_the_expected_frames(tmp_path):
     cols["arm.q.elbow_pitch"] = np.radians(120) + 0 * t
     cols["vehicle.euler.yaw"] = 0.1 * t
     csv = tmp_path / "results.csv"
-    np.savetxt(csv, np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols), comments="", fmt="%.17g")
+    np.savetxt(
+        csv, np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols), comments="", fmt="%.17g"
+    )
     out = tmp_path / "a.gif"
     assert main(["animate", str(csv), "--out", str(out), "--fps", "10"]) == 0
     with Image.open(out) as im:

@@ -15,6 +15,7 @@ Measured 2026-12-14 on the project's 2-core machine (CPython 3.11, FMPy 0.3.32, 
   full run), vehicle roll max 0.009 deg;
 * PD tuning rule at eq. 8.3 (8.2.2's end): h max eig(K_d M^-1) = 2.18 unbounded, 1.0 bounded.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -37,8 +38,15 @@ WR = ("fx", "fy", "fz", "mx", "my", "mz")
 IP = load_intervention()
 G0 = np.array([0.0, 0.0, -9.81])
 EXTENDED = np.radians([0, -60, 120, 0, -60, 0])  # eq. 8.1
-CUSTOM = {"payload": 3, "payload_mass": 20.0, "payload_volume": 0.0025, "payload_com.z": 0.1,
-          "payload_inertia.x": 0.05, "payload_inertia.y": 0.05, "payload_inertia.z": 0.05}
+CUSTOM = {
+    "payload": 3,
+    "payload_mass": 20.0,
+    "payload_volume": 0.0025,
+    "payload_com.z": 0.1,
+    "payload_inertia.x": 0.05,
+    "payload_inertia.y": 0.05,
+    "payload_inertia.z": 0.05,
+}
 
 
 @pytest.fixture(scope="module")
@@ -52,12 +60,21 @@ def model():
 
 
 def _hold(q):
-    return {**{f"q_start.{j}": float(x) for j, x in zip(JOINTS, q)}, **{f"q_end.{j}": float(x) for j, x in zip(JOINTS, q)}}
+    return {
+        **{f"q_start.{j}": float(x) for j, x in zip(JOINTS, q)},
+        **{f"q_end.{j}": float(x) for j, x in zip(JOINTS, q)},
+    }
 
 
 def _arm_hold(path, extra, stop=1.0):
-    out = [f"wrench_base.{c}" for c in WR] + [f"tau.{j}" for j in JOINTS] + [f"locked_inertia[{i},{i}]" for i in (1, 2, 3)]
-    r = simulate_fmu(str(path), stop_time=stop, step_size=H, output_interval=H, start_values={**_hold(EXTENDED), **extra}, output=out)
+    out = (
+        [f"wrench_base.{c}" for c in WR]
+        + [f"tau.{j}" for j in JOINTS]
+        + [f"locked_inertia[{i},{i}]" for i in (1, 2, 3)]
+    )
+    r = simulate_fmu(
+        str(path), stop_time=stop, step_size=H, output_interval=H, start_values={**_hold(EXTENDED), **extra}, output=out
+    )
     return r, np.column_stack([r[f"wrench_base.{c}"] for c in WR]), np.column_stack([r[f"tau.{j}"] for j in JOINTS])
 
 
@@ -90,9 +107,17 @@ def test_controller_model_carries_the_payload(paths, model):
     interval (computed torque at rest = the static torques)."""
     out = [f"tau.{j}" for j in JOINTS]
     base = {**_hold(EXTENDED), **{f"q.{j}": float(x) for j, x in zip(JOINTS, EXTENDED)}}
-    r0 = simulate_fmu(str(paths["armctl"]), stop_time=0.5, step_size=H, output_interval=H, start_values=base, output=out)
-    r1 = simulate_fmu(str(paths["armctl"]), stop_time=0.5, step_size=H, output_interval=H, output=out,
-                      start_values={**base, **CUSTOM, "payload_t_grasp": 0.2})
+    r0 = simulate_fmu(
+        str(paths["armctl"]), stop_time=0.5, step_size=H, output_interval=H, start_values=base, output=out
+    )
+    r1 = simulate_fmu(
+        str(paths["armctl"]),
+        stop_time=0.5,
+        step_size=H,
+        output_interval=H,
+        output=out,
+        start_values={**base, **CUSTOM, "payload_t_grasp": 0.2},
+    )
     T0, T1 = (np.column_stack([r[f"tau.{j}"] for j in JOINTS]) for r in (r0, r1))
     held = r1["time"] >= 0.2 - 1e-9
     p = pl.Payload(20.0, 0.0025, [0, 0, 0.1], 0.05 * np.eye(3))
@@ -107,7 +132,10 @@ def test_rated_payload_at_full_extension_through_the_arm_fmu(paths):
     Table 1.1's 205 N m."""
     _, _, T = _arm_hold(paths["arm"], {"payload": 2}, stop=0.05)
     tau = T[-1]
-    print("68 kg at full extension, water:", " ".join(f"{j} {t:.1f}/{m:.0f} N m" for j, t, m in zip(JOINTS, tau, IP["torque_max"])))
+    print(
+        "68 kg at full extension, water:",
+        " ".join(f"{j} {t:.1f}/{m:.0f} N m" for j, t, m in zip(JOINTS, tau, IP["torque_max"])),
+    )
     assert tau[[1, 2, 4]] == pytest.approx([1293.1, 582.1, 170.7], abs=0.5)
     assert np.all(np.abs(tau) <= IP["torque_max"])
     assert abs(tau[4]) < 205.0
@@ -124,11 +152,22 @@ def test_task_space_reference_through_the_controller_fmu(paths, model):
     tw[:12] = targets.ravel()
     q0 = np.radians([0, 0, 0, 0, -90, 0])
     qm = np.radians([5, -30, 60, 10, -80, 20])
-    start = {**_hold(q0), "reference_source": 2, "n_waypoints": 2, "dwell": 1.0,
-             **{f"task_waypoints.{n}": float(x) for n, x in zip(_task_names(), tw)},
-             **{f"q.{j}": float(x) for j, x in zip(JOINTS, qm)}}
-    r = simulate_fmu(str(paths["armctl"]), stop_time=12.0, step_size=0.05, output_interval=0.05, start_values=start,
-                     output=[f"q_ref.{j}" for j in JOINTS] + [f"qd_ref.{j}" for j in JOINTS] + ["manipulability"])
+    start = {
+        **_hold(q0),
+        "reference_source": 2,
+        "n_waypoints": 2,
+        "dwell": 1.0,
+        **{f"task_waypoints.{n}": float(x) for n, x in zip(_task_names(), tw)},
+        **{f"q.{j}": float(x) for j, x in zip(JOINTS, qm)},
+    }
+    r = simulate_fmu(
+        str(paths["armctl"]),
+        stop_time=12.0,
+        step_size=0.05,
+        output_interval=0.05,
+        start_values=start,
+        output=[f"q_ref.{j}" for j in JOINTS] + [f"qd_ref.{j}" for j in JOINTS] + ["manipulability"],
+    )
     Q = np.column_stack([r[f"q_ref.{j}"] for j in JOINTS])
     rest = np.all(np.column_stack([r[f"qd_ref.{j}"] for j in JOINTS]) == 0, axis=1) & (r["time"] > 0.5)
     hits = [0, 0]
@@ -149,8 +188,14 @@ def test_unreachable_task_waypoint_is_rejected_with_its_name(paths):
     logs = []
     start = {"reference_source": 2, "n_waypoints": 1, "task_waypoints.p1_x": 3.0}
     with pytest.raises(Exception):
-        simulate_fmu(str(paths["armctl"]), stop_time=0.1, step_size=H, start_values=start,
-                     logger=lambda *a: logs.append(str(a[-1])), debug_logging=True)
+        simulate_fmu(
+            str(paths["armctl"]),
+            stop_time=0.1,
+            step_size=H,
+            start_values=start,
+            logger=lambda *a: logs.append(str(a[-1])),
+            debug_logging=True,
+        )
     text = " ".join(logs)
     assert "task_waypoints" in text and "task waypoint 1" in text and "beyond the arm's reach" in text, text
 
@@ -169,9 +214,17 @@ def test_pd_tuning_rule_bounded_for_the_hold(paths, model):
     assert lam == pytest.approx(1.0, rel=1e-9)
     assert max(0.01 * ac.damping_eigenvalue(model, g2.kd, q) for q in Q) <= 1.0 + 1e-9
     assert np.allclose(g2.kd / np.sqrt(g2.kp), g.kd / np.sqrt(g.kp), rtol=1e-12)  # damping ratio kept per joint
-    start = {"controller": 1, "profile": 1, "duration": 10.0, **{f"q_start.{j}": float(x) for j, x in zip(JOINTS, q0)},
-             **{f"q_end.{j}": float(x) for j, x in zip(JOINTS, q1)}, "drag_enabled": False}
-    r = simulate_fmu(str(paths["armctl"]), stop_time=0.02, step_size=H, start_values=start, output=["damping_step_product"])
+    start = {
+        "controller": 1,
+        "profile": 1,
+        "duration": 10.0,
+        **{f"q_start.{j}": float(x) for j, x in zip(JOINTS, q0)},
+        **{f"q_end.{j}": float(x) for j, x in zip(JOINTS, q1)},
+        "drag_enabled": False,
+    }
+    r = simulate_fmu(
+        str(paths["armctl"]), stop_time=0.02, step_size=H, start_values=start, output=["damping_step_product"]
+    )
     assert r["damping_step_product"][0] == pytest.approx(1.0, rel=1e-9)
 
 
@@ -195,7 +248,12 @@ def test_pick_and_stow_scenario(uvms_fmus):
     kin = arm.forward_kinematics(model, q)
     assert np.linalg.norm(kin.o[6] - [1.0, 0.0, -0.35]) < 2e-3
     before, after = (t >= 8.2) & (t <= 8.55), (t >= 9.3) & (t <= 10.0)
-    d = np.array([res[f"coupling.tau_manipulator.{c}"][after].mean() - res[f"coupling.tau_manipulator.{c}"][before].mean() for c in "XYZKMN"])
+    d = np.array(
+        [
+            res[f"coupling.tau_manipulator.{c}"][after].mean() - res[f"coupling.tau_manipulator.{c}"][before].mean()
+            for c in "XYZKMN"
+        ]
+    )
     wet = (IP["scenario_payload_mass"] - model.rho * IP["scenario_payload_volume"]) * 9.81
     f_b = np.array([0.0, 0.0, wet])  # body frame, z down
     r_b = mount.r + mount.R_b0 @ (kin.o[6] + kin.R[6] @ IP["payload_com_6"])
@@ -218,7 +276,9 @@ def test_valve_turn_scenario(uvms_fmus):
     t = res["time"]
     w = (t >= 3.0) & (t <= 4.0)
     T = -res["arm.contact_wrench.mx"][w]
-    print(f"valve: torque {T.mean():.3f} N m ({T.min():.3f}-{T.max():.3f}), normal force {res['env.normal_force.panel'][w].mean():.2f} N")
+    print(
+        f"valve: torque {T.mean():.3f} N m ({T.min():.3f}-{T.max():.3f}), normal force {res['env.normal_force.panel'][w].mean():.2f} N"
+    )
     assert abs(T.mean() - 50.0) < 0.05 * 50.0
     assert abs(res["env.normal_force.panel"][w].mean() - 100.0) < 0.05 * 100.0
     assert abs(-res["coupling.tau_manipulator.K"][w].mean() - T.mean()) < 0.02 * 50.0

@@ -9,6 +9,7 @@ paths (the Lagrangian form of eq. 5.4/5.12 computed independently from the link 
 power balance of the rigid mount). The compiled path is skipped, with the loader's reason
 printed, only when no library can be loaded (CI compiles it with gcc).
 """
+
 from __future__ import annotations
 
 import json
@@ -64,7 +65,9 @@ def both(fn):
 
 
 def close(a, b):
-    for x, y in zip(np.atleast_1d(a) if not isinstance(a, tuple) else a, np.atleast_1d(b) if not isinstance(b, tuple) else b):
+    for x, y in zip(
+        np.atleast_1d(a) if not isinstance(a, tuple) else a, np.atleast_1d(b) if not isinstance(b, tuple) else b
+    ):
         x, y = np.asarray(x), np.asarray(y)
         scale = max(1.0, float(np.max(np.abs(x))))
         assert np.max(np.abs(x - y)) <= RTOL * scale, (np.max(np.abs(x - y)), scale)
@@ -112,9 +115,24 @@ def test_vehicle_paths_agree(interface, current):
         tau, rate = rng.normal(size=6) * 200, rng.normal(size=6) * 50
         M = veh.interface_mass_matrix(V, M_b) if interface else None
         close(*both(lambda: veh.integrate(V, x, 0.01, 1 + 2 * (k % 2), tau, vc, tau_rate=rate if k else None, M=M)))
-        close(*both(lambda: veh.manipulator_coupled_step(
-            V, x, 0.01, 1, tau, tau[:6] * 0.1, vc, interface=interface, extrapolation=(0, 1, 3)[k], w_prev=tau * 0.09,
-            M_b=M_b if interface else None, M_prev=M_b * 0.99 if interface else None)[:3]))
+        close(
+            *both(
+                lambda: veh.manipulator_coupled_step(
+                    V,
+                    x,
+                    0.01,
+                    1,
+                    tau,
+                    tau[:6] * 0.1,
+                    vc,
+                    interface=interface,
+                    extrapolation=(0, 1, 3)[k],
+                    w_prev=tau * 0.09,
+                    M_b=M_b if interface else None,
+                    M_prev=M_b * 0.99 if interface else None,
+                )[:3]
+            )
+        )
         close(*both(lambda: veh.accelerations(V, x[3:7], x[7:], tau, vc)))
 
 
@@ -177,7 +195,8 @@ def test_fmus_carry_the_compiled_kernels(uvms_fmus):
     for inst, p in paths.items():
         with zipfile.ZipFile(p) as z:
             assert any(n.endswith(f"/physics/{name}") for n in z.namelist()), inst
-    r = run_clean("""
+    r = run_clean(
+        """
         p = sys.argv[1]
         i = Inst(p, "arm")
         assert i.init() == 0
@@ -185,7 +204,10 @@ def test_fmus_carry_the_compiled_kernels(uvms_fmus):
         k = [m for n, m in sys.modules.items() if n.endswith(".physics.kernels")]
         out.update(n=len(k), lib=k[0].LIB is not None, reason=k[0].REASON)
         print(json.dumps(out))
-    """, str(paths["arm"]), env_extra={"UVMS_KERNELS_CACHE": "/nonexistent/uvms_kernels", "CC": "false", "UVMS_KERNELS": "c"})
+    """,
+        str(paths["arm"]),
+        env_extra={"UVMS_KERNELS_CACHE": "/nonexistent/uvms_kernels", "CC": "false", "UVMS_KERNELS": "c"},
+    )
     res = result(r)
     assert res["n"] == 1 and res["lib"], res
     assert res["reason"].startswith("prebuilt"), res
@@ -196,7 +218,11 @@ def test_numpy_forced_by_environment():
     import subprocess
     import sys
 
-    out = subprocess.run([sys.executable, "-c", "from uvms_fmu.physics import kernels; print(kernels.LIB is None)"],
-                         env={**__import__("os").environ, "UVMS_KERNELS": "numpy"}, capture_output=True, text=True,
-                         check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", "from uvms_fmu.physics import kernels; print(kernels.LIB is None)"],
+        env={**__import__("os").environ, "UVMS_KERNELS": "numpy"},
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     assert json.loads(out.strip().lower()) is True

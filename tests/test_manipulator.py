@@ -5,6 +5,7 @@ Expected values: the thesis's geometry (Table 1.1 reach, eq. 8.1), analytic iden
 rigid-body library (Pinocchio, test-only) for the recursive Newton-Euler on fixed and moving
 bases and for the inertia blocks of eq. 6.23.
 """
+
 from dataclasses import replace
 
 import numpy as np
@@ -88,7 +89,8 @@ def test_jacobian_table_4_2_against_finite_differences(A, rng):
     J = arm.jacobian(A, q)
     h = 1e-7
     for i in range(6):
-        dq = np.zeros(6); dq[i] = h
+        dq = np.zeros(6)
+        dq[i] = h
         p1, R1 = arm.end_effector_pose(A, q + dq)
         p0, R0 = arm.end_effector_pose(A, q - dq)
         assert np.allclose((p1 - p0) / (2 * h), J[:3, i], atol=1e-7)
@@ -175,7 +177,8 @@ def test_rnea_moving_base_matches_pinocchio(A, rng):
         g_w = np.array([0, 0, -9.81])
         g0 = Rwb.toRotationMatrix().T @ g_w
         # our classical acceleration of the base origin: vdot + w x v
-        A0 = Adot.copy(); A0[:3] += np.cross(V0[3:], V0[:3])
+        A0 = Adot.copy()
+        A0[:3] += np.cross(V0[3:], V0[:3])
         tau, F0 = arm.inverse_dynamics(A, q, qd, qdd, V0, A0, g0)
         # buoyancy of each link as an external force in its joint frame
         pin.forwardKinematics(pm, pd, qf)

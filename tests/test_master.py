@@ -4,6 +4,7 @@ Reference solutions: the closed-form solution of the coupled linear ODE
 (``toy_fmus.build_toys.closed_form``, itself checked against scipy's solve_ivp below) and
 hand-written loops with the documented exchange semantics.
 """
+
 from __future__ import annotations
 
 import math
@@ -13,10 +14,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from toy_fmus.build_toys import (C, K, M1, M2, V1_0, V2_0, X1_0, X2_0, cached_toys,
-                                 closed_form, two_mass_system)
-from uvms_fmu.errors import (CoSimulationError, InitializationError,
-                             IterationNotConvergedError, SystemDefinitionError)
+from toy_fmus.build_toys import C, K, M1, M2, V1_0, V2_0, X1_0, X2_0, cached_toys, closed_form, two_mass_system
+from uvms_fmu.errors import CoSimulationError, InitializationError, IterationNotConvergedError, SystemDefinitionError
 from uvms_fmu.cosim.master import IterationOptions, Master, simulate
 from uvms_fmu.cosim.ssp import write_ssp_archive
 
@@ -50,8 +49,7 @@ def test_closed_form_reference_matches_scipy():
         return [v1, F / M1, v2, -F / M2]
 
     t = np.linspace(0, T_END, 201)
-    sol = solve_ivp(rhs, (0, T_END), [X1_0, V1_0, X2_0, V2_0], t_eval=t, rtol=1e-11,
-                    atol=1e-12, method="DOP853")
+    sol = solve_ivp(rhs, (0, T_END), [X1_0, V1_0, X2_0, V2_0], t_eval=t, rtol=1e-11, atol=1e-12, method="DOP853")
     for a, b in zip(closed_form(t), sol.y):
         np.testing.assert_allclose(a, b, atol=1e-8)
 
@@ -82,7 +80,7 @@ def test_jacobi_delayed_matches_hand_written_reference_loop(spec):
         a1, a2 = u_m1 / M1, u_m2 / M2
         x1, v1 = x1 + v1 * h + 0.5 * a1 * h * h, v1 + a1 * h
         x2, v2 = x2 + v2 * h + 0.5 * a2 * h * h, v2 + a2 * h
-        F = spring(*u_s)                        # stateless spring: f(inputs at t_k)
+        F = spring(*u_s)  # stateless spring: f(inputs at t_k)
         # ... then outputs are copied to the connected inputs
         u_m1, u_m2, u_s = F, -F, (x1, v1, x2, v2)
         rows.append((F, x1, v1, x2, v2))
@@ -114,9 +112,9 @@ def test_gauss_seidel_matches_hand_written_reference_loop(spec):
     spring = lambda x1, v1, x2, v2: K * (x2 - x1) + C * (v2 - v1)
     x1, v1, x2, v2 = X1_0, V1_0, X2_0, V2_0
     for k in range(n):
-        a1 = spring(x1, v1, x2, v2) / M1          # mass1 first, with current values
+        a1 = spring(x1, v1, x2, v2) / M1  # mass1 first, with current values
         x1, v1 = x1 + v1 * h + 0.5 * a1 * h * h, v1 + a1 * h
-        a2 = -spring(x1, v1, x2, v2) / M2         # mass2 sees mass1's new state
+        a2 = -spring(x1, v1, x2, v2) / M2  # mass2 sees mass1's new state
         x2, v2 = x2 + v2 * h + 0.5 * a2 * h * h, v2 + a2 * h
     assert res["mass1.x"][-1] == pytest.approx(x1, abs=1e-12)
     assert res["mass2.v"][-1] == pytest.approx(v2, abs=1e-12)
@@ -135,8 +133,7 @@ def test_ssp_archive_runs_identically(spec, toys, tmp_path):
 def test_typed_parameters_are_applied(spec):
     # law = 1 (Integer): spring only, c ignored; enabled = False (Boolean): F = 0;
     # tag (String) must not be empty (checked in setup)
-    r = run(spec, 1e-3, "jacobi", T=0.1,
-            parameter_overrides={"spring.law": 1, "spring.tag": "linear"})
+    r = run(spec, 1e-3, "jacobi", T=0.1, parameter_overrides={"spring.law": 1, "spring.tag": "linear"})
     np.testing.assert_allclose(r["spring.F"], K * (r["mass2.x"] - r["mass1.x"]), atol=1e-12)
     r = run(spec, 1e-3, "jacobi", T=0.1, parameter_overrides={"spring.enabled": False})
     assert np.all(r["spring.F"] == 0.0) and np.all(r["mass1.x"] == X1_0)
@@ -145,12 +142,15 @@ def test_typed_parameters_are_applied(spec):
     assert e.value.instance == "spring" and e.value.variable == "tag"
 
 
-@pytest.mark.parametrize("override, match", [
-    ({"spring.law": 0.5}, r"spring.law = 0.5: Integer variable needs an integer"),
-    ({"spring.kk": 1.0}, r"has no variable 'kk'; did you mean 'k'"),
-    ({"mass1.x": 1.0}, r"mass1.x = 1.0: variable has causality 'output'"),
-    ({"spring.k": "stiff"}, r"spring.k = 'stiff': Real variable \(N/m\) needs a number"),
-])
+@pytest.mark.parametrize(
+    "override, match",
+    [
+        ({"spring.law": 0.5}, r"spring.law = 0.5: Integer variable needs an integer"),
+        ({"spring.kk": 1.0}, r"has no variable 'kk'; did you mean 'k'"),
+        ({"mass1.x": 1.0}, r"mass1.x = 1.0: variable has causality 'output'"),
+        ({"spring.k": "stiff"}, r"spring.k = 'stiff': Real variable \(N/m\) needs a number"),
+    ],
+)
 def test_bad_parameter_values_are_rejected_before_running(spec, override, match):
     with pytest.raises(SystemDefinitionError, match=match):
         Master(spec, parameter_overrides=override)
@@ -168,8 +168,7 @@ def test_setup_failure_names_the_parameter(spec):
 def test_nan_input_stops_with_fmu_variable_time_and_partial_results(spec, tmp_path):
     csv = tmp_path / "partial.csv"
     with pytest.raises(CoSimulationError) as e:
-        run(spec, 1e-3, "gauss-seidel", T=1.0, output_csv=csv,
-            parameter_overrides={"spring.F_nan_time": 0.4995})
+        run(spec, 1e-3, "gauss-seidel", T=1.0, output_csv=csv, parameter_overrides={"spring.F_nan_time": 0.4995})
     err = e.value
     # the spring's output would be NaN from its communication point t = 0.5 s: the spring FMU
     # catches it at its source (TableSlave checks every output after a step) and fails its own
@@ -188,27 +187,25 @@ def test_nan_input_stops_with_fmu_variable_time_and_partial_results(spec, tmp_pa
 def test_iterated_mode_converges_tighter_than_jacobi(spec):
     h = 2e-3
     jac = max_err(run(spec, h, "jacobi"))
-    it = run(spec, h, "jacobi", iterate=IterationOptions(rel_tol=1e-10, abs_tol=1e-12,
-                                                          max_iter=30, hold="mean"))
+    it = run(spec, h, "jacobi", iterate=IterationOptions(rel_tol=1e-10, abs_tol=1e-12, max_iter=30, hold="mean"))
     err = max_err(it)
     # measured: Jacobi 1.5e-2 m, iterated (trapezoidal hold) 7.6e-5 m at h = 2 ms
     assert err < jac / 50, (err, jac)
     # the iterated scheme is second order: halving h divides the error by ~4
-    err2 = max_err(run(spec, h / 2, "jacobi", iterate=IterationOptions(
-        rel_tol=1e-10, abs_tol=1e-12, max_iter=30, hold="mean")))
+    err2 = max_err(
+        run(spec, h / 2, "jacobi", iterate=IterationOptions(rel_tol=1e-10, abs_tol=1e-12, max_iter=30, hold="mean"))
+    )
     assert 1.8 <= math.log2(err / err2) <= 2.2
 
 
 def test_iteration_that_cannot_converge_raises(spec):
     with pytest.raises(IterationNotConvergedError) as e:
-        run(spec, 1e-2, "jacobi", T=0.1,
-            iterate=IterationOptions(rel_tol=0.0, abs_tol=1e-300, max_iter=3))
+        run(spec, 1e-2, "jacobi", T=0.1, iterate=IterationOptions(rel_tol=0.0, abs_tol=1e-300, max_iter=3))
     err = e.value
     assert err.iterations == 3 and err.time == 0.0
-    assert err.worst_variable in {"spring.F", "spring.F2", "mass1.x", "mass1.v", "mass2.x",
-                                  "mass2.v"}
+    assert err.worst_variable in {"spring.F", "spring.F2", "mass1.x", "mass1.v", "mass2.x", "mass2.v"}
     assert err.change > err.threshold
-    assert len(err.results) == 1      # only the initial point was completed
+    assert len(err.results) == 1  # only the initial point was completed
 
 
 def test_interval_must_be_whole_steps(spec):

@@ -1,5 +1,6 @@
 """Mount coupling (eq. 4.18-4.24, 4.41-4.43): kinematics against finite differences of the mount
 point's NED trajectory, wrench and inertia maps against power and energy identities."""
+
 import numpy as np
 
 from uvms_fmu.physics import mount as mnt, vehicle as veh

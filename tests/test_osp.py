@@ -8,6 +8,7 @@ libcosim from the SSP of the same scenario (the same FMUs and values: identical 
 parameters ``vehicle.coupling``, ``vehicle.extrapolation``, ``arm.mode``, ``arm.profile``
 all differ from the FMU defaults, so a dropped initial value would show), 2 s at 10 ms;
 measured 2026-12-14: 5.7e-14 N.m and 8.3e-17 rad from the master, 0 from the SSP run."""
+
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
@@ -23,6 +24,7 @@ from uvms_fmu.cosim.ssp import read_ssd
 
 try:
     import libcosimpy  # noqa: F401
+
     _MISSING = None
 except ImportError as e:  # pragma: no cover - CI installs it (.ci/run)
     _MISSING = str(e)
@@ -31,7 +33,7 @@ pytestmark = pytest.mark.skipif(_MISSING is not None, reason=f"libcosimpy not in
 
 V = engine_runs.SCENARIO_VARIABLES
 STOP = 2.0
-TOL = 1e-9          # m, rad, N.m, as tests/test_engines.py (measured 5.7e-14)
+TOL = 1e-9  # m, rad, N.m, as tests/test_engines.py (measured 5.7e-14)
 
 
 def test_every_system_has_an_osp_file_beside_its_ssd(uvms_fmus):
@@ -45,7 +47,7 @@ def test_every_system_has_an_osp_file_beside_its_ssd(uvms_fmus):
         assert all((uvms_fmus / folder / src).is_file() for src in sims.values())
         conns = [tuple((v.get("simulator"), v.get("name")) for v in c) for c in root.iter(f"{q}VariableConnection")]
         ssd = read_ssd(uvms_fmus / folder)
-        assert conns == [((a, x), (b, y)) for a, x, b, y in ssd.connections], system   # output first, as the SSD
+        assert conns == [((a, x), (b, y)) for a, x, b, y in ssd.connections], system  # output first, as the SSD
 
 
 def test_osp_file_of_the_contact_system_loads_and_steps_in_libcosim(uvms_fmus):
@@ -54,7 +56,9 @@ def test_osp_file_of_the_contact_system_loads_and_steps_in_libcosim(uvms_fmus):
     schema error or an unknown variable makes the load fail); the time axis and finite values
     are asserted."""
     folder = SYSTEMS["uvms_contact"][4]
-    res = engines.run_libcosim(uvms_fmus / folder / OSP_NAME, 0.1, 0.01, ["vehicle.position_ned.down", "arm.tau.shoulder_pitch"])
+    res = engines.run_libcosim(
+        uvms_fmus / folder / OSP_NAME, 0.1, 0.01, ["vehicle.position_ned.down", "arm.tau.shoulder_pitch"]
+    )
     np.testing.assert_allclose(res["time"], np.arange(11) * 0.01, rtol=0, atol=1e-12)
     assert np.isfinite(res["vehicle.position_ned.down"]).all() and np.isfinite(res["arm.tau.shoulder_pitch"]).all()
 
@@ -65,7 +69,7 @@ def test_scenario_osp_equals_the_ssp_and_the_master_in_libcosim(uvms_fmus, tmp_p
     osp = folder / OSP_NAME
     text = osp.read_text()
     for alias in ("coupling_code", "extrapolation_code", "mode_code", "profile_code"):
-        assert f'variable="{alias}"' in text            # the Enumerations through their Integer aliases
+        assert f'variable="{alias}"' in text  # the Enumerations through their Integer aliases
     lo = engines.run_libcosim(osp, STOP, scn.step, V)
     ls = engines.run_libcosim(archive, STOP, scn.step, V)
     jd = scenario.run(scn, system=uvms_fmus / SSD_NAME, ordering="jacobi-delayed", stop_time=STOP, progress=False)

@@ -1,4 +1,5 @@
 """Parameter files: every validation rule rejects a broken file, naming the key and the file."""
+
 import re
 import shutil
 
@@ -40,7 +41,12 @@ def test_every_entry_has_value_unit_source():
         ("minerva2", "r_b", "[0.0, 0.0]", "shape"),
         ("minerva2", "inertia_cg", "[[1.0, 2.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]", "symmetric"),
         ("minerva2", "inertia_cg", "[[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]", "positive definite"),
-        ("minerva2", "added_mass", "[[-1.0,0,0,0,0,0],[0,1.0,0,0,0,0],[0,0,1.0,0,0,0],[0,0,0,1.0,0,0],[0,0,0,0,1.0,0],[0,0,0,0,0,1.0]]", "positive semi-definite"),
+        (
+            "minerva2",
+            "added_mass",
+            "[[-1.0,0,0,0,0,0],[0,1.0,0,0,0,0],[0,0,1.0,0,0,0],[0,0,0,1.0,0,0],[0,0,0,0,1.0,0],[0,0,0,0,0,1.0]]",
+            "positive semi-definite",
+        ),
         ("orion7r", "drag_enabled", '"maybe"', "true or false"),
         ("environment", "rho", '"salty"', "numeric"),
     ],

@@ -6,6 +6,7 @@ Expected values come from the model descriptions read independently with Element
 outputs are direct feedthrough, FMI 2.0 section 2.2.8) and from the orderings' definitions in
 the uvms_fmu.cosim.master docstring.
 """
+
 import xml.etree.ElementTree as ET
 import zipfile
 from types import SimpleNamespace
@@ -19,7 +20,7 @@ from uvms_fmu.cosim.ops import DoStep, GetReal, SetReal, compile_ops, execute
 from uvms_fmu.cosim.plan import build_plan
 from uvms_fmu.cosim.ssp import SystemSpec, read_ssd
 
-ORDER = ["vehicle", "coupling", "arm"]   # the scenarios' stepping order (uvms_fmu.app.scenario)
+ORDER = ["vehicle", "coupling", "arm"]  # the scenarios' stepping order (uvms_fmu.app.scenario)
 
 
 @pytest.fixture(scope="module")
@@ -32,8 +33,7 @@ def xml_system(uvms_fmus, tmp_path_factory):
         with zipfile.ZipFile(uvms_fmus / src if not str(src).startswith("/") else src) as z:
             (d / f"{name}.xml").write_bytes(z.read("modelDescription.xml"))
         comps[name] = str(d / f"{name}.xml")
-    return SystemSpec(components=comps, connections=spec.connections, parameters=spec.parameters,
-                      name=spec.name)
+    return SystemSpec(components=comps, connections=spec.connections, parameters=spec.parameters, name=spec.name)
 
 
 def _feedthrough_outputs(xml_path):
@@ -73,7 +73,7 @@ def test_plan_from_model_descriptions_only(xml_system):
     assert set(plan.feedthrough_order) == ft_read and {c for c, _ in ft_read} == {"coupling"}
     # and is topological: an output comes after the feedthrough outputs feeding its inputs
     pos = {n: k for k, n in enumerate(plan.feedthrough_order)}
-    for (c, o) in plan.feedthrough_order:
+    for c, o in plan.feedthrough_order:
         for i in plan.comps[c].deps[o]:
             src = plan.sources.get((c, i))
             if src in pos:
@@ -100,6 +100,7 @@ class _StandIn:
         def getr(comp, vr, n, buf):
             log.append(("get", comp, n))
             return 0
+
         self.fmu = SimpleNamespace(dll=SimpleNamespace(fmi2SetReal=setr, fmi2DoStep=step, fmi2GetReal=getr))
 
 
@@ -121,19 +122,32 @@ def test_step_operations_of_each_ordering(xml_system, ordering):
     v, c, a = "vehicle", "coupling", "arm"
     resolve_c = [("set", c), ("get", c)]
     expected = {
-        "gauss-seidel": [("set", v), ("step", v), ("get", v)] + resolve_c
-        + [("step", c), ("get", c)]       # its inputs are still those just set
-        + [("set", a), ("step", a), ("get", a)] + resolve_c,
+        "gauss-seidel": [("set", v), ("step", v), ("get", v)]
+        + resolve_c
+        + [("step", c), ("get", c)]  # its inputs are still those just set
+        + [("set", a), ("step", a), ("get", a)]
+        + resolve_c,
         "jacobi": [("set", v), ("set", a), ("step", v), ("step", c), ("step", a), ("get", v), ("get", a)] + resolve_c,
-        "jacobi-delayed": [("set", v), ("set", c), ("set", a), ("step", v), ("step", c), ("step", a),
-                           ("get", v), ("get", c), ("get", a)],
+        "jacobi-delayed": [
+            ("set", v),
+            ("set", c),
+            ("set", a),
+            ("step", v),
+            ("step", c),
+            ("step", a),
+            ("get", v),
+            ("get", c),
+            ("get", a),
+        ],
     }[ordering]
     assert calls == expected
     # every get reads one contiguous block: a component's non-feedthrough reads (after its
     # step), its feedthrough batch, or (Jacobi-delayed, initialisation) all its reads
-    sizes = {name: {plan.post[name][1], plan.block[name][1]} | {len(b.outputs) for b in plan.batches if b.comp == name}
-             for name in plan.comps}
-    for (k, cc, n) in log:
+    sizes = {
+        name: {plan.post[name][1], plan.block[name][1]} | {len(b.outputs) for b in plan.batches if b.comp == name}
+        for name in plan.comps
+    }
+    for k, cc, n in log:
         if k == "get":
             assert n in sizes[cc] and n > 0, (ordering, cc, n)
     # the arm steps after the coupling has turned the vehicle's new motion into its base motion

@@ -2,6 +2,7 @@
 in one fresh interpreter started in the repository root (as a user who copied them would), must
 exit 0 and leave the repository's tracked and untracked files as they were (examples write
 outside the repository)."""
+
 import re
 import subprocess
 import sys
@@ -15,7 +16,9 @@ def python_blocks(text: str) -> list[str]:
 
 
 def _status() -> str:
-    r = subprocess.run(["git", "status", "--porcelain", "--untracked-files=all"], cwd=REPO, capture_output=True, text=True)
+    r = subprocess.run(
+        ["git", "status", "--porcelain", "--untracked-files=all"], cwd=REPO, capture_output=True, text=True
+    )
     return r.stdout if r.returncode == 0 else ""
 
 

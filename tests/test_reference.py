@@ -5,6 +5,7 @@ when damping, current, added mass and restoring forces are off (an analytic prop
 6.26 with tau = 0); the thesis's stowed steady pitch (0.04 rad, sections 8.1/9.1) for the
 calibrated default set.
 """
+
 import numpy as np
 import pytest
 
@@ -87,6 +88,7 @@ def test_torque_driven_matches_prescribed_with_its_torques(model):
 
     # exact torques along the prescribed solution, interpolated in time (cubic, dense 1 ms grid)
     from scipy.interpolate import CubicSpline
+
     tf = np.linspace(0, 3, 3001)
     rf = pres.simulate(3.0, t_eval=tf)
     spl = CubicSpline(tf, rf.tau_q)

@@ -2,6 +2,7 @@
 engines and the reader, with the co-simulation's names; the command line's --stop-time, --set
 and --param, table numbers, `uvms params`, `uvms summary` from the stats sidecar; the response
 and convergence figures show what they claim."""
+
 from __future__ import annotations
 
 import json
@@ -28,12 +29,12 @@ def ssd(uvms_fmus):
 # ------------------------------------------------------------------------------------------
 def _synthetic(n=11):
     t = np.linspace(0.0, 1.0, n)
-    return Results.from_columns({"a.x": np.sin(t), "time": t, "a.y": -t, "b.z[1]": t ** 2})
+    return Results.from_columns({"a.x": np.sin(t), "time": t, "a.y": -t, "b.z[1]": t**2})
 
 
 def test_results_behaves_as_structured_array_and_mapping(tmp_path):
     r = _synthetic()
-    assert r.names == ("time", "a.x", "a.y", "b.z[1]")            # time moved first
+    assert r.names == ("time", "a.x", "a.y", "b.z[1]")  # time moved first
     assert type(r["a.x"]) is np.ndarray and r["a.x"].dtype == np.float64
     assert isinstance(r[::5], Results) and len(r[::5]) == 3 and len(r) == 11
     assert "a.y" in r and "nope" not in r and r.keys() == r.dtype.names
@@ -45,7 +46,7 @@ def test_results_behaves_as_structured_array_and_mapping(tmp_path):
     df = r.to_pandas(index="time")
     assert list(df.columns) == ["a.x", "a.y", "b.z[1]"] and df.index.name == "time"
     np.testing.assert_array_equal(df["a.x"].to_numpy(), r["a.x"])
-    for name in ("r.csv", "sub/r.npz"):           # save -> read_results is exact (17 digits / float64)
+    for name in ("r.csv", "sub/r.npz"):  # save -> read_results is exact (17 digits / float64)
         back = read_results(r.save(tmp_path / name))
         assert isinstance(back, Results) and back.names == r.names
         for n in r.names:
@@ -72,8 +73,17 @@ def test_master_and_reference_return_results_with_the_same_names(ssd):
     ref = scenario.reference(scn, t_eval=res.time, stop_time=1.0)
     assert isinstance(res, Results) and isinstance(ref, Results)
     assert set(ref.names) <= set(res.names)
-    tol = {"vehicle.position_ned": 1e-7, "vehicle.quaternion": 1e-7, "vehicle.euler": 1e-7, "vehicle.nu": 2e-7,
-           "vehicle.nu_dot": 1e-5, "arm.q": 1e-12, "arm.qd": 1e-12, "arm.tau": 1e-3, "coupling.tau_manipulator": 2e-3}
+    tol = {
+        "vehicle.position_ned": 1e-7,
+        "vehicle.quaternion": 1e-7,
+        "vehicle.euler": 1e-7,
+        "vehicle.nu": 2e-7,
+        "vehicle.nu_dot": 1e-5,
+        "arm.q": 1e-12,
+        "arm.qd": 1e-12,
+        "arm.tau": 1e-3,
+        "coupling.tau_manipulator": 2e-3,
+    }
     seen = set()
     for n in ref.names[1:]:
         group = n.rsplit(".", 1)[0]
@@ -88,17 +98,29 @@ def test_master_and_reference_return_results_with_the_same_names(ssd):
 # ------------------------------------------------------------------------------------------
 # the command line
 # ------------------------------------------------------------------------------------------
-OVERRIDES = ("--stop-time", "0.3", "--set", "thesis", "--param", "orion7r.mass_air=60",
-             "--param", "vehicle.n_substeps=2", "--param", "environment.current_ned=[0.1, 0, 0]")
-SAME_IN_THE_FILE = ('parameter_set = "thesis"\n[parameters]\n"orion7r.mass_air" = 60.0\n'
-                    '"environment.current_ned" = [0.1, 0.0, 0.0]\n[fmu_parameters]\n"vehicle.n_substeps" = 2\n')
+OVERRIDES = (
+    "--stop-time",
+    "0.3",
+    "--set",
+    "thesis",
+    "--param",
+    "orion7r.mass_air=60",
+    "--param",
+    "vehicle.n_substeps=2",
+    "--param",
+    "environment.current_ned=[0.1, 0, 0]",
+)
+SAME_IN_THE_FILE = (
+    'parameter_set = "thesis"\n[parameters]\n"orion7r.mass_air" = 60.0\n'
+    '"environment.current_ned" = [0.1, 0.0, 0.0]\n[fmu_parameters]\n"vehicle.n_substeps" = 2\n'
+)
 
 
 def test_run_overrides_equal_the_same_keys_in_the_scenario_file(tmp_path, ssd):
     """`uvms run --stop-time --set --param ...` gives bit for bit (CSV at 17 digits) the run of a
     scenario file that sets the same values (whose keys reach the FMUs:
     tests/test_scenario_parameters.py), and differs from the run without them."""
-    p = write_scenario(tmp_path, ssd)               # 0.2 s, default set, no overrides
+    p = write_scenario(tmp_path, ssd)  # 0.2 s, default set, no overrides
     r = cli("run", p, *OVERRIDES, "--no-plot", "--quiet", "--precision", "full", "--out", tmp_path / "o")
     assert r.returncode == 0, r.stderr
     assert "parameter set 'thesis'" in r.stdout and "orion7r.mass_air = 60" in r.stdout
@@ -114,16 +136,19 @@ def test_run_overrides_equal_the_same_keys_in_the_scenario_file(tmp_path, ssd):
     assert got["vehicle.position_ned.north"][-1] - plain["vehicle.position_ned.north"][-1] > 1e-4
 
 
-@pytest.mark.parametrize("args,needles", [
-    (("--param", "orion7r.mass_ai=60"), ("--param orion7r.mass_ai", "did you mean 'orion7r.mass_air'")),
-    (("--param", "orion7r.mass_air=-5"), ("--param orion7r.mass_air", "-5", "(kg)")),
-    (("--param", "orion7r.mass_air=heavy"), ("--param orion7r.mass_air", "'heavy'", "not a number")),
-    (("--param", "orion7r.mass_air"), ("--param", "KEY=VALUE")),
-    (("--param", "minerva2.dh_alpha=1"), ("--param minerva2.dh_alpha", "not a parameter a scenario may set")),
-    (("--stop-time", "0.205"), ("--stop-time", "does not divide", "0.205 s")),
-    (("--stop-time", "-1"), ("--stop-time", "positive")),
-    (("--set", "nope"), ("--set", "'nope'")),
-])
+@pytest.mark.parametrize(
+    "args,needles",
+    [
+        (("--param", "orion7r.mass_ai=60"), ("--param orion7r.mass_ai", "did you mean 'orion7r.mass_air'")),
+        (("--param", "orion7r.mass_air=-5"), ("--param orion7r.mass_air", "-5", "(kg)")),
+        (("--param", "orion7r.mass_air=heavy"), ("--param orion7r.mass_air", "'heavy'", "not a number")),
+        (("--param", "orion7r.mass_air"), ("--param", "KEY=VALUE")),
+        (("--param", "minerva2.dh_alpha=1"), ("--param minerva2.dh_alpha", "not a parameter a scenario may set")),
+        (("--stop-time", "0.205"), ("--stop-time", "does not divide", "0.205 s")),
+        (("--stop-time", "-1"), ("--stop-time", "positive")),
+        (("--set", "nope"), ("--set", "'nope'")),
+    ],
+)
 def test_override_mistakes_are_one_line_errors(tmp_path, ssd, args, needles):
     p = write_scenario(tmp_path, ssd)
     assert_user_error(cli("run", p, *args, "--no-plot", "--out", tmp_path / "o"), *needles)
@@ -131,7 +156,9 @@ def test_override_mistakes_are_one_line_errors(tmp_path, ssd, args, needles):
 
 def test_engines_command_takes_the_same_overrides(tmp_path, ssd):
     p = write_scenario(tmp_path, ssd)
-    assert_user_error(cli("engines", p, "--param", "orion7r.mass_air=-5", "--out", tmp_path / "o"), "--param orion7r.mass_air", "(kg)")
+    assert_user_error(
+        cli("engines", p, "--param", "orion7r.mass_air=-5", "--out", tmp_path / "o"), "--param orion7r.mass_air", "(kg)"
+    )
     assert "--param KEY=VALUE" in cli("engines", "--help").stdout and "--set" in cli("run-all", "--help").stdout
 
 
@@ -143,7 +170,7 @@ def test_summary_reads_the_stats_sidecar_and_falls_back_to_the_file(tmp_path, ss
     want = num(float(res["vehicle.position_ned.down"][-1]))
     r = cli("summary", "--out", tmp_path / "o")
     assert r.returncode == 0 and want in r.stdout.splitlines()[1], r.stdout
-    assert "-0.0000" not in r.stdout                  # roll and yaw are exactly 0 in a planar case
+    assert "-0.0000" not in r.stdout  # roll and yaw are exactly 0 in a planar case
     # the summary comes from the sidecar: a value written there shows (it is not the CSV's) ...
     sp = stats_path(csv_path)
     info = json.loads(sp.read_text())
@@ -169,7 +196,7 @@ def test_params_prints_a_terminal_layout_and_markdown_on_request():
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     i = next(k for k, ln in enumerate(lines) if ln.strip().startswith("minerva2.added_mass"))
-    rows = lines[i:i + 6]                            # the 6x6 added mass, one row a line, aligned
+    rows = lines[i : i + 6]  # the 6x6 added mass, one row a line, aligned
     assert rows[0].rstrip().endswith("0]") and rows[5].endswith("[kg, kg.m, kg.m2]"), rows
     assert rows[0].count("[[") == 1 and len({ln.index("[") for ln in rows[1:]}) == 1
     assert "7311" in rows[2] and "array(" not in r.stdout
@@ -207,7 +234,7 @@ def test_response_figure_shows_the_reference_the_difference_and_the_wrench():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    res = _response(yaw_rate=0.3)                         # yaw drifts 3 rad: its own axis
+    res = _response(yaw_rate=0.3)  # yaw drifts 3 rad: its own axis
     ref = Results(res.copy())
     ref["vehicle.euler.pitch"] = res["vehicle.euler.pitch"] - 1e-5
     fig = plots.response_axes(res, "t", ref)
@@ -220,7 +247,7 @@ def test_response_figure_shows_the_reference_the_difference_and_the_wrench():
     forces, moments = _panel(fig, "wrench on the vehicle at CO, body frame: forces"), _panel(fig, "moments")
     assert forces is not None and moments is not None and moments.get_ylabel() == "moment [N m]"
     plt.close(fig)
-    fig = plots.response_axes(_response(yaw_rate=0.001), "t")   # small yaw, no reference
+    fig = plots.response_axes(_response(yaw_rate=0.001), "t")  # small yaw, no reference
     assert _panel(fig, "yaw (own axis") is None and _panel(fig, "minus reference") is None
     assert _panel(fig, "orientation, ZYX Euler angles") is not None
     plt.close(fig)
@@ -236,19 +263,40 @@ def test_convergence_figure_legend_slopes_and_unstable_runs():
     for v, (coupling, ordering) in enumerate(study.VARIANTS[:2]):
         for h in (0.001, 0.01, 0.1):
             e = (1 + v) * 1e-3 * h / 0.01
-            rows.append(dict(case="c", coupling=coupling, ordering=ordering, step_s=h, err_roll=e, err_pitch=e / 2,
-                             err_yaw=0.0, err_pos=e, stable=not (v == 1 and h == 0.1), wall_s=1.0))
+            rows.append(
+                dict(
+                    case="c",
+                    coupling=coupling,
+                    ordering=ordering,
+                    step_s=h,
+                    err_roll=e,
+                    err_pitch=e / 2,
+                    err_yaw=0.0,
+                    err_pos=e,
+                    stable=not (v == 1 and h == 0.1),
+                    wall_s=1.0,
+                )
+            )
     fig = study.convergence_figure(rows, ["c"])
     ax = fig.axes[0]
-    assert ax.get_legend() is None and len(fig.legends) == 1            # one legend, outside the panels
+    assert ax.get_legend() is None and len(fig.legends) == 1  # one legend, outside the panels
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
-    assert len(labels) == len(study.VARIANTS) + 3 and any("order 1" in s for s in labels) and any("order 2" in s for s in labels)
+    assert (
+        len(labels) == len(study.VARIANTS) + 3
+        and any("order 1" in s for s in labels)
+        and any("order 2" in s for s in labels)
+    )
     crosses = [ln for ln in ax.get_lines() if ln.get_marker() == "x" and ln.get_linestyle() == "None"]
-    assert len(crosses) == 1 and list(crosses[0].get_xdata()) == [0.1]   # the unstable run, marked
-    slopes = sorted(np.log10(ln.get_ydata()[-1] / ln.get_ydata()[0]) / np.log10(ln.get_xdata()[-1] / ln.get_xdata()[0])
-                    for ln in ax.get_lines() if ln.get_color() == "0.55")
+    assert len(crosses) == 1 and list(crosses[0].get_xdata()) == [0.1]  # the unstable run, marked
+    slopes = sorted(
+        np.log10(ln.get_ydata()[-1] / ln.get_ydata()[0]) / np.log10(ln.get_xdata()[-1] / ln.get_xdata()[0])
+        for ln in ax.get_lines()
+        if ln.get_color() == "0.55"
+    )
     np.testing.assert_allclose(slopes, [1.0, 2.0], rtol=1e-12)
     # the two variants are drawn with different markers (one cannot hide the other)
-    markers = {ln.get_marker() for ln in ax.get_lines() if len(ln.get_xdata()) and ln.get_marker() not in ("None", "x", "")}
+    markers = {
+        ln.get_marker() for ln in ax.get_lines() if len(ln.get_xdata()) and ln.get_marker() not in ("None", "x", "")
+    }
     assert len(markers) == 2
     plt.close(fig)

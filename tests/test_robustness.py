@@ -8,6 +8,7 @@ to the FMUs through FMPy's FMI calls only. Expected statuses come from the FMI 2
 (section 2.1.3 status codes: 3 = fmi2Error, 4 = fmi2Fatal; section 4.2.4 state machine), the
 expected values from the parameter files and the models' equations.
 """
+
 from __future__ import annotations
 
 import json
@@ -77,18 +78,26 @@ out = {}
 '''
 
 
-def run_clean(code: str, *args: str, timeout: float = 120, cwd: Path | None = None,
-              env_extra: dict | None = None) -> subprocess.CompletedProcess:
+def run_clean(
+    code: str, *args: str, timeout: float = 120, cwd: Path | None = None, env_extra: dict | None = None
+) -> subprocess.CompletedProcess:
     """Run ``HARNESS + code`` in a fresh interpreter whose sys.path does not reach the
     repository's uvms_fmu (FMPy and numpy come from the environment)."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env.update(env_extra or {})
-    prelude = (f"import sys\nsys.path[:] = [p for p in sys.path if p not in ('', '.') and "
-               f"(not p.startswith({str(REPO)!r}) or 'site-packages' in p)]\n"
-               "sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()]\n")
-    return subprocess.run([sys.executable, "-c", prelude + HARNESS + textwrap.dedent(code),
-                           *args], capture_output=True, text=True, timeout=timeout,
-                          cwd=cwd or REPO / "tests", env=env)
+    prelude = (
+        f"import sys\nsys.path[:] = [p for p in sys.path if p not in ('', '.') and "
+        f"(not p.startswith({str(REPO)!r}) or 'site-packages' in p)]\n"
+        "sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()]\n"
+    )
+    return subprocess.run(
+        [sys.executable, "-c", prelude + HARNESS + textwrap.dedent(code), *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=cwd or REPO / "tests",
+        env=env,
+    )
 
 
 def result(r: subprocess.CompletedProcess) -> dict:
@@ -110,7 +119,8 @@ class TestIsolation:
         """9 ordered pairs of fmpy.simulate_fmu, then each FMU five more times: 24 loads, each
         unpacked into a fresh folder that FMPy deletes afterwards. Before the fix: a segfault
         or 'Failed to instantiate model' in 9 of 9 pairs."""
-        r = run_clean("""
+        r = run_clean(
+            """
             from fmpy import simulate_fmu
             paths = json.loads(sys.argv[1])
             order = [(a, b) for a in paths for b in paths]
@@ -127,7 +137,9 @@ class TestIsolation:
                            and not m.endswith('_entry')})
             out.update(loads=n, bundles=mods, uvms_fmu='uvms_fmu' in sys.modules)
             print(json.dumps(out))
-        """, json.dumps(fmus))
+        """,
+            json.dumps(fmus),
+        )
         res = result(r)
         assert res["loads"] == 9 * 2 + 15
         # one bundle per FMU build, none named uvms_fmu
@@ -137,26 +149,42 @@ class TestIsolation:
     def test_installed_uvms_fmu_does_not_leak_into_the_fmu(self, fmus):
         """With the repository's uvms_fmu imported first (and a fake module shadowing a bundled
         name), the FMU still runs its own bundle."""
-        r = subprocess.run([sys.executable, "-c", textwrap.dedent(f"""
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-c",
+                textwrap.dedent(f"""
             import json, sys, types
             import uvms_fmu, uvms_fmu.physics.vehicle
             sys.modules['uvms_fmu.physics.vehicle'].VehicleModel = None    # a broken host copy
             from fmpy import simulate_fmu
-            res = simulate_fmu({fmus['vehicle']!r}, stop_time=0.1, step_size=0.01)
+            res = simulate_fmu({fmus["vehicle"]!r}, stop_time=0.1, step_size=0.01)
             files = [m.__file__ for n, m in sys.modules.items() if n.startswith('_uvms_Minerva2')
                      and getattr(m, '__file__', None)]
             print(json.dumps(dict(depth=float(res['position_ned.down'][-1]), files=files)))
-        """)], capture_output=True, text=True, timeout=120, cwd=REPO)
+        """),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            cwd=REPO,
+        )
         res = result(r)
-        clean = result(run_clean("""
+        clean = result(
+            run_clean(
+                """
             from fmpy import simulate_fmu
             res = simulate_fmu(sys.argv[1], stop_time=0.1, step_size=0.01)
             print(json.dumps(dict(depth=float(res['position_ned.down'][-1]))))
-        """, fmus["vehicle"]))
+        """,
+                fmus["vehicle"],
+            )
+        )
         # the same as in a process that never imported uvms_fmu, bit for bit
         assert res["depth"] == clean["depth"] and res["depth"] != 0.0
-        assert res["files"] and all("uvms_fmu/" not in f.replace("\\", "/").split("resources")[0]
-                                    or "resources" in f for f in res["files"])
+        assert res["files"] and all(
+            "uvms_fmu/" not in f.replace("\\", "/").split("resources")[0] or "resources" in f for f in res["files"]
+        )
 
     def test_two_builds_of_one_fmu_keep_their_own_code(self, uvms_fmus, tmp_path):
         """Two different builds of Minerva2Hydrodynamics (the second with a changed
@@ -168,7 +196,8 @@ class TestIsolation:
         alt.parent.mkdir()
         alt.write_text(src.read_text().replace('author = "uvms-fmu"', 'author = "uvms-fmu alt"'))
         other = build_fmu(alt, tmp_path / "out", REPO / "uvms_fmu", FMU_BUNDLE)
-        r = run_clean("""
+        r = run_clean(
+            """
             a = Inst(sys.argv[1], "a"); b = Inst(sys.argv[2], "b")
             assert a.init() == 0 and b.init() == 0
             for k in range(5):
@@ -178,10 +207,13 @@ class TestIsolation:
                                      and not m.endswith('_entry')})
             a.fmu.terminate(); b.fmu.terminate(); a.fmu.freeInstance(); b.fmu.freeInstance()
             print(json.dumps(out))
-        """, str(fmu_paths(uvms_fmus)["vehicle"]), str(other))
+        """,
+            str(fmu_paths(uvms_fmus)["vehicle"]),
+            str(other),
+        )
         res = result(r)
-        assert len(res["bundles"]) == 2          # two builds, two bundles
-        assert res["a"] == res["b"]              # same physics, bit for bit
+        assert len(res["bundles"]) == 2  # two builds, two bundles
+        assert res["a"] == res["b"]  # same physics, bit for bit
 
     def test_bundle_is_the_allow_list(self, fmus):
         """Each FMU's resources hold the entry module, exactly the FMU_BUNDLE files of
@@ -190,21 +222,27 @@ class TestIsolation:
 
         for inst, path in fmus.items():
             names = [n for n in zipfile.ZipFile(path).namelist() if n.startswith("resources/")]
-            pkg = {n.split("/")[1] for n in names if n.startswith("resources/_uvms_")
-                   and n.count("/") > 1}
+            pkg = {n.split("/")[1] for n in names if n.startswith("resources/_uvms_") and n.count("/") > 1}
             assert len(pkg) == 1, (inst, pkg)
             pkg = pkg.pop()
-            inner = [n[len(f"resources/{pkg}/"):] for n in names if n.startswith(f"resources/{pkg}/")]
+            inner = [n[len(f"resources/{pkg}/") :] for n in names if n.startswith(f"resources/{pkg}/")]
             for f in inner:
                 if f.startswith("_vendor/") or f.startswith("_adapter_"):
                     continue
                 assert any(fnmatch.fnmatch(f, p) for p in FMU_BUNDLE), (inst, f)
-            for host_only in ("master.py", "ssp.py", "cli.py", "engines.py", "study.py",
-                              "report.py", "scenario.py", "fmi/build.py"):
+            for host_only in (
+                "master.py",
+                "ssp.py",
+                "cli.py",
+                "engines.py",
+                "study.py",
+                "report.py",
+                "scenario.py",
+                "fmi/build.py",
+            ):
                 assert host_only not in inner, (inst, host_only)
             rest = [n for n in names if not n.startswith(f"resources/{pkg}/")]
-            assert sorted(rest) == sorted([f"resources/{pkg}_entry.py",
-                                           "resources/slavemodule.txt"]), rest
+            assert sorted(rest) == sorted([f"resources/{pkg}_entry.py", "resources/slavemodule.txt"]), rest
 
 
 # ------------------------------------------------------------------------------------------
@@ -212,20 +250,23 @@ class TestParameters:
     """Rejected parameters: fmi2Error naming variable, value and unit; the instance can still
     be terminated, reset and freed (issue 8 items 2 and 3)."""
 
-    @pytest.mark.parametrize("inst, name, value, text", [
-        ("vehicle", "volume", 0.0, "parameter 'volume' = 0.0 m3: must be > 0"),
-        ("vehicle", "mass", -1.0, "parameter 'mass' = -1.0 kg outside its range"),
-        ("vehicle", "euler_0.roll", float("nan"), "parameter 'euler_0.roll' = nan rad is not finite"),
-        ("vehicle", "nu_0.u", 1e300, "parameter 'nu_0.u' = 1e+300 m/s"),
-        ("vehicle", "position_ned_0.down", float("inf"), "parameter 'position_ned_0.down' = inf m is not finite"),
-        ("arm", "qd_0.base_yaw", float("nan"), "parameter 'qd_0.base_yaw' = nan rad/s is not finite"),
-        ("arm", "mass_water", 1000.0, "mass_water"),
-        ("arm", "q_start.shoulder_pitch", 1.5, "q_start"),
-        ("coupling", "g", -9.81, "parameter 'g' = -9.81 m/s2 outside its range"),
-    ])
-    def test_rejected_parameter_is_an_error_and_the_instance_survives(self, fmus, inst, name,
-                                                                      value, text):
-        r = run_clean("""
+    @pytest.mark.parametrize(
+        "inst, name, value, text",
+        [
+            ("vehicle", "volume", 0.0, "parameter 'volume' = 0.0 m3: must be > 0"),
+            ("vehicle", "mass", -1.0, "parameter 'mass' = -1.0 kg outside its range"),
+            ("vehicle", "euler_0.roll", float("nan"), "parameter 'euler_0.roll' = nan rad is not finite"),
+            ("vehicle", "nu_0.u", 1e300, "parameter 'nu_0.u' = 1e+300 m/s"),
+            ("vehicle", "position_ned_0.down", float("inf"), "parameter 'position_ned_0.down' = inf m is not finite"),
+            ("arm", "qd_0.base_yaw", float("nan"), "parameter 'qd_0.base_yaw' = nan rad/s is not finite"),
+            ("arm", "mass_water", 1000.0, "mass_water"),
+            ("arm", "q_start.shoulder_pitch", 1.5, "q_start"),
+            ("coupling", "g", -9.81, "parameter 'g' = -9.81 m/s2 outside its range"),
+        ],
+    )
+    def test_rejected_parameter_is_an_error_and_the_instance_survives(self, fmus, inst, name, value, text):
+        r = run_clean(
+            """
             i = Inst(sys.argv[1])
             name, value = sys.argv[2], float(sys.argv[3])
             i.fmu.setupExperiment(startTime=0.0)
@@ -240,7 +281,11 @@ class TestParameters:
             out['step'] = i.st('doStep', 0.0, 0.01)[0]
             i.fmu.terminate(); i.fmu.freeInstance()
             print(json.dumps(out))
-        """, fmus[inst], name, repr(value))
+        """,
+            fmus[inst],
+            name,
+            repr(value),
+        )
         res = result(r)
         # rejected either by fmi2SetReal (bounds, finiteness: the value is not applied and the
         # initialisation then succeeds with the previous value) or at
@@ -253,7 +298,8 @@ class TestParameters:
     def test_declared_bounds_match_the_checks(self, fmus):
         """Every Real parameter and input has min/max in the modelDescription where the FMU
         checks a range (inputs: fmu_limits.toml), and a value just outside is rejected."""
-        r = run_clean("""
+        r = run_clean(
+            """
             res = {}
             for inst, path in json.loads(sys.argv[1]).items():
                 i = Inst(path)
@@ -271,7 +317,9 @@ class TestParameters:
                     res[inst] = True
                 out[inst] = bad
             print(json.dumps(out))
-        """, json.dumps(fmus))
+        """,
+            json.dumps(fmus),
+        )
         res = result(r)
         assert res == {inst: [] for inst in fmus}, res
 
@@ -281,7 +329,8 @@ class TestCallOrder:
     """The FMI 2.0 state machine (section 4.2.4) and the step checks (issue 8 item 2)."""
 
     def test_calls_in_the_wrong_state_and_bad_steps(self, fmus):
-        r = run_clean("""
+        r = run_clean(
+            """
             i = Inst(sys.argv[1])
             vr = i.vr
             out['step_before_init'] = (i.st('doStep', 0.0, 0.01)[0], i.last())
@@ -306,13 +355,17 @@ class TestCallOrder:
             out['step_after_terminate'] = (i.st('doStep', 0.02, 0.01)[0], i.last())
             i.fmu.freeInstance()
             print(json.dumps(out))
-        """, fmus["vehicle"])
+        """,
+            fmus["vehicle"],
+        )
         res = result(r)
+
         def err(key, *words):
             status, msg = res[key]
             assert status == 3, (key, res[key])
             for w in words:
                 assert w in msg, (key, msg)
+
         err("step_before_init", "fmi2DoStep", "state Instantiated")
         err("enter_twice", "fmi2EnterInitializationMode", "InitializationMode")
         err("set_fixed_after_init", "parameter 'mass' is fixed")
@@ -332,7 +385,8 @@ class TestCallOrder:
         """An internal failure of the Python side that escapes the checks (simulated by
         breaking the model object) is reported as fmi2Error; the instance can then be
         terminated and freed, and the process exits normally."""
-        r = run_clean("""
+        r = run_clean(
+            """
             i = Inst(sys.argv[1])
             assert i.init() == 0
             # find the Python instance through the bundle and break it
@@ -343,7 +397,9 @@ class TestCallOrder:
             out['terminate'] = i.st('terminate')[0]
             i.fmu.freeInstance()
             print(json.dumps(out))
-        """, fmus["vehicle"])
+        """,
+            fmus["vehicle"],
+        )
         res = result(r)
         assert res["step"][0] == 3 and "internal error" in res["step"][1], res
         assert res["terminate"] == 0
@@ -354,15 +410,22 @@ class TestNonFinite:
     """Inputs too large for the physics are rejected; non-finite results are caught at their
     source (issue 8 item 3)."""
 
-    @pytest.mark.parametrize("inst, name", [
-        ("vehicle", "tau_control.X"), ("vehicle", "tau_manipulator.M"),
-        ("vehicle", "current_ned.north"), ("arm", "base_twist.wx"),
-        ("arm", "water_velocity_base.x"), ("coupling", "quaternion.eta"),
-        ("coupling", "wrench_base.fz"),
-    ])
+    @pytest.mark.parametrize(
+        "inst, name",
+        [
+            ("vehicle", "tau_control.X"),
+            ("vehicle", "tau_manipulator.M"),
+            ("vehicle", "current_ned.north"),
+            ("arm", "base_twist.wx"),
+            ("arm", "water_velocity_base.x"),
+            ("coupling", "quaternion.eta"),
+            ("coupling", "wrench_base.fz"),
+        ],
+    )
     @pytest.mark.parametrize("value", [1e300, float("nan"), float("-inf")])
     def test_huge_or_nonfinite_input_is_rejected_naming_it(self, fmus, inst, name, value):
-        r = run_clean("""
+        r = run_clean(
+            """
             i = Inst(sys.argv[1])
             assert i.init() == 0
             s, _ = i.st('setReal', [i.vr[sys.argv[2]]], [float(sys.argv[3])])
@@ -373,17 +436,22 @@ class TestNonFinite:
             out['finite'] = all(math.isfinite(x) for x in vals)
             i.fmu.terminate(); i.fmu.freeInstance()
             print(json.dumps(out))
-        """, fmus[inst], name, repr(value))
+        """,
+            fmus[inst],
+            name,
+            repr(value),
+        )
         res = result(r)
         status, msg = res["set"]
         assert status == 3 and f"'{name}'" in msg and "value not applied" in msg, res
-        assert res["step"] == 0 and res["finite"]    # the rejected value was not applied
+        assert res["step"] == 0 and res["finite"]  # the rejected value was not applied
 
     def test_unstable_step_is_caught_naming_the_output(self, fmus):
         """A finite but far too long step (100 s from 90 m/s surge; RK4 of the quadratic
         damping overflows) ends in fmi2Error naming the first non-finite output, not in NaN
         outputs with fmi2OK."""
-        r = run_clean("""
+        r = run_clean(
+            """
             i = Inst(sys.argv[1])
             assert i.init(**{'nu_0.u': 90.0, 'quadratic_damping.u': 1e5}) == 0
             st = 0; t = 0.0
@@ -393,7 +461,9 @@ class TestNonFinite:
                 t += 100.0
             out['status'], out['msg'] = st, i.last()
             print(json.dumps(out))
-        """, fmus["vehicle"])
+        """,
+            fmus["vehicle"],
+        )
         res = result(r)
         assert res["status"] == 3 and "is not finite" in res["msg"], res
         assert "step from t =" in res["msg"] and "output '" in res["msg"]
@@ -422,7 +492,8 @@ class TestInitialValues:
         fmi2ExitInitializationMode; a calculated output changes, when one Real parameter or
         input is perturbed before initialisation, only if InitialUnknowns lists it (the
         declared dependencies are a superset of the measured ones)."""
-        r = run_clean("""
+        r = run_clean(
+            """
             res = {}
             for inst, path in json.loads(sys.argv[1]).items():
                 i0 = Inst(path)
@@ -453,7 +524,10 @@ class TestInitialValues:
                     i.fmu.terminate(); i.fmu.freeInstance()
                 res[inst] = dict(starts_bad=starts_bad, undeclared=undeclared[:10], n=len(knowns))
             print(json.dumps(res))
-        """, json.dumps(fmus), timeout=600)
+        """,
+            json.dumps(fmus),
+            timeout=600,
+        )
         res = result(r)
         for inst, r_ in res.items():
             assert r_["starts_bad"] == [], (inst, r_)
@@ -467,7 +541,8 @@ class TestSerialisedState:
     item 5)."""
 
     def test_round_trip_and_rejections(self, fmus):
-        r = run_clean("""
+        r = run_clean(
+            """
             import pickle, os
             i = Inst(sys.argv[1]); j = Inst(sys.argv[2], "other")
             assert i.init() == 0 and j.init() == 0
@@ -494,13 +569,20 @@ class TestSerialisedState:
             out['other_fmu'] = rej(other)
             i.fmu.terminate(); i.fmu.freeInstance(); j.fmu.terminate(); j.fmu.freeInstance()
             print(json.dumps(out))
-        """, fmus["vehicle"], fmus["arm"])
+        """,
+            fmus["vehicle"],
+            fmus["arm"],
+        )
         res = result(r)
         assert res["restored"] and res["step_after_restore"] == 0
         assert res["magic"] == "UVMSFST1" and not res["pickle_in_blob"]
-        for key, word in (("random", "did not write"), ("pickle", "did not write"),
-                          ("flipped", "checksum"), ("truncated", "length"),
-                          ("other_fmu", "GUID")):
+        for key, word in (
+            ("random", "did not write"),
+            ("pickle", "did not write"),
+            ("flipped", "checksum"),
+            ("truncated", "length"),
+            ("other_fmu", "GUID"),
+        ):
             assert res[key][0] == 3 and word in res[key][1], (key, res[key])
 
 
@@ -511,7 +593,8 @@ class TestEngines:
     def test_two_libcosim_executions_in_one_process(self, uvms_fmus):
         pytest.importorskip("libcosimpy", reason="libcosimpy is a test dependency (pyproject [test])")
         ssp = uvms_fmus / "uvms.ssp"
-        r = run_clean("""
+        r = run_clean(
+            """
             from libcosimpy.CosimExecution import CosimExecution
             from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
             from libcosimpy.CosimObserver import CosimObserver
@@ -529,17 +612,21 @@ class TestEngines:
                 del ex, obs
             out['runs'] = res
             print(json.dumps(out))
-        """, str(ssp), timeout=300)
+        """,
+            str(ssp),
+            timeout=300,
+        )
         res = result(r)
         (ok1, z1), (ok2, z2) = res["runs"]
-        assert ok1 and ok2 and z1 == z2 and z1 != 0.0   # same run twice, bit for bit
+        assert ok1 and ok2 and z1 == z2 and z1 != 0.0  # same run twice, bit for bit
 
     def test_two_ecos_simulations_in_one_process(self, uvms_fmus):
         pytest.importorskip("ecospy", reason="ecospy is a test dependency (pyproject [test])")
         from uvms_fmu.cosim.engines import find_tbb_dir
 
         ssp = uvms_fmus / "uvms.ssp"
-        r = run_clean("""
+        r = run_clean(
+            """
             import ctypes, os
             ctypes.CDLL(os.path.join(sys.argv[2], 'libtbb.so.12'), mode=ctypes.RTLD_GLOBAL)
             from ecospy import EcosLib, EcosSimulation
@@ -553,7 +640,11 @@ class TestEngines:
                 sim.terminate(); sim.free()
             out['runs'] = res
             print(json.dumps(out))
-        """, str(ssp), str(find_tbb_dir()), timeout=300)
+        """,
+            str(ssp),
+            str(find_tbb_dir()),
+            timeout=300,
+        )
         res = result(r)
         z1, z2 = res["runs"]
         # ecos can return zeros without raising on failure: a real result is non-zero
@@ -568,13 +659,17 @@ class TestCleanExit:
         """60 instantiate/free cycles of each FMU in one process, then a normal exit. Before the
         fix pythonfmu's loader freed the entry module's dict after a few dozen loads (segfault or
         'corrupted double-linked list' at exit)."""
-        r = run_clean("""
+        r = run_clean(
+            """
             from fmpy import simulate_fmu
             for p in json.loads(sys.argv[1]).values():
                 for k in range(60):
                     simulate_fmu(p, stop_time=0.01, step_size=0.01)
             print(json.dumps({'ok': True}))
-        """, json.dumps(fmus), timeout=600)
+        """,
+            json.dumps(fmus),
+            timeout=600,
+        )
         assert result(r)["ok"] and "corrupted" not in r.stderr
 
     def test_consecutive_and_parallel_cli_runs_exit_zero(self, tmp_path, uvms_fmus):
@@ -591,17 +686,47 @@ class TestCleanExit:
             lines.append(line)
         scn.write_text("\n".join(lines) + "\n")
         env = dict(os.environ)
-        first = subprocess.run([sys.executable, "-m", "uvms_fmu.app.cli", "run", str(scn), "--out",
-                                str(tmp_path / "first"), "--no-plot", "--quiet"],
-                               capture_output=True, text=True, env=env, cwd=REPO, timeout=600)
-        codes = [(first.returncode, first.stderr[-500:])]   # builds fmus/ if needed
+        first = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "uvms_fmu.app.cli",
+                "run",
+                str(scn),
+                "--out",
+                str(tmp_path / "first"),
+                "--no-plot",
+                "--quiet",
+            ],
+            capture_output=True,
+            text=True,
+            env=env,
+            cwd=REPO,
+            timeout=600,
+        )
+        codes = [(first.returncode, first.stderr[-500:])]  # builds fmus/ if needed
         for k in range(5):
-            ps = [subprocess.Popen([sys.executable, "-m", "uvms_fmu.app.cli", "run", str(scn),
-                                    "--out", str(tmp_path / f"out{k}_{j}"), "--no-plot",
-                                    "--quiet", "--reference"],
-                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
-                                   cwd=REPO)
-                  for j in range(2)]
+            ps = [
+                subprocess.Popen(
+                    [
+                        sys.executable,
+                        "-m",
+                        "uvms_fmu.app.cli",
+                        "run",
+                        str(scn),
+                        "--out",
+                        str(tmp_path / f"out{k}_{j}"),
+                        "--no-plot",
+                        "--quiet",
+                        "--reference",
+                    ],
+                    stdout=subprocess.PIPE,
+                    stderr=subprocess.PIPE,
+                    env=env,
+                    cwd=REPO,
+                )
+                for j in range(2)
+            ]
             for p in ps:
                 _, err = p.communicate(timeout=300)
                 codes.append((p.returncode, err.decode()[-500:]))

@@ -7,6 +7,7 @@ short 8.3.2 run (the arm moving, 0.3 s): the co-simulation through the FMUs and 
 reference must both change, or (a key whose effect this run cannot show, e.g. the thruster
 saturation without thrust) both stay bit-identical. Every other key must be refused naming it.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -28,7 +29,7 @@ BASE_OVERRIDES = {"orion7r.drag_coefficient": {"orion7r.drag_enabled": True}}
 
 
 def _perturbed(key: str):
-    v = scenario.load_scenario(BASE).parameter_set_obj()[key]   # the base scenario's value
+    v = scenario.load_scenario(BASE).parameter_set_obj()[key]  # the base scenario's value
     if isinstance(v, bool):
         return not v
     a = np.asarray(v, float)
@@ -44,8 +45,7 @@ def _write(tmp_path, name, params):
     text = BASE.read_text()
     out = tmp_path / f"{name}.toml"
     # drop the base file's own entries for the keys set here (TOML forbids a key twice)
-    lines = [ln for ln in text.splitlines()
-             if not any(ln.strip().startswith(f'"{k}"') for k in params)]
+    lines = [ln for ln in text.splitlines() if not any(ln.strip().startswith(f'"{k}"') for k in params)]
     body = "\n".join(lines)
     extra = "\n".join(f"{k!r} = {_toml(v)}".replace("'", '"') for k, v in params.items())
     if "[parameters]" in body:
@@ -80,8 +80,10 @@ def _run(uvms_fmus, path):
     scn = scenario.load_scenario(path)
     res = scenario.run(scn, system=uvms_fmus / SSD_NAME, stop_time=T, progress=False)
     ref = scenario.reference(scn, t_eval=res["time"], stop_time=T)
-    cos = np.column_stack([res[f"vehicle.euler.{a}"] for a in ("roll", "pitch", "yaw")]
-                          + [res[f"vehicle.position_ned.{c}"] for c in ("north", "east", "down")])
+    cos = np.column_stack(
+        [res[f"vehicle.euler.{a}"] for a in ("roll", "pitch", "yaw")]
+        + [res[f"vehicle.position_ned.{c}"] for c in ("north", "east", "down")]
+    )
     return cos, np.column_stack([ref.block("vehicle.euler"), ref.block("vehicle.position_ned")])
 
 

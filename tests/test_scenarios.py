@@ -10,6 +10,7 @@ and in 8.2.2 4.6e-7 rad in roll and pitch but 1.55e-5 rad in its drifting yaw. T
 about twice the measured values (the 1e-5 target of docs/coupling.md for roll and pitch), and
 the default must be at least 10 times tighter than the delayed exchange.
 """
+
 import numpy as np
 import pytest
 
@@ -20,8 +21,9 @@ from uvms_fmu.app.system import SSD_NAME
 ALL = [p.name for p in scenario.list_scenarios()]
 #: the open-loop thesis cases: the three-FMU system of ch. 8, which the monolithic reference
 #: models (closed-loop scenarios have their own tests, tests/test_dp_fmu.py)
-SCENARIOS = [n for n in ALL if scenario.load_scenario(n).system.name == SSD_NAME
-             and scenario.load_scenario(n).thesis_section]
+SCENARIOS = [
+    n for n in ALL if scenario.load_scenario(n).system.name == SSD_NAME and scenario.load_scenario(n).thesis_section
+]
 TOL_DELAYED = {"roll": 3e-4, "pitch": 3e-4, "yaw": 5e-3, "pos": 0.02}  # rad, m
 TOL_DEFAULT = {"roll": 1e-5, "pitch": 1e-5, "yaw": 3e-5, "pos": 1e-3}  # rad, m
 

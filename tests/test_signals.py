@@ -7,6 +7,7 @@ defined once, in uvms_fmu/app/signals.py, and exist in the FMUs.
   f-string that *is* a name, e.g. ``"vehicle.euler.pitch"`` or ``f"vehicle.euler.{a}"``);
   docstrings and help texts that mention names are prose, not copies, and are not counted.
 """
+
 from __future__ import annotations
 
 import ast
@@ -44,7 +45,9 @@ def test_every_signal_is_a_variable_of_its_fmu(variables):
         missing = [n for n in names if n not in variables[g.instance]]
         assert not missing, f"{g.prefix}: not in {ALL_FMUS[g.instance][1]}.fmu: {missing}"
         # and the group is the whole vector: no component of the FMU's variable left out
-        fmu_side = {v for v in variables[g.instance] if v.startswith(g.variable + ".") or v.startswith(g.variable + "[")}
+        fmu_side = {
+            v for v in variables[g.instance] if v.startswith(g.variable + ".") or v.startswith(g.variable + "[")
+        }
         assert fmu_side == set(names), (g.prefix, sorted(fmu_side ^ set(names)))
     for s in signals.SCALARS:
         inst, var = s.split(".", 1)
@@ -71,7 +74,7 @@ def _name_strings(path: Path) -> list[tuple[int, str]]:
             first = node.body[0]
             if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant):
                 docstrings.add(id(first.value))
-    for node in ast.walk(tree):   # an f-string's literal parts are judged with the f-string
+    for node in ast.walk(tree):  # an f-string's literal parts are judged with the f-string
         if isinstance(node, ast.JoinedStr):
             docstrings.update(id(v) for v in node.values if isinstance(v, ast.Constant))
     prefixes = _prefixes()

@@ -18,6 +18,7 @@ u_0 already set in initialisation mode), row k+1 after the step from t_k. So:
 Tolerances: 1e-12 relative / 1e-10 absolute (floating-point reordering only; measured
 <= 1e-13 on 2026-12-13).
 """
+
 import numpy as np
 import pytest
 from fmpy import simulate_fmu
@@ -27,7 +28,7 @@ from uvms_fmu.physics import manipulator as arm, mount as mnt, vehicle as veh
 from uvms_fmu.physics.rotations import euler_to_quat, quat_to_euler
 from uvms_fmu.app.system import fmu_paths
 
-H, N = 0.05, 20           # communication step (s), number of steps
+H, N = 0.05, 20  # communication step (s), number of steps
 
 
 def input_csv(path, signals: dict[str, np.ndarray]) -> np.ndarray:
@@ -55,12 +56,15 @@ def input_csv(path, signals: dict[str, np.ndarray]) -> np.ndarray:
 SUFFIX = {
     "thruster_force": [f"[{i}]" for i in range(1, 8)],
     "tau_manipulator": [f".{c}" for c in "XYZKMN"],
-    "q_in": None, "qd_in": None, "qdd_in": None,
+    "q_in": None,
+    "qd_in": None,
+    "qdd_in": None,
     "base_twist": [f".{c}" for c in ("vx", "vy", "vz", "wx", "wy", "wz")],
     "base_acceleration": [f".{c}" for c in ("vx", "vy", "vz", "wx", "wy", "wz")],
     "gravity_base": [".x", ".y", ".z"],
     "quaternion": [".eta", ".eps1", ".eps2", ".eps3"],
-    "nu": [f".{c}" for c in "uvwpqr"], "nu_dot": [f".{c}" for c in "uvwpqr"],
+    "nu": [f".{c}" for c in "uvwpqr"],
+    "nu_dot": [f".{c}" for c in "uvwpqr"],
     "wrench_base": [f".{c}" for c in ("fx", "fy", "fz", "mx", "my", "mz")],
 }
 J = ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")
@@ -77,10 +81,16 @@ def test_vehicle_alone_with_thrusters_and_manipulator_wrench(uvms_fmus, model, t
     tm = rng.normal(size=(N, 6)) * np.array([50, 50, 50, 20, 20, 20])
     sig = input_csv(tmp_path / "vehicle_inputs.csv", {"thruster_force": f, "tau_manipulator": tm})
     e0 = [0.05, -0.1, 0.3]
-    res = simulate_fmu(str(fmu_paths(uvms_fmus)["vehicle"]), stop_time=N * H, output_interval=H, input=sig,
-                       start_values={"n_substeps": 3, "euler_0.roll": e0[0], "euler_0.pitch": e0[1], "euler_0.yaw": e0[2]},
-                       output=[f"position_ned.{c}" for c in ("north", "east", "down")]
-                       + [f"euler.{c}" for c in ("roll", "pitch", "yaw")] + [f"nu.{c}" for c in "uvwpqr"])
+    res = simulate_fmu(
+        str(fmu_paths(uvms_fmus)["vehicle"]),
+        stop_time=N * H,
+        output_interval=H,
+        input=sig,
+        start_values={"n_substeps": 3, "euler_0.roll": e0[0], "euler_0.pitch": e0[1], "euler_0.yaw": e0[2]},
+        output=[f"position_ned.{c}" for c in ("north", "east", "down")]
+        + [f"euler.{c}" for c in ("roll", "pitch", "yaw")]
+        + [f"nu.{c}" for c in "uvwpqr"],
+    )
     assert len(res) == N + 1
     np.testing.assert_allclose(res["time"], np.arange(N + 1) * H, rtol=0, atol=1e-12)
     V = model.vehicle
@@ -88,10 +98,16 @@ def test_vehicle_alone_with_thrusters_and_manipulator_wrench(uvms_fmus, model, t
     for k in range(N + 1):
         if k:
             x = veh.integrate(V, x, H, 3, tm[k - 1] + veh.thrust(V, f[k - 1]), np.zeros(3))
-        np.testing.assert_allclose(cols(res[k:k + 1], "position_ned", (".north", ".east", ".down"))[0], x[:3], rtol=1e-12, atol=1e-10)
-        np.testing.assert_allclose(cols(res[k:k + 1], "euler", (".roll", ".pitch", ".yaw"))[0], quat_to_euler(x[3:7]), rtol=1e-12, atol=1e-10)
-        np.testing.assert_allclose(cols(res[k:k + 1], "nu", [f".{c}" for c in "uvwpqr"])[0], x[7:], rtol=1e-12, atol=1e-10)
-    assert np.abs(x[7:]).max() > 1e-3   # the inputs did move it
+        np.testing.assert_allclose(
+            cols(res[k : k + 1], "position_ned", (".north", ".east", ".down"))[0], x[:3], rtol=1e-12, atol=1e-10
+        )
+        np.testing.assert_allclose(
+            cols(res[k : k + 1], "euler", (".roll", ".pitch", ".yaw"))[0], quat_to_euler(x[3:7]), rtol=1e-12, atol=1e-10
+        )
+        np.testing.assert_allclose(
+            cols(res[k : k + 1], "nu", [f".{c}" for c in "uvwpqr"])[0], x[7:], rtol=1e-12, atol=1e-10
+        )
+    assert np.abs(x[7:]).max() > 1e-3  # the inputs did move it
 
 
 def test_arm_alone_in_mode_1_on_a_moving_base(uvms_fmus, model, tmp_path, rng):
@@ -100,17 +116,26 @@ def test_arm_alone_in_mode_1_on_a_moving_base(uvms_fmus, model, tmp_path, rng):
     qd, qdd = rng.normal(size=(N, 6)) * 0.2, rng.normal(size=(N, 6)) * 0.5
     V0, A0 = rng.normal(size=(N, 6)) * 0.1, rng.normal(size=(N, 6)) * 0.2
     g0 = np.array([0.3, -0.2, -9.80]) + rng.normal(size=(N, 3)) * 0.05
-    sig = input_csv(tmp_path / "arm_inputs.csv", {"q_in": q, "qd_in": qd, "qdd_in": qdd, "base_twist": V0,
-                                                  "base_acceleration": A0, "gravity_base": g0})
-    res = simulate_fmu(str(fmu_paths(uvms_fmus)["arm"]), stop_time=N * H, output_interval=H, input=sig,
-                       start_values={"mode": 1},
-                       output=[f"tau.{j}" for j in J] + [f"wrench_base.{c}" for c in ("fx", "fy", "fz", "mx", "my", "mz")])
+    sig = input_csv(
+        tmp_path / "arm_inputs.csv",
+        {"q_in": q, "qd_in": qd, "qdd_in": qdd, "base_twist": V0, "base_acceleration": A0, "gravity_base": g0},
+    )
+    res = simulate_fmu(
+        str(fmu_paths(uvms_fmus)["arm"]),
+        stop_time=N * H,
+        output_interval=H,
+        input=sig,
+        start_values={"mode": 1},
+        output=[f"tau.{j}" for j in J] + [f"wrench_base.{c}" for c in ("fx", "fy", "fz", "mx", "my", "mz")],
+    )
     assert len(res) == N + 1
     for k in range(N + 1):
         u = max(k - 1, 0)
         tau, F0 = arm.inverse_dynamics(model.arm, q[u], qd[u], qdd[u], V0[u], A0[u], g0[u], np.zeros(3), np.zeros(6))
-        np.testing.assert_allclose(cols(res[k:k + 1], "tau", [f".{j}" for j in J])[0], tau, rtol=1e-12, atol=1e-10)
-        np.testing.assert_allclose(cols(res[k:k + 1], "wrench_base", SUFFIX["wrench_base"])[0], F0, rtol=1e-12, atol=1e-10)
+        np.testing.assert_allclose(cols(res[k : k + 1], "tau", [f".{j}" for j in J])[0], tau, rtol=1e-12, atol=1e-10)
+        np.testing.assert_allclose(
+            cols(res[k : k + 1], "wrench_base", SUFFIX["wrench_base"])[0], F0, rtol=1e-12, atol=1e-10
+        )
 
 
 def test_coupling_alone_with_vehicle_motion_and_arm_wrench(uvms_fmus, model, tmp_path, rng):
@@ -119,17 +144,35 @@ def test_coupling_alone_with_vehicle_motion_and_arm_wrench(uvms_fmus, model, tmp
     F0 = rng.normal(size=(N, 6)) * 100
     sig = input_csv(tmp_path / "coupling_inputs.csv", {"quaternion": quat, "nu": nu, "nu_dot": nud, "wrench_base": F0})
     TW = SUFFIX["base_twist"]
-    res = simulate_fmu(str(fmu_paths(uvms_fmus)["coupling"]), stop_time=N * H, output_interval=H, input=sig,
-                       output=[f"base_twist{s}" for s in TW] + [f"base_acceleration{s}" for s in TW]
-                       + ["gravity_base.x", "gravity_base.y", "gravity_base.z"]
-                       + [f"tau_manipulator{s}" for s in SUFFIX["tau_manipulator"]] + ["mount_power"])
+    res = simulate_fmu(
+        str(fmu_paths(uvms_fmus)["coupling"]),
+        stop_time=N * H,
+        output_interval=H,
+        input=sig,
+        output=[f"base_twist{s}" for s in TW]
+        + [f"base_acceleration{s}" for s in TW]
+        + ["gravity_base.x", "gravity_base.y", "gravity_base.z"]
+        + [f"tau_manipulator{s}" for s in SUFFIX["tau_manipulator"]]
+        + ["mount_power"],
+    )
     M = model.mount
     for k in range(N + 1):
         u = max(k - 1, 0)
-        r = res[k:k + 1]
+        r = res[k : k + 1]
         np.testing.assert_allclose(cols(r, "base_twist", TW)[0], mnt.base_twist(M, nu[u]), rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(cols(r, "base_acceleration", TW)[0], mnt.base_acceleration(M, nu[u], nud[u]), rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(cols(r, "gravity_base", (".x", ".y", ".z"))[0],
-                                   mnt.ned_vector_in_base(M, quat[u], np.array([0, 0, 9.81])), rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(cols(r, "tau_manipulator", SUFFIX["tau_manipulator"])[0], mnt.wrench_to_body(M, F0[u]), rtol=1e-12, atol=1e-10)
+        np.testing.assert_allclose(
+            cols(r, "base_acceleration", TW)[0], mnt.base_acceleration(M, nu[u], nud[u]), rtol=1e-12, atol=1e-12
+        )
+        np.testing.assert_allclose(
+            cols(r, "gravity_base", (".x", ".y", ".z"))[0],
+            mnt.ned_vector_in_base(M, quat[u], np.array([0, 0, 9.81])),
+            rtol=1e-12,
+            atol=1e-12,
+        )
+        np.testing.assert_allclose(
+            cols(r, "tau_manipulator", SUFFIX["tau_manipulator"])[0],
+            mnt.wrench_to_body(M, F0[u]),
+            rtol=1e-12,
+            atol=1e-10,
+        )
         assert r["mount_power"][0] == pytest.approx(F0[u] @ mnt.base_twist(M, nu[u]), rel=1e-12, abs=1e-10)

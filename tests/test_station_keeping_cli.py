@@ -7,6 +7,7 @@ thrust is the allocation of the static hold ``-tau_arm,static`` (the restoring i
 ``g(0) = 0`` for the level, neutral vehicle): its largest force, from the physics layer
 (uvms_fmu.physics.control.allocate_wrench), must equal the table's peak thrust (1e-6 N, CSV).
 """
+
 from __future__ import annotations
 
 import csv
@@ -44,13 +45,21 @@ def test_station_keeping_command_table_and_csv(dp_case, tmp_path):
     assert lines[0] == "| scenario | " + " | ".join(h for h, _ in COLUMNS) + " |"
     cells = [c.strip() for c in lines[2].strip("|").split("|")]
     assert cells[:5] == [NAME, "0 / 0", "0", "0 / 0", "0 / 0 / 0"], cells
-    assert "station keeping" in r.stderr          # the tqdm bar
+    assert "station keeping" in r.stderr  # the tqdm bar
     row = next(csv.DictReader(out_csv.open()))
     scn = scenario.load_scenario(dp_case)
     ps = scn.parameter_set_obj()
     vm = VehicleModel.from_parameters(ps)
-    static = model_wrench(ArmModel.from_parameters(ps), MountModel.from_parameters(ps), scn.trajectory.q_start, np.zeros(6), np.zeros(6),
-                          np.array([1.0, 0, 0, 0]), np.zeros(6), ps["environment.g"])
+    static = model_wrench(
+        ArmModel.from_parameters(ps),
+        MountModel.from_parameters(ps),
+        scn.trajectory.q_start,
+        np.zeros(6),
+        np.zeros(6),
+        np.array([1.0, 0, 0, 0]),
+        np.zeros(6),
+        ps["environment.g"],
+    )
     cfg = ctl.build_config(vm)
     f = ctl.allocate_wrench(cfg, cfg.restoring_compensation * ctl.restoring(cfg, np.zeros(6)) - static).f
     assert float(row["peak_thrust_N"]) == pytest.approx(np.abs(f).max(), abs=1e-6)

@@ -12,6 +12,7 @@ coupled through the arm's locked inertia) and 6.6e-4 rad/s at 0.9 s, 9.8e-3 rad/
 moment and damping of the sinking); from rest 0.17 rad/s. The co-simulation from the trim agrees
 with the reference as from rest (tests/test_scenarios.py tolerances, 3 s).
 """
+
 import dataclasses
 
 import numpy as np
@@ -28,8 +29,12 @@ from uvms_fmu.physics.trim import solve_trim, static_residual
 RPY = ("roll", "pitch", "yaw")
 #: arm configurations (deg): eq. 8.2 (stowed, 8.1), eq. 8.1 (extended), eq. 8.4 (downwards), and
 #: the extended arm swung 45 deg to port (a roll moment too)
-CONFIGS = {"8.1": [0, 0, 0, 0, -90, 0] , "8.2.1": [0, -60, 120, 0, -60, 0], "8.3.1": [0, -60, 60, 0, -90, 0],
-           "swung": [45, -60, 120, 0, -60, 0]}
+CONFIGS = {
+    "8.1": [0, 0, 0, 0, -90, 0],
+    "8.2.1": [0, -60, 120, 0, -60, 0],
+    "8.3.1": [0, -60, 60, 0, -90, 0],
+    "swung": [45, -60, 120, 0, -60, 0],
+}
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +52,13 @@ def test_trim_balances_the_static_moment(um, name):
     q = np.radians(CONFIGS[name])
     v, a, m, g = um.vehicle, um.arm, um.mount, um.g
     t = solve_trim(v, a, m, q, g)
-    ls = least_squares(lambda x: static_residual(v, a, m, q, g, (x[0], x[1], 0.0))[3:5], np.zeros(2), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    ls = least_squares(
+        lambda x: static_residual(v, a, m, q, g, (x[0], x[1], 0.0))[3:5],
+        np.zeros(2),
+        xtol=1e-15,
+        ftol=1e-15,
+        gtol=1e-15,
+    )
     assert np.abs(t.euler[:2] - ls.x).max() < 1e-9, (t.euler, ls.x)
     assert np.abs(t.residual[3:]).max() < 1e-6
     assert t.heave_force == pytest.approx(um.params["orion7r.mass_water"] * g + v.W - v.B, rel=1e-9)
@@ -73,8 +84,15 @@ def test_scenario_start_option_and_rest_unchanged(uvms_fmus, tmp_path):
     dp = scenario.load_scenario("dp/8.2.1_extended_still_dp_none.toml")
     p = scenario.fmu_parameters(dataclasses.replace(dp, start="trim"), system_spec(uvms_fmus, system="uvms_dp"))
     assert p["dp.trim_start"] is True and p["vehicle.euler_0.pitch"] == trim["vehicle.euler_0.pitch"]
-    text = (scenario.SCENARIO_DIR / "8.2.1_extended_still.toml").read_text().replace('system = "../fmus/SystemStructure.ssd"', "")
-    for extra, msg in (('start = "trimmed"', "[scenario] start"), ('start = "trim"\n[fmu_parameters]\n"vehicle.euler_0" = [0, 0.1, 0]', "given twice")):
+    text = (
+        (scenario.SCENARIO_DIR / "8.2.1_extended_still.toml")
+        .read_text()
+        .replace('system = "../fmus/SystemStructure.ssd"', "")
+    )
+    for extra, msg in (
+        ('start = "trimmed"', "[scenario] start"),
+        ('start = "trim"\n[fmu_parameters]\n"vehicle.euler_0" = [0, 0.1, 0]', "given twice"),
+    ):
         f = tmp_path / "s.toml"
         body = text.replace("[scenario]\n", f"[scenario]\n{extra.split(chr(10))[0]}\n")
         if "fmu_parameters" in extra:
@@ -85,9 +103,15 @@ def test_scenario_start_option_and_rest_unchanged(uvms_fmus, tmp_path):
     # an arm too heavy for any trim (5 t in water: 92 kN m at level against the 3846 N m the
     # restoring can hold, z_b B) is refused naming the field and both moments
     heavy = tmp_path / "heavy.toml"
-    heavy.write_text((scenario.SCENARIO_DIR / "trim" / "8.2.1_extended_still_trim.toml").read_text().replace(
-        'system = "../../fmus/SystemStructure.ssd"', f'system = "{uvms_fmus / SSD_NAME}"').replace(
-        '"orion7r.drag_enabled" = false', '"orion7r.drag_enabled" = false\n"orion7r.mass_water" = 5000.0\n"orion7r.mass_air" = 5100.0'))
+    heavy.write_text(
+        (scenario.SCENARIO_DIR / "trim" / "8.2.1_extended_still_trim.toml")
+        .read_text()
+        .replace('system = "../../fmus/SystemStructure.ssd"', f'system = "{uvms_fmus / SSD_NAME}"')
+        .replace(
+            '"orion7r.drag_enabled" = false',
+            '"orion7r.drag_enabled" = false\n"orion7r.mass_water" = 5000.0\n"orion7r.mass_air" = 5100.0',
+        )
+    )
     with pytest.raises(ScenarioError, match=r"\[scenario\] start.*trim not found.*3846 N m"):
         scenario.initial_attitude(scenario.load_scenario(heavy))
 
@@ -105,13 +129,21 @@ def test_trim_start_holds_attitude_fmus_and_reference(uvms_fmus, name):
     of tests/test_scenarios.py (3 s)."""
     from tests.test_scenarios import TOL_DEFAULT, _errors
 
-    scn = scenario.load_scenario(f"trim/{name}_trim.toml")   # scenarios/trim/: the thesis case with start = "trim"
-    assert scn.start == "trim" and np.array_equal(scn.trajectory.q_start, scenario.load_scenario(f"{name}.toml").trajectory.q_start)
+    scn = scenario.load_scenario(f"trim/{name}_trim.toml")  # scenarios/trim/: the thesis case with start = "trim"
+    assert scn.start == "trim" and np.array_equal(
+        scn.trajectory.q_start, scenario.load_scenario(f"{name}.toml").trajectory.q_start
+    )
     e0 = scenario.initial_attitude(scn)
-    rec = list(scenario.RECORD) + [f"vehicle.nu.{c}" for c in ("p", "q", "r")] + [f"vehicle.nu_dot.{c}" for c in ("p", "q", "r")]
+    rec = (
+        list(scenario.RECORD)
+        + [f"vehicle.nu.{c}" for c in ("p", "q", "r")]
+        + [f"vehicle.nu_dot.{c}" for c in ("p", "q", "r")]
+    )
     res = scenario.run(scn, system=uvms_fmus / SSD_NAME, stop_time=3.0, progress=False, record=rec)
     ref = scenario.reference(scn, t_eval=res["time"], stop_time=3.0)
-    assert np.abs(ref.block("vehicle.euler")[0] - e0).max() < 1e-12 and abs(res["vehicle.euler.pitch"][0] - e0[1]) < 1e-12
+    assert (
+        np.abs(ref.block("vehicle.euler")[0] - e0).max() < 1e-12 and abs(res["vehicle.euler.pitch"][0] - e0[1]) < 1e-12
+    )
     for k, v in _errors(res, ref).items():
         assert v < TOL_DEFAULT[k], (k, v)
     model = UVMSModel.from_parameters(scn.parameter_set_obj())
@@ -121,7 +153,7 @@ def test_trim_start_holds_attitude_fmus_and_reference(uvms_fmus, name):
     a_rest = sysm.evaluate(0.0, euler_to_quat(0, 0, 0), np.zeros(6), q, qd, qdd)[0][3:]
     a_fmu = np.array([res[f"vehicle.nu_dot.{c}"][1] for c in ("p", "q", "r")])
     assert np.abs(a_fmu - ref.block("vehicle.nu_dot")[1, 3:]).max() < 1e-9, (a_fmu, ref.block("vehicle.nu_dot")[1, 3:])
-    assert np.abs(a_trim).max() * 500 < np.abs(a_rest).max()   # measured 880 x (8.2.1)
+    assert np.abs(a_trim).max() * 500 < np.abs(a_rest).max()  # measured 880 x (8.2.1)
     first = res["time"] <= 1.0 + 1e-9
     rates = np.column_stack([res[f"vehicle.nu.{c}"] for c in ("p", "q", "r")])
     assert np.abs(rates[first]).max() < 2e-3
@@ -136,7 +168,7 @@ def test_trim_start_under_dp_needs_no_attitude_thrust(uvms_fmus):
     arm's weight in water: commanded roll and pitch moments below 1e-6 N m (analytic: at the trim
     c g(eta) - tau_arm,static has no moment)."""
     scn = scenario.load_scenario("dp/8.2.1_extended_still_dp_none_vtrim.toml")
-    assert scn.start == "trim" and "dp.trim_start" not in scn.fmu_parameters   # set by start = "trim"
+    assert scn.start == "trim" and "dp.trim_start" not in scn.fmu_parameters  # set by start = "trim"
     res = scenario.run(scn, system=uvms_fmus / SSD_NAME_DP, stop_time=3.0, progress=False)
     e0 = scenario.initial_attitude(scn)
     pos = np.column_stack([res[f"vehicle.position_ned.{c}"] for c in ("north", "east", "down")])
@@ -144,4 +176,4 @@ def test_trim_start_under_dp_needs_no_attitude_thrust(uvms_fmus):
     assert np.abs(pos).max() < 1e-6 and np.abs(ang).max() < 1e-6, (np.abs(pos).max(), np.abs(ang).max())
     assert np.abs(np.column_stack([res[f"dp.tau_cmd.{c}"] for c in ("K", "M")])[1:]).max() < 1e-6
     Z, X = res["dp.tau_cmd.Z"][-1], res["dp.tau_cmd.X"][-1]
-    np.testing.assert_allclose(np.hypot(X, Z), 38.0 * 9.81, rtol=1e-3)   # -(the arm's wet weight), rotated into b
+    np.testing.assert_allclose(np.hypot(X, Z), 38.0 * 9.81, rtol=1e-3)  # -(the arm's wet weight), rotated into b

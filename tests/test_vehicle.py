@@ -4,13 +4,20 @@ Expected values are analytic properties (orthonormality, skew-symmetry, dissipat
 matrix equations of the thesis evaluated directly; tolerances are a few ulps of the numbers
 involved unless stated.
 """
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from uvms_fmu.physics import thrusters, vehicle as veh
-from uvms_fmu.physics.rotations import (euler_rate_matrix, euler_to_quat, euler_to_rot, quat_rate, quat_to_euler,
-                                quat_to_rot)
+from uvms_fmu.physics.rotations import (
+    euler_rate_matrix,
+    euler_to_quat,
+    euler_to_rot,
+    quat_rate,
+    quat_to_euler,
+    quat_to_rot,
+)
 
 
 def random_state(rng, scale=0.5):
@@ -46,7 +53,10 @@ def test_quaternion_and_euler_kinematics_agree(rng):
         f_e = lambda s, x: euler_rate_matrix(x[0], x[1]) @ wf(s)
         for f, name in ((f_q, "q"), (f_e, "e")):
             x = q if name == "q" else th
-            k1 = f(0, x); k2 = f(h / 2, x + h / 2 * k1); k3 = f(h / 2, x + h / 2 * k2); k4 = f(h, x + h * k3)
+            k1 = f(0, x)
+            k2 = f(h / 2, x + h / 2 * k1)
+            k3 = f(h / 2, x + h / 2 * k2)
+            k4 = f(h, x + h * k3)
             x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             if name == "q":
                 q = x
@@ -69,7 +79,9 @@ def test_pitch_90_deg_is_no_singularity(model):
     R = quat_to_rot(q)
     assert np.allclose(R, Rotation.from_rotvec([0, 2.0, 0]).as_matrix(), atol=1e-5)  # 2 rad about y, past 90 deg
     # and the vehicle derivative is finite there
-    xd = veh.state_derivative(V, np.concatenate([x[:3], euler_to_quat(0, np.pi / 2, 0), [0.1, 0, 0, 0, 0.2, 0]]), np.zeros(6), np.zeros(3))
+    xd = veh.state_derivative(
+        V, np.concatenate([x[:3], euler_to_quat(0, np.pi / 2, 0), [0.1, 0, 0, 0, 0.2, 0]]), np.zeros(6), np.zeros(3)
+    )
     assert np.all(np.isfinite(xd))
 
 
@@ -109,12 +121,16 @@ def test_restoring_zero_upright_when_neutral(model, rng):
     # eq. 3.9 component form for W != B, r_g != r_b
     W, B, rg, rb = 1.2e4, 1.0e4, np.array([0.01, 0.02, 0.05]), np.array([-0.02, 0.01, -0.1])
     phi, th = 0.3, -0.4
-    g_eq = np.array([
-        (W - B) * np.sin(th), -(W - B) * np.cos(th) * np.sin(phi), -(W - B) * np.cos(th) * np.cos(phi),
-        -(rg[1] * W - rb[1] * B) * np.cos(th) * np.cos(phi) + (rg[2] * W - rb[2] * B) * np.cos(th) * np.sin(phi),
-        (rg[2] * W - rb[2] * B) * np.sin(th) + (rg[0] * W - rb[0] * B) * np.cos(th) * np.cos(phi),
-        -(rg[0] * W - rb[0] * B) * np.cos(th) * np.sin(phi) - (rg[1] * W - rb[1] * B) * np.sin(th),
-    ])
+    g_eq = np.array(
+        [
+            (W - B) * np.sin(th),
+            -(W - B) * np.cos(th) * np.sin(phi),
+            -(W - B) * np.cos(th) * np.cos(phi),
+            -(rg[1] * W - rb[1] * B) * np.cos(th) * np.cos(phi) + (rg[2] * W - rb[2] * B) * np.cos(th) * np.sin(phi),
+            (rg[2] * W - rb[2] * B) * np.sin(th) + (rg[0] * W - rb[0] * B) * np.cos(th) * np.cos(phi),
+            -(rg[0] * W - rb[0] * B) * np.cos(th) * np.sin(phi) - (rg[1] * W - rb[1] * B) * np.sin(th),
+        ]
+    )
     assert np.allclose(veh.restoring_force(W, B, rg, rb, euler_to_rot(phi, th, 0.7)), g_eq, atol=1e-9)
 
 
@@ -129,10 +145,18 @@ def test_state_derivative_equals_matrix_form(model, rng):
         xd = veh.state_derivative(V, x, tau, vc)
         R = quat_to_rot(x[3:7])
         nu = x[7:]
-        nu_r = nu.copy(); nu_r[:3] -= R.T @ vc
-        ncd = np.zeros(6); ncd[:3] = -np.cross(nu[3:], R.T @ vc)
-        rhs = (tau - veh.coriolis_rb(V.M_RB, nu) @ nu - veh.coriolis_added(V.M_A, nu_r) @ nu_r
-               - veh.damping_force(V.D_L, V.D_Q, nu_r) - veh.restoring_force(V.W, V.B, V.r_g, V.r_b, R) + V.M_A @ ncd)
+        nu_r = nu.copy()
+        nu_r[:3] -= R.T @ vc
+        ncd = np.zeros(6)
+        ncd[:3] = -np.cross(nu[3:], R.T @ vc)
+        rhs = (
+            tau
+            - veh.coriolis_rb(V.M_RB, nu) @ nu
+            - veh.coriolis_added(V.M_A, nu_r) @ nu_r
+            - veh.damping_force(V.D_L, V.D_Q, nu_r)
+            - veh.restoring_force(V.W, V.B, V.r_g, V.r_b, R)
+            + V.M_A @ ncd
+        )
         assert np.allclose(xd[7:], np.linalg.solve(V.M_RB + V.M_A, rhs), rtol=1e-12, atol=1e-12)
         assert np.allclose(xd[:3], R @ nu[:3], atol=1e-14)
         assert np.allclose(xd[3:7], quat_rate(x[3:7], nu[3:]), atol=1e-14)

@@ -4,4 +4,5 @@ Physics modules (plain numpy functions, thesis equation numbers in their docstri
 ``rotations``, ``vehicle``, ``thrusters``, ``manipulator``, ``mount``, ``trajectory``,
 ``reference`` (the monolithic UVMS). Frames, symbols and units: docs/glossary.md.
 """
+
 __version__ = "0.1.0"

@@ -5,6 +5,7 @@ vectors into the shapes the schema wants, and turns a :class:`ParameterError` in
 ``ValueError`` that names the *FMU* parameter, its value and unit (the FMU logs it and returns an
 error status from fmi2ExitInitializationMode).
 """
+
 from __future__ import annotations
 
 from typing import Mapping
@@ -61,10 +62,23 @@ MOUNT_PARAMS = {"mount_position": "mount.position", "mount_rpy": "mount.rpy", "g
 #: model-based feed-forward and the observer); same FMU names as on the other three FMUs
 DP_PARAMS = {**VEHICLE_PARAMS, **ARM_PARAMS, **MOUNT_PARAMS}
 #: DP controller FMU parameter -> key of uvms_fmu/physics/control/data/dp.toml
-DP_CONTROL_PARAMS = {k: k for k in (
-    "sample_period", "omega_n", "zeta", "ki_ratio", "restoring_compensation", "integral_limit_fraction",
-    "conditional_integration", "reference_omega", "reference_zeta", "reference_velocity_max",
-    "reference_acceleration_max", "observer_gain")}
+DP_CONTROL_PARAMS = {
+    k: k
+    for k in (
+        "sample_period",
+        "omega_n",
+        "zeta",
+        "ki_ratio",
+        "restoring_compensation",
+        "integral_limit_fraction",
+        "conditional_integration",
+        "reference_omega",
+        "reference_zeta",
+        "reference_velocity_max",
+        "reference_acceleration_max",
+        "observer_gain",
+    )
+}
 U_KP = ("N/m",) * 3 + ("N.m/rad",) * 3
 U_KD = ("N.s/m",) * 3 + ("N.m.s/rad",) * 3
 U_KI = ("N/m.s",) * 3 + ("N.m/rad.s",) * 3
@@ -131,7 +145,9 @@ def parameter_set(slave, mapping: Mapping[str, str], parameter_set_name: str = "
             raise ValueError(f"parameter set of {slave.instance_name}: {exc.reason}") from None
         unit = next((s.unit for s in slave._scalars if s.var.name == fmu_name), "1")
         unit = "" if unit == "1" else f" {unit}"
-        raise ValueError(f"parameter '{fmu_name}' = {np.round(np.asarray(slave.v[fmu_name]), 6).tolist()}{unit}: {exc.reason}") from None
+        raise ValueError(
+            f"parameter '{fmu_name}' = {np.round(np.asarray(slave.v[fmu_name]), 6).tolist()}{unit}: {exc.reason}"
+        ) from None
 
 
 def defaults(keys: Mapping[str, str]) -> dict[str, object]:

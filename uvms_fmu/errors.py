@@ -3,6 +3,7 @@
 Every message names the offending value, its unit where it has one, and where it came from
 (file and field, FMU instance and variable, simulation time).
 """
+
 from __future__ import annotations
 
 from typing import Any, Optional
@@ -89,8 +90,9 @@ class IterationNotConvergedError(CoSimulationError):
     ``threshold`` (the tolerance ``abs_tol + rel_tol*|value|`` it had to meet).
     """
 
-    def __init__(self, message: str, *, iterations: int, worst_variable: str, change: float,
-                 threshold: float, **kwargs: Any):
+    def __init__(
+        self, message: str, *, iterations: int, worst_variable: str, change: float, threshold: float, **kwargs: Any
+    ):
         super().__init__(message, **kwargs)
         self.iterations = iterations
         self.worst_variable = worst_variable
@@ -115,8 +117,15 @@ class RunInterrupted(UvmsFmuError):
     completed), ``stop_time`` (s), ``results`` (rows recorded so far, as
     :class:`CoSimulationError`)."""
 
-    def __init__(self, message: str, *, reason: str, time: Optional[float] = None,
-                 stop_time: Optional[float] = None, results: Any = None):
+    def __init__(
+        self,
+        message: str,
+        *,
+        reason: str,
+        time: Optional[float] = None,
+        stop_time: Optional[float] = None,
+        results: Any = None,
+    ):
         super().__init__(message)
         self.reason, self.time, self.stop_time, self.results = reason, time, stop_time, results
 

@@ -7,6 +7,7 @@ measured joint state and base motion of t and the reference of t; the arm FMU (`
 torque) holds it over [t, t + h] (zero-order hold, no computation delay in a Gauss-Seidel or
 Jacobi master that resolves feedthrough). Its model of the arm is the arm FMU's parameters
 (boundary.ARM_PARAMS, same names and defaults)."""
+
 import numpy as np
 
 from uvms_fmu.physics.intervention import load_intervention
@@ -21,7 +22,19 @@ from uvms_fmu.physics.trajectory import PROFILES, JointTrajectory, snap_to_break
 from uvms_fmu.errors import ParameterError, ReachError
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.boundary import JOINTS, TW, U_ACC, U_VEL, U_WRENCH, WR, XYZ, ARM_PARAMS, defaults, input_bounds, parameter_set
+from uvms_fmu.boundary import (
+    JOINTS,
+    TW,
+    U_ACC,
+    U_VEL,
+    U_WRENCH,
+    WR,
+    XYZ,
+    ARM_PARAMS,
+    defaults,
+    input_bounds,
+    parameter_set,
+)
 
 PARAMS = ARM_PARAMS
 D = defaults(PARAMS)
@@ -31,8 +44,20 @@ REFERENCES = ("trajectory", "waypoints", "task")  # reference_source: 0, 1, 2
 WAYPOINT_NAMES = tuple(f"w{k}_{j}" for k in range(1, N_WAYPOINTS + 1) for j in JOINTS)
 TASK_NAMES = tuple(f"p{k}_{c}" for k in range(1, N_WAYPOINTS + 1) for c in ("x", "y", "z", "alpha", "beta", "gamma"))
 ALL_INPUTS = ("q", "qd", "base_twist", "base_acceleration", "gravity_base", "water_velocity_base", "wrench_ee")
-REF_PARAMS = ("reference_source", "q_start", "q_end", "t_start", "duration", "profile", "n_waypoints", "waypoints",
-              "joint_velocity_max", "joint_acceleration_max", "task_waypoints", "dwell")
+REF_PARAMS = (
+    "reference_source",
+    "q_start",
+    "q_end",
+    "t_start",
+    "duration",
+    "profile",
+    "n_waypoints",
+    "waypoints",
+    "joint_velocity_max",
+    "joint_acceleration_max",
+    "task_waypoints",
+    "dwell",
+)
 
 
 def _l(x):
@@ -41,10 +66,14 @@ def _l(x):
 
 class ArmController(TableSlave):
     author = "uvms-fmu"
-    description = ("Joint torque controller of the Schilling Orion 7R: computed torque on the moving base with the arm's own "
-                   "Newton-Euler model (buoyancy, drag), or PD with gravity and buoyancy compensation (Siciliano et al. 2009 "
-                   "8.5); joint torque limits; reference from a trajectory or a waypoint plan under rate and acceleration limits")
+    description = (
+        "Joint torque controller of the Schilling Orion 7R: computed torque on the moving base with the arm's own "
+        "Newton-Euler model (buoyancy, drag), or PD with gravity and buoyancy compensation (Siciliano et al. 2009 "
+        "8.5); joint torque limits; reference from a trajectory or a waypoint plan under rate and acceleration limits"
+    )
     DEFAULT_EXPERIMENT = (0.0, 60.0, 0.01)
+    # the variable table keeps one variable per line (docs/architecture.md)
+    # fmt: off
     VARIABLES = (
         # ---- inputs (measured / from the coupling)
         Var("q", "input", "continuous", "rad", "measured joint angles (arm.q), rad", [0.0] * 6, JOINTS, **input_bounds("rad")),
@@ -109,12 +138,23 @@ class ArmController(TableSlave):
         Var("payload_t_grasp", "parameter", "fixed", "s", "time the payload is grasped, s", 0.0),
         Var("payload_t_release", "parameter", "fixed", "s", "time the payload is released, s (held for t_grasp <= t < t_release)", 1e9),
     )
+    # fmt: on
 
     def setup(self):
         v = self.v
         self.model = ArmModel.from_parameters(parameter_set(self, PARAMS))
         try:
-            self.payload = pl.payload_from_selector(IP, v.payload, v.payload_mass, v.payload_volume, v.payload_com, v.payload_inertia, v.payload_t_grasp, v.payload_t_release, self.instance_name)
+            self.payload = pl.payload_from_selector(
+                IP,
+                v.payload,
+                v.payload_mass,
+                v.payload_volume,
+                v.payload_com,
+                v.payload_inertia,
+                v.payload_t_grasp,
+                v.payload_t_release,
+                self.instance_name,
+            )
         except ParameterError as exc:
             raise ValueError(f"payload parameters: {exc.reason}") from None
         self.models = (self.model, None if self.payload is None else pl.attach_payload(self.model, self.payload))
@@ -134,7 +174,9 @@ class ArmController(TableSlave):
             except ParameterError as exc:
                 raise ValueError(f"parameter '{name}' (rad): {exc.reason}") from None
         if self.source == "trajectory":
-            self.ref = JointTrajectory(np.array(v.q_start), np.array(v.q_end), float(v.t_start), float(v.duration), PROFILES[int(v.profile)])
+            self.ref = JointTrajectory(
+                np.array(v.q_start), np.array(v.q_end), float(v.t_start), float(v.duration), PROFILES[int(v.profile)]
+            )
             self.breakpoints = self.ref.breakpoints
         else:
             try:
@@ -147,8 +189,12 @@ class ArmController(TableSlave):
                 for k, w in enumerate(W):  # row by row (check_joint_range takes one configuration)
                     check_joint_range(w, self.model.lower, self.model.upper, f"{self.instance_name}.waypoint {k}")
                 if np.any(v.joint_velocity_max <= 0) or np.any(v.joint_acceleration_max <= 0):
-                    raise ParameterError("joint_velocity_max", self.instance_name, "rate and acceleration limits must be > 0")
-                self.ref = plan_joint_path(W, v.joint_velocity_max, v.joint_acceleration_max, float(v.t_start), dwell=float(v.dwell))
+                    raise ParameterError(
+                        "joint_velocity_max", self.instance_name, "rate and acceleration limits must be > 0"
+                    )
+                self.ref = plan_joint_path(
+                    W, v.joint_velocity_max, v.joint_acceleration_max, float(v.t_start), dwell=float(v.dwell)
+                )
             except ParameterError as exc:
                 raise ValueError(f"waypoint plan: {exc.reason}") from None
             except ReachError as exc:
@@ -161,7 +207,9 @@ class ArmController(TableSlave):
             self.gains, lam = ac.bound_pd_gains(self.model, self.gains, float(v.tuning_step), Q, float(v.tuning_margin))
             v.damping_step_product = lam
         if v.wrench_command_stop < v.wrench_command_start:
-            raise ValueError(f"parameter 'wrench_command_stop' = {v.wrench_command_stop} s is before wrench_command_start = {v.wrench_command_start} s")
+            raise ValueError(
+                f"parameter 'wrench_command_stop' = {v.wrench_command_stop} s is before wrench_command_start = {v.wrench_command_start} s"
+            )
         self.compute_outputs()
 
     def _command_scale(self, t):
@@ -177,8 +225,20 @@ class ArmController(TableSlave):
         if v.use_measured_wrench:
             F_ee = F_ee + v.wrench_ee
         held = pl.is_attached(self.payload, snap_to_breakpoint(self.time, self.payload_times))
-        tau, sat = ac.control_torque(self.models[1] if held else self.models[0], self.gains, v.q, v.qd, q_ref, qd_ref, qdd_ref, v.base_twist, v.base_acceleration,
-                                     v.gravity_base, v.water_velocity_base, F_ee if F_ee.any() else None)
+        tau, sat = ac.control_torque(
+            self.models[1] if held else self.models[0],
+            self.gains,
+            v.q,
+            v.qd,
+            q_ref,
+            qd_ref,
+            qdd_ref,
+            v.base_twist,
+            v.base_acceleration,
+            v.gravity_base,
+            v.water_velocity_base,
+            F_ee if F_ee.any() else None,
+        )
         v.tau, v.saturated = tau, sat.astype(float)
         v.q_ref, v.qd_ref, v.qdd_ref = q_ref, qd_ref, qdd_ref
         v.tracking_error = q_ref - v.q

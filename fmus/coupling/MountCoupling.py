@@ -1,11 +1,28 @@
 """FMU adapter: the rigid mount between vehicle and arm (eq. 4.18-4.24, 4.41-4.43), stateless with
 direct feedthrough, a thin layer over ``uvms_fmu.physics.mount``. fmus/coupling/README.md."""
+
 import numpy as np
 
 from uvms_fmu.physics import mount as mnt
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.boundary import DOF, GEN, NED, TW, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, WR, XYZ, MOUNT_PARAMS, defaults, input_bounds, parameter_set
+from uvms_fmu.boundary import (
+    DOF,
+    GEN,
+    NED,
+    TW,
+    U_ACC,
+    U_M66,
+    U_VEL,
+    U_WRENCH,
+    U_WRENCH_RATE,
+    WR,
+    XYZ,
+    MOUNT_PARAMS,
+    defaults,
+    input_bounds,
+    parameter_set,
+)
 
 PARAMS = MOUNT_PARAMS
 D = defaults(PARAMS)
@@ -13,9 +30,13 @@ D = defaults(PARAMS)
 
 class MountCoupling(TableSlave):
     author = "uvms-fmu"
-    description = ("Rigid mount of the Orion 7R on Minerva 2: vehicle motion at CO -> arm base motion in frame 0, "
-                   "arm base wrench -> wrench at CO (Groenstad 2019 eq. 4.18-4.24, 4.41-4.43). Stateless, direct feedthrough")
+    description = (
+        "Rigid mount of the Orion 7R on Minerva 2: vehicle motion at CO -> arm base motion in frame 0, "
+        "arm base wrench -> wrench at CO (Groenstad 2019 eq. 4.18-4.24, 4.41-4.43). Stateless, direct feedthrough"
+    )
     DEFAULT_EXPERIMENT = (0.0, 60.0, 0.01)
+    # the variable table keeps one variable per line (docs/architecture.md)
+    # fmt: off
     VARIABLES = (
         Var("quaternion", "input", "continuous", "1", "vehicle attitude quaternion [eta eps1 eps2 eps3], body to NED", [1.0, 0.0, 0.0, 0.0], ("eta", "eps1", "eps2", "eps3"), **input_bounds("1")),
         Var("nu", "input", "continuous", U_VEL, "vehicle body velocity, m/s and rad/s, body frame b at CO", [0.0] * 6, DOF, **input_bounds(U_VEL)),
@@ -38,6 +59,7 @@ class MountCoupling(TableSlave):
         Var("mount_rpy", "parameter", "fixed", "rad", "ZYX Euler angles of frame 0 relative to b (R_b0), rad", D["mount_rpy"], ("roll", "pitch", "yaw")),
         Var("g", "parameter", "fixed", "m/s2", "gravitational acceleration, m/s2", D["g"], min=0.0),
     )
+    # fmt: on
 
     def setup(self):
         ps = parameter_set(self, PARAMS)
@@ -50,9 +72,15 @@ class MountCoupling(TableSlave):
         sl = lambda a, b: slice(edges[a], edges[b])  # noqa: E731
         assert [x.causality for x in reals[:8]] == ["input"] * 8, "inputs must come first"
         self._groups = (sl("quaternion", "wrench_base"), sl("wrench_base", "base_twist"))
-        self._eval = mnt.MountOutputs(self.mount, [0.0, 0.0, ps["environment.g"]], self.real, *self._groups,
-                                      sl("base_twist", "tau_manipulator"), sl("tau_manipulator", "mount_power"),
-                                      edges["mount_power"])
+        self._eval = mnt.MountOutputs(
+            self.mount,
+            [0.0, 0.0, ps["environment.g"]],
+            self.real,
+            *self._groups,
+            sl("base_twist", "tau_manipulator"),
+            sl("tau_manipulator", "mount_power"),
+            edges["mount_power"],
+        )
         self._last = [b"", b""]
 
     def compute_outputs(self):

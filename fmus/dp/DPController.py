@@ -14,6 +14,7 @@ computation delay). A sample_period that is not a multiple of the macro step sam
 first communication point at or after each instant (jitter below one macro step); a macro step
 longer than sample_period is refused (fmi2Error).
 """
+
 import numpy as np
 
 from uvms_fmu.physics import control as ctl
@@ -26,8 +27,25 @@ from uvms_fmu.physics.vehicle import VehicleModel
 from uvms_fmu.errors import ParameterError
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.boundary import (DOF, GEN, JOINTS, NED, U_KD, U_KI, U_KP, U_M66, U_POSE, U_VEL, U_WRENCH, XYZ, DP_CONTROL_PARAMS,
-                               DP_PARAMS, defaults, input_bounds, parameter_set)
+from uvms_fmu.boundary import (
+    DOF,
+    GEN,
+    JOINTS,
+    NED,
+    U_KD,
+    U_KI,
+    U_KP,
+    U_M66,
+    U_POSE,
+    U_VEL,
+    U_WRENCH,
+    XYZ,
+    DP_CONTROL_PARAMS,
+    DP_PARAMS,
+    defaults,
+    input_bounds,
+    parameter_set,
+)
 
 PARAMS = DP_PARAMS
 D = defaults(PARAMS)
@@ -44,10 +62,14 @@ def _l(x):
 
 class DPController(TableSlave):
     author = "uvms-fmu"
-    description = ("Dynamic-positioning controller of Minerva 2: nonlinear PID in the body frame with restoring-force "
-                   "compensation, reference model, anti-windup (Fossen 2011 ch. 12), thrust allocation over the 7 thrusters "
-                   "(Tables 1.3-1.4), feed-forward of the arm's wrench (none, measured, model-based, observer); sampled, zero-order hold")
+    description = (
+        "Dynamic-positioning controller of Minerva 2: nonlinear PID in the body frame with restoring-force "
+        "compensation, reference model, anti-windup (Fossen 2011 ch. 12), thrust allocation over the 7 thrusters "
+        "(Tables 1.3-1.4), feed-forward of the arm's wrench (none, measured, model-based, observer); sampled, zero-order hold"
+    )
     DEFAULT_EXPERIMENT = (0.0, 60.0, 0.01)
+    # the variable table keeps one variable per line (docs/architecture.md)
+    # fmt: off
     VARIABLES = (
         # ---- inputs
         Var("position_ned", "input", "continuous", "m", "measured position of CO, m, NED", [0.0] * 3, NED, **input_bounds("m")),
@@ -117,17 +139,22 @@ class DPController(TableSlave):
         Var("mount_position", "parameter", "fixed", "m", "origin of arm base frame 0 in the body frame b, m", D["mount_position"], XYZ),
         Var("mount_rpy", "parameter", "fixed", "rad", "ZYX Euler angles of frame 0 relative to b (R_b0), rad", D["mount_rpy"], RPY),
     )
+    # fmt: on
 
     def setup(self):
         v = self.v
         ps = parameter_set(self, PARAMS)
-        overrides = {key: (bool(v[name]) if key == "conditional_integration" else np.asarray(v[name], float))
-                     for name, key in DP_CONTROL_PARAMS.items()}
+        overrides = {
+            key: (bool(v[name]) if key == "conditional_integration" else np.asarray(v[name], float))
+            for name, key in DP_CONTROL_PARAMS.items()
+        }
         try:
             dp = ctl.load_dp_parameters(overrides=overrides)
         except ParameterError as exc:
             name = exc.key.split(".", 1)[1]
-            raise ValueError(f"parameter '{name}' = {np.round(np.asarray(v[name]), 6).tolist()}: {exc.reason}") from None
+            raise ValueError(
+                f"parameter '{name}' = {np.round(np.asarray(v[name]), 6).tolist()}: {exc.reason}"
+            ) from None
         self.model = VehicleModel.from_parameters(ps)
         c = np.asarray(v.restoring_compensation, float)
         if np.any((c != 0) & (c != 1)):
@@ -143,13 +170,13 @@ class DPController(TableSlave):
         self.arm = ArmModel.from_parameters(ps) if arm_needed else None
         self.mount = MountModel.from_parameters(ps) if arm_needed else None
         self.g = float(v.g)
-        self.state = None      # DPState, created at the first sample
-        self.obs = None        # ObserverState (feedforward_mode = 3)
-        self.hold = None       # pose held (setpoint_source = 1)
-        self.t_last = None     # time of the last sample
-        self.d_hat0 = None     # observer preload (trim_start, feedforward_mode = 3)
-        self.k = 0             # samples taken (index of the noise draws)
-        self.ff_line = None    # delay line of the force-torque sensor
+        self.state = None  # DPState, created at the first sample
+        self.obs = None  # ObserverState (feedforward_mode = 3)
+        self.hold = None  # pose held (setpoint_source = 1)
+        self.t_last = None  # time of the last sample
+        self.d_hat0 = None  # observer preload (trim_start, feedforward_mode = 3)
+        self.k = 0  # samples taken (index of the noise draws)
+        self.ff_line = None  # delay line of the force-torque sensor
         self.ff_delay = delay_samples(float(v.tau_ff_delay), self.cfg.sample_period)
         self.pose_sigma = np.concatenate([v.position_noise, v.attitude_noise])
 
@@ -194,9 +221,18 @@ class DPController(TableSlave):
             hold = v.integral_preload.copy()
             self.d_hat0 = None
             if v.trim_start and self.mode in ("none", "observer"):
-                static = model_wrench(self.arm, self.mount, v.arm_q, np.zeros(6), np.zeros(6), euler_to_quat(*eta[3:]), np.zeros(6), self.g)
+                static = model_wrench(
+                    self.arm,
+                    self.mount,
+                    v.arm_q,
+                    np.zeros(6),
+                    np.zeros(6),
+                    euler_to_quat(*eta[3:]),
+                    np.zeros(6),
+                    self.g,
+                )
                 if self.mode == "none":
-                    hold = hold - static   # the integral holds the vehicle against the arm's weight and moment
+                    hold = hold - static  # the integral holds the vehicle against the arm's weight and moment
                 else:
                     self.d_hat0 = static
             z0 = ctl.preload_integral(cfg, eta, hold) if hold.any() else None
@@ -217,12 +253,42 @@ class DPController(TableSlave):
     # ---- state for fmi2GetFMUstate / fmi2SetFMUstate: named float arrays (None = not yet set)
     def hidden_state(self):
         s, o = self.state, self.obs
-        out = {"t_last": None if self.t_last is None else np.array([self.t_last]), "hold": self.hold,
-               "k": np.array([float(self.k)]), "ff_line": self.ff_line}
-        out.update({k: None for k in ("t_next", "z", "eta_d", "eta_d_dot", "eta_d_ddot", "tau_cmd", "f", "tau_achieved", "saturated", "error")})
+        out = {
+            "t_last": None if self.t_last is None else np.array([self.t_last]),
+            "hold": self.hold,
+            "k": np.array([float(self.k)]),
+            "ff_line": self.ff_line,
+        }
+        out.update(
+            {
+                k: None
+                for k in (
+                    "t_next",
+                    "z",
+                    "eta_d",
+                    "eta_d_dot",
+                    "eta_d_ddot",
+                    "tau_cmd",
+                    "f",
+                    "tau_achieved",
+                    "saturated",
+                    "error",
+                )
+            }
+        )
         if s is not None:
-            out.update(t_next=np.array([s.t_next]), z=s.z, eta_d=s.ref.eta_d, eta_d_dot=s.ref.eta_d_dot, eta_d_ddot=s.ref.eta_d_ddot,
-                       tau_cmd=s.tau_cmd, f=s.f, tau_achieved=s.tau_achieved, saturated=s.saturated.astype(float), error=s.error)
+            out.update(
+                t_next=np.array([s.t_next]),
+                z=s.z,
+                eta_d=s.ref.eta_d,
+                eta_d_dot=s.ref.eta_d_dot,
+                eta_d_ddot=s.ref.eta_d_ddot,
+                tau_cmd=s.tau_cmd,
+                f=s.f,
+                tau_achieved=s.tau_achieved,
+                saturated=s.saturated.astype(float),
+                error=s.error,
+            )
         out.update({f"obs_{k}": (None if o is None else getattr(o, k)) for k in ("p0", "integral", "phi", "d_hat")})
         return out
 
@@ -233,6 +299,18 @@ class DPController(TableSlave):
         if d["t_next"] is None:
             self.state = None
         else:
-            self.state = ctl.DPState(float(d["t_next"][0]), d["z"], ctl.ReferenceState(d["eta_d"], d["eta_d_dot"], d["eta_d_ddot"]),
-                                     d["tau_cmd"], d["f"], d["tau_achieved"], d["saturated"] > 0.5, d["error"])
-        self.obs = None if d["obs_p0"] is None else ctl.ObserverState(d["obs_p0"], d["obs_integral"], d["obs_phi"], d["obs_d_hat"])
+            self.state = ctl.DPState(
+                float(d["t_next"][0]),
+                d["z"],
+                ctl.ReferenceState(d["eta_d"], d["eta_d_dot"], d["eta_d_ddot"]),
+                d["tau_cmd"],
+                d["f"],
+                d["tau_achieved"],
+                d["saturated"] > 0.5,
+                d["error"],
+            )
+        self.obs = (
+            None
+            if d["obs_p0"] is None
+            else ctl.ObserverState(d["obs_p0"], d["obs_integral"], d["obs_phi"], d["obs_d_hat"])
+        )

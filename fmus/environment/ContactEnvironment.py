@@ -13,6 +13,7 @@ arm's base frame 0; ``placement`` chooses where the contact force is computed:
 
 The outputs penetration, normal_force, contact_force_ned are evaluated here at the communication point
 in both placements (in placement 1 they equal the arm's contact_wrench of the same state)."""
+
 import numpy as np
 
 from uvms_fmu.physics import mount as mnt
@@ -38,10 +39,14 @@ def _l(x):
 
 class ContactEnvironment(TableSlave):
     author = "uvms-fmu"
-    description = ("Intervention environment: flat seabed and vertical panel (NED), Hunt-Crossley / spring-damper contact with "
-                   "regularised Coulomb friction on the end effector of the Orion 7R; the contact wrench in frame 0, computed here "
-                   "(explicit) or passed to the arm as planes to be evaluated at its sub-steps")
+    description = (
+        "Intervention environment: flat seabed and vertical panel (NED), Hunt-Crossley / spring-damper contact with "
+        "regularised Coulomb friction on the end effector of the Orion 7R; the contact wrench in frame 0, computed here "
+        "(explicit) or passed to the arm as planes to be evaluated at its sub-steps"
+    )
     DEFAULT_EXPERIMENT = (0.0, 60.0, 0.01)
+    # the variable table keeps one variable per line (docs/architecture.md)
+    # fmt: off
     VARIABLES = (
         # ---- inputs
         Var("position_ned", "input", "continuous", "m", "position of the vehicle's CO (vehicle.position_ned), m, NED", [0.0] * 3, NED, **input_bounds("m")),
@@ -81,14 +86,25 @@ class ContactEnvironment(TableSlave):
         Var("mount_rpy", "parameter", "fixed", "rad", "ZYX Euler angles of frame 0 relative to b (R_b0), rad", D["mount_rpy"], ("roll", "pitch", "yaw")),
         Var("g", "parameter", "fixed", "m/s2", "gravitational acceleration, m/s2 (unused; part of the mount's parameter map)", D["g"], min=0.0),
     )
+    # fmt: on
 
     def setup(self):
         v = self.v
         self.mount = mnt.MountModel.from_parameters(parameter_set(self, PARAMS))
         try:
-            self.surfaces = (ct.seabed(float(v.seabed_depth)), ct.panel(np.array(v.panel_point), np.array(v.panel_normal)))
-            self.cp = ct.ContactParameters(float(v.stiffness), float(v.exponent), float(v.damping), float(v.friction_coefficient),
-                                           float(v.friction_velocity), float(v.viscous_friction), ct.MODELS[int(v.model)])
+            self.surfaces = (
+                ct.seabed(float(v.seabed_depth)),
+                ct.panel(np.array(v.panel_point), np.array(v.panel_normal)),
+            )
+            self.cp = ct.ContactParameters(
+                float(v.stiffness),
+                float(v.exponent),
+                float(v.damping),
+                float(v.friction_coefficient),
+                float(v.friction_velocity),
+                float(v.viscous_friction),
+                ct.MODELS[int(v.model)],
+            )
         except ParameterError as exc:
             raise ValueError(f"contact parameters: {exc.reason}") from None
         self.enabled = (bool(v.seabed_enabled), bool(v.panel_enabled))
@@ -101,13 +117,27 @@ class ContactEnvironment(TableSlave):
         active = [e and self.placement == "arm" for e in self.enabled]
         v.contact_surfaces = ct.surfaces_in_base(self.surfaces, active, p_n0, R_n0)
         v.contact_law = ct.pack_law(self.cp, float(v.tool_offset))
-        v.valve = ct.valve_in_base(-self.surfaces[1].normal, v.valve_key_direction, float(v.valve_stiffness), float(v.valve_damping),
-                                   bool(v.valve_enabled) and self.enabled[1] and self.placement == "arm", R_n0)
+        v.valve = ct.valve_in_base(
+            -self.surfaces[1].normal,
+            v.valve_key_direction,
+            float(v.valve_stiffness),
+            float(v.valve_damping),
+            bool(v.valve_enabled) and self.enabled[1] and self.placement == "arm",
+            R_n0,
+        )
         planes = [s for s, e in zip(self.surfaces, self.enabled) if e]
         R_e = np.zeros((3, 3))
         R_e[:, 2] = R_n0 @ v.ee_z_axis  # only the tool axis enters the contact point
-        w, st = ct.end_effector_contact_wrench(planes, self.cp, p_n0 + R_n0 @ v.ee_position, R_e, R_n0 @ v.ee_velocity[:3],
-                                               R_n0 @ v.ee_velocity[3:], R_n0, float(v.tool_offset))
+        w, st = ct.end_effector_contact_wrench(
+            planes,
+            self.cp,
+            p_n0 + R_n0 @ v.ee_position,
+            R_e,
+            R_n0 @ v.ee_velocity[:3],
+            R_n0 @ v.ee_velocity[3:],
+            R_n0,
+            float(v.tool_offset),
+        )
         v.wrench_ee = w if self.placement == "explicit" else np.zeros(6)
         pen, fn = np.zeros(2), np.zeros(2)
         idx = [i for i, e in enumerate(self.enabled) if e]

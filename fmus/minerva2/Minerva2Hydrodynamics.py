@@ -1,12 +1,27 @@
 """FMU adapter: Minerva 2 vehicle hydrodynamics (thesis ch. 2-3, eq. 3.30), a thin layer over
 ``uvms_fmu.physics.vehicle``. Equations, frames and units: fmus/minerva2/README.md, docs/glossary.md."""
+
 import numpy as np
 
 from uvms_fmu.physics import vehicle as veh
 from uvms_fmu.physics.control.thruster_dynamics import thruster_step
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.boundary import DOF, GEN, NED, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, XYZ, VEHICLE_PARAMS, defaults, input_bounds, parameter_set
+from uvms_fmu.boundary import (
+    DOF,
+    GEN,
+    NED,
+    U_ACC,
+    U_M66,
+    U_VEL,
+    U_WRENCH,
+    U_WRENCH_RATE,
+    XYZ,
+    VEHICLE_PARAMS,
+    defaults,
+    input_bounds,
+    parameter_set,
+)
 from uvms_fmu.physics.rotations import euler_to_quat, quat_to_euler
 
 PARAMS = VEHICLE_PARAMS
@@ -16,9 +31,13 @@ I33 = tuple(f"{a}{b}" for a in XYZ for b in XYZ)
 
 class Minerva2Hydrodynamics(TableSlave):
     author = "uvms-fmu"
-    description = ("Minerva 2 ROV, 6-DOF hydrodynamics (Fossen; Groenstad 2019 eq. 3.30, numbers of ch. 7.2), "
-                   "unit-quaternion attitude, 7 thrusters (Tables 1.3-1.4), ocean current; RK4 sub-steps")
+    description = (
+        "Minerva 2 ROV, 6-DOF hydrodynamics (Fossen; Groenstad 2019 eq. 3.30, numbers of ch. 7.2), "
+        "unit-quaternion attitude, 7 thrusters (Tables 1.3-1.4), ocean current; RK4 sub-steps"
+    )
     DEFAULT_EXPERIMENT = (0.0, 60.0, 0.01)
+    # the variable table keeps one variable per line (docs/architecture.md)
+    # fmt: off
     VARIABLES = (
         # ---- inputs
         Var("tau_manipulator", "input", "continuous", U_WRENCH, "wrench of the manipulator on the vehicle at CO [X Y Z K M N], N and N.m, body frame b", [0.0] * 6, GEN, **input_bounds(U_WRENCH)),
@@ -55,6 +74,7 @@ class Minerva2Hydrodynamics(TableSlave):
         Var("thruster_time_constant", "parameter", "fixed", "s", "first-order lag of each thruster's force behind thruster_force, s (0: none, the force follows its input; the DP scenarios' assumption: uvms_fmu/physics/control/data/dp.toml thruster_time_constant)", 0.0, min=0.0),
         Var("thruster_rate_limit", "parameter", "fixed", "N/s", "rate limit of each thruster's force, N/s (0: none; dp.toml thruster_rate_limit)", 0.0, min=0.0),
     )
+    # fmt: on
 
     def setup(self):
         v = self.v
@@ -64,7 +84,9 @@ class Minerva2Hydrodynamics(TableSlave):
         self.interface = int(v.coupling) == 1
         self.extrapolation = int(v.extrapolation)
         if self.extrapolation == 2 and not self.interface:
-            raise ValueError("parameter 'extrapolation' = 2 (arm-provided rate) needs 'coupling' = 1 (interface inertia)")
+            raise ValueError(
+                "parameter 'extrapolation' = 2 (arm-provided rate) needs 'coupling' = 1 (interface inertia)"
+            )
         self.w_prev = None  # manipulator wrench exchanged at the previous communication point
         self.M_prev = None  # interface inertia exchanged at the previous communication point
         self.h_prev = None  # length of the previous step, s (the step may vary: step='auto')
@@ -72,7 +94,9 @@ class Minerva2Hydrodynamics(TableSlave):
         # off (None) with both parameters 0, then the input acts directly as before
         self.f_act = np.zeros(7) if (v.thruster_time_constant > 0 or v.thruster_rate_limit > 0) else None
         M_inv = veh.interface_mass_inverse(self.model, v.interface_inertia.reshape(6, 6)) if self.interface else None
-        self._write_outputs(veh.accelerations(self.model, self.x[3:7], self.x[7:13], self._tau(self.f_act), v.current_ned, M_inv))
+        self._write_outputs(
+            veh.accelerations(self.model, self.x[3:7], self.x[7:13], self._tau(self.f_act), v.current_ned, M_inv)
+        )
 
     def _wrench(self):
         return self.v.tau_manipulator_free if self.interface else self.v.tau_manipulator
@@ -95,14 +119,26 @@ class Minerva2Hydrodynamics(TableSlave):
         v = self.v
         f = None
         if self.f_act is not None:  # lagged, rate-limited thrust; its mean over the step (trapezoid) acts
-            f_end = thruster_step(self.f_act, v.thruster_force, h, v.thruster_time_constant, v.thruster_rate_limit or np.inf)
+            f_end = thruster_step(
+                self.f_act, v.thruster_force, h, v.thruster_time_constant, v.thruster_rate_limit or np.inf
+            )
             f, self.f_act = 0.5 * (self.f_act + f_end), f_end
         self.x, _, nu_dot, self.w_prev, self.M_prev = veh.manipulator_coupled_step(
-            self.model, self.x, h, self.n_sub, self._tau(f), self._wrench(), v.current_ned,
-            interface=self.interface, extrapolation=self.extrapolation, w_prev=self.w_prev,
-            M_b=v.interface_inertia.reshape(6, 6) if self.interface else None, M_prev=self.M_prev,
+            self.model,
+            self.x,
+            h,
+            self.n_sub,
+            self._tau(f),
+            self._wrench(),
+            v.current_ned,
+            interface=self.interface,
+            extrapolation=self.extrapolation,
+            w_prev=self.w_prev,
+            M_b=v.interface_inertia.reshape(6, 6) if self.interface else None,
+            M_prev=self.M_prev,
             w_rate=v.tau_manipulator_free_rate if self.extrapolation == 2 else None,
-            h_prev=None if self.h_prev is None else float(self.h_prev[0]))
+            h_prev=None if self.h_prev is None else float(self.h_prev[0]),
+        )
         self.h_prev = np.array([h], dtype=float)
         self._write_outputs(nu_dot)
 
@@ -110,4 +146,10 @@ class Minerva2Hydrodynamics(TableSlave):
         return {"x": self.x, "w_prev": self.w_prev, "M_prev": self.M_prev, "f_act": self.f_act, "h_prev": self.h_prev}
 
     def restore_hidden_state(self, s):
-        self.x, self.w_prev, self.M_prev, self.f_act, self.h_prev = s["x"], s["w_prev"], s["M_prev"], s["f_act"], s.get("h_prev")
+        self.x, self.w_prev, self.M_prev, self.f_act, self.h_prev = (
+            s["x"],
+            s["w_prev"],
+            s["M_prev"],
+            s["f_act"],
+            s.get("h_prev"),
+        )

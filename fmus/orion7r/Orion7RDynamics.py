@@ -1,12 +1,27 @@
 """FMU adapter: Schilling Orion 7R manipulator dynamics on a moving base (thesis ch. 4-5), a thin
 layer over ``uvms_fmu.physics.manipulator`` and ``uvms_fmu.physics.trajectory``. fmus/orion7r/README.md."""
+
 import numpy as np
 
 from uvms_fmu.physics import manipulator as arm
 from uvms_fmu.errors import ParameterError
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
-from uvms_fmu.boundary import JOINTS, TW, U_ACC, U_M66, U_VEL, U_WRENCH, U_WRENCH_RATE, WR, XYZ, ARM_PARAMS, defaults, input_bounds, parameter_set
+from uvms_fmu.boundary import (
+    JOINTS,
+    TW,
+    U_ACC,
+    U_M66,
+    U_VEL,
+    U_WRENCH,
+    U_WRENCH_RATE,
+    WR,
+    XYZ,
+    ARM_PARAMS,
+    defaults,
+    input_bounds,
+    parameter_set,
+)
 from uvms_fmu.physics.params import check_joint_range
 from uvms_fmu.physics.trajectory import PROFILES, JointTrajectory, snap_to_breakpoint
 from uvms_fmu.physics.intervention import contact as ct
@@ -20,9 +35,13 @@ MODES = ("trajectory", "inputs", "torque")  # mode parameter: 0, 1, 2
 
 class Orion7RDynamics(TableSlave):
     author = "uvms-fmu"
-    description = ("Schilling Orion 7R, 6 revolute joints (DH of Groenstad 2019 Table 4.1), recursive Newton-Euler "
-                   "on a moving base with link buoyancy and Morison drag; prescribed motion or torque-driven")
+    description = (
+        "Schilling Orion 7R, 6 revolute joints (DH of Groenstad 2019 Table 4.1), recursive Newton-Euler "
+        "on a moving base with link buoyancy and Morison drag; prescribed motion or torque-driven"
+    )
     DEFAULT_EXPERIMENT = (0.0, 60.0, 0.01)
+    # the variable table keeps one variable per line (docs/architecture.md)
+    # fmt: off
     VARIABLES = (
         # ---- inputs
         Var("base_twist", "input", "continuous", U_VEL, "base twist: velocity of frame 0's origin and angular velocity, m/s and rad/s, arm base frame 0", [0.0] * 6, TW, **input_bounds(U_VEL)),
@@ -77,6 +96,7 @@ class Orion7RDynamics(TableSlave):
         Var("payload_t_grasp", "parameter", "fixed", "s", "time the payload is grasped, s", 0.0),
         Var("payload_t_release", "parameter", "fixed", "s", "time the payload is released, s (held for t_grasp <= t < t_release)", 1e9),
     )
+    # fmt: on
 
     def setup(self):
         v = self.v
@@ -88,9 +108,21 @@ class Orion7RDynamics(TableSlave):
                 check_joint_range(np.array(v[name]), self.model.lower, self.model.upper, f"{self.instance_name}.{name}")
             except ParameterError as exc:
                 raise ValueError(f"parameter '{name}' (rad): {exc.reason}") from None
-        self.traj = JointTrajectory(np.array(v.q_start), np.array(v.q_end), float(v.t_start), float(v.duration), PROFILES[int(v.profile)])
+        self.traj = JointTrajectory(
+            np.array(v.q_start), np.array(v.q_end), float(v.t_start), float(v.duration), PROFILES[int(v.profile)]
+        )
         try:
-            self.payload = pl.payload_from_selector(load_intervention(), v.payload, v.payload_mass, v.payload_volume, v.payload_com, v.payload_inertia, v.payload_t_grasp, v.payload_t_release, self.instance_name)
+            self.payload = pl.payload_from_selector(
+                load_intervention(),
+                v.payload,
+                v.payload_mass,
+                v.payload_volume,
+                v.payload_com,
+                v.payload_inertia,
+                v.payload_t_grasp,
+                v.payload_t_release,
+                self.instance_name,
+            )
         except ParameterError as exc:
             raise ValueError(f"payload parameters: {exc.reason}") from None
         self.models = (self.model, None if self.payload is None else pl.attach_payload(self.model, self.payload))
@@ -108,7 +140,17 @@ class Orion7RDynamics(TableSlave):
         if self.mode == "inputs":
             return v.q_in.copy(), v.qd_in.copy(), v.qdd_in.copy()
         q, qd = self.y[:6], self.y[6:]
-        qdd = arm.forward_dynamics(self.model, q, qd, v.tau_in, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, self._ee_wrench(q, qd))
+        qdd = arm.forward_dynamics(
+            self.model,
+            q,
+            qd,
+            v.tau_in,
+            v.base_twist,
+            v.base_acceleration,
+            v.gravity_base,
+            v.water_velocity_base,
+            self._ee_wrench(q, qd),
+        )
         return q.copy(), qd.copy(), qdd
 
     def _contact(self):
@@ -127,7 +169,11 @@ class Orion7RDynamics(TableSlave):
 
     def _model_at(self, t):
         """The arm model with the payload merged into link 6 while it is held at t (snapped)."""
-        return self.models[1] if pl.is_attached(self.payload, snap_to_breakpoint(t, self.payload_times)) else self.models[0]
+        return (
+            self.models[1]
+            if pl.is_attached(self.payload, snap_to_breakpoint(t, self.payload_times))
+            else self.models[0]
+        )
 
     def _outputs(self, t):
         v = self.v
@@ -138,15 +184,23 @@ class Orion7RDynamics(TableSlave):
         kin = arm.forward_kinematics(self.model, q) if contact else None
         V0, A0 = v.base_twist, v.base_acceleration
         F_ee = self._ee_wrench(q, qd, kin)
-        kin, tau, F0, M0, F_free, A0_free, ee_twist = arm.arm_outputs(self.model, q, qd, qdd, V0, A0, v.gravity_base, v.water_velocity_base, F_ee, kin)
+        kin, tau, F0, M0, F_free, A0_free, ee_twist = arm.arm_outputs(
+            self.model, q, qd, qdd, V0, A0, v.gravity_base, v.water_velocity_base, F_ee, kin
+        )
         v.q, v.qd, v.qdd, v.tau, v.wrench_base = q, qd, qdd, tau, F0
         v.wrench_base_free = F_free
         v.locked_inertia = M0.ravel()
         kink = arm.crossed_breakpoint(None if self.prev is None else self.prev[0], t, self.breakpoints)
-        if self.payload is not None and self.prev is not None and arm.crossed_breakpoint(self.prev[0], t, self.payload_times):
+        if (
+            self.payload is not None
+            and self.prev is not None
+            and arm.crossed_breakpoint(self.prev[0], t, self.payload_times)
+        ):
             self.prev = None  # grasp or release: the wrench jumps, no slope across it
         if self.mode == "trajectory" and kink:
-            rate = arm.trajectory_wrench_rate(self.model, self.traj, t, F_free, V0, A0_free, v.gravity_base, v.water_velocity_base, F_ee)
+            rate = arm.trajectory_wrench_rate(
+                self.model, self.traj, t, F_free, V0, A0_free, v.gravity_base, v.water_velocity_base, F_ee
+            )
         else:
             rate = arm.wrench_rate_three_point(t, F_free, self.prev, self.prev2)
         v.wrench_base_free_rate = rate
@@ -164,9 +218,32 @@ class Orion7RDynamics(TableSlave):
             self.model = self._model_at(t)
             c = self._contact()
             if c is None:
-                self.y = arm.integrate_torque_mode(self.model, self.y, h, int(v.n_substeps), v.tau_in, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, v.wrench_ee)
+                self.y = arm.integrate_torque_mode(
+                    self.model,
+                    self.y,
+                    h,
+                    int(v.n_substeps),
+                    v.tau_in,
+                    v.base_twist,
+                    v.base_acceleration,
+                    v.gravity_base,
+                    v.water_velocity_base,
+                    v.wrench_ee,
+                )
             else:
-                self.y = ct.integrate_torque_mode_contact(self.model, self.y, h, int(v.n_substeps), v.tau_in, v.base_twist, v.base_acceleration, v.gravity_base, v.water_velocity_base, v.wrench_ee, *c)
+                self.y = ct.integrate_torque_mode_contact(
+                    self.model,
+                    self.y,
+                    h,
+                    int(v.n_substeps),
+                    v.tau_in,
+                    v.base_twist,
+                    v.base_acceleration,
+                    v.gravity_base,
+                    v.water_velocity_base,
+                    v.wrench_ee,
+                    *c,
+                )
         self._outputs(t + h)
 
     def hidden_state(self):

@@ -5,6 +5,7 @@ System: mass1 (m1) and mass2 (m2) on a line joined by the spring-damper (k, c)::
     spring.F  -> mass1.F        mass1.x, mass1.v -> spring.x1, spring.v1
     spring.F2 -> mass2.F        mass2.x, mass2.v -> spring.x2, spring.v2
 """
+
 from __future__ import annotations
 
 import math
@@ -37,12 +38,14 @@ def build_toys(dest: Path) -> dict[str, Path]:
 def two_mass_system(fmus: dict[str, Path], **spring_params) -> SystemSpec:
     """SystemSpec of the two masses and the spring (absolute FMU paths)."""
     return SystemSpec(
-        components={"mass1": str(fmus["mass"]), "mass2": str(fmus["mass"]),
-                    "spring": str(fmus["spring"])},
+        components={"mass1": str(fmus["mass"]), "mass2": str(fmus["mass"]), "spring": str(fmus["spring"])},
         connections=[
-            ("spring", "F", "mass1", "F"), ("spring", "F2", "mass2", "F"),
-            ("mass1", "x", "spring", "x1"), ("mass1", "v", "spring", "v1"),
-            ("mass2", "x", "spring", "x2"), ("mass2", "v", "spring", "v2"),
+            ("spring", "F", "mass1", "F"),
+            ("spring", "F2", "mass2", "F"),
+            ("mass1", "x", "spring", "x1"),
+            ("mass1", "v", "spring", "v1"),
+            ("mass2", "x", "spring", "x2"),
+            ("mass2", "v", "spring", "v2"),
         ],
         parameters={
             "mass1": {"m": M1, "x0": X1_0, "v0": V1_0},
@@ -53,9 +56,17 @@ def two_mass_system(fmus: dict[str, Path], **spring_params) -> SystemSpec:
     )
 
 
-def closed_form(t: np.ndarray, m1: float = M1, m2: float = M2, k: float = K, c: float = C,
-                x10: float = X1_0, x20: float = X2_0, v10: float = V1_0,
-                v20: float = V2_0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def closed_form(
+    t: np.ndarray,
+    m1: float = M1,
+    m2: float = M2,
+    k: float = K,
+    c: float = C,
+    x10: float = X1_0,
+    x20: float = X2_0,
+    v10: float = V1_0,
+    v20: float = V2_0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Exact (x1, v1, x2, v2) of m1 x1'' = F, m2 x2'' = -F, F = k d + c d', d = x2 - x1.
 
     The relative coordinate obeys mu d'' + c d' + k d = 0 with mu = m1 m2/(m1 + m2) (an
@@ -64,7 +75,7 @@ def closed_form(t: np.ndarray, m1: float = M1, m2: float = M2, k: float = K, c: 
     mu = m1 * m2 / (m1 + m2)
     M = m1 + m2
     zeta_w = c / (2 * mu)
-    wd = math.sqrt(k / mu - zeta_w ** 2)
+    wd = math.sqrt(k / mu - zeta_w**2)
     d0, dd0 = x20 - x10, v20 - v10
     e = np.exp(-zeta_w * t)
     A, B = d0, (dd0 + zeta_w * d0) / wd

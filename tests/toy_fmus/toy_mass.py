@@ -5,6 +5,7 @@ through ``hidden_state``) and copied to the outputs; the step is exact for the f
 constant over the communication step (x += v h + F h^2/(2m), v += F h/m), so every error in a
 co-simulation of these masses comes from the coupling.
 """
+
 import numpy as np
 
 from uvms_fmu.fmi.interface import Var
@@ -23,9 +24,15 @@ class ToyMass(TableSlave):
         Var("F", "input", "continuous", "N", "force on the mass, N, line frame", 0.0),
         Var("x", "output", "continuous", "m", "position, m, line frame", 0.0),
         Var("v", "output", "continuous", "m/s", "velocity, m/s, line frame", 0.0),
-        Var("a", "output", "continuous", "m/s2",
-            "acceleration F/m, m/s2, line frame (direct feedthrough of F)", 0.0,
-            depends_on=("F",)),
+        Var(
+            "a",
+            "output",
+            "continuous",
+            "m/s2",
+            "acceleration F/m, m/s2, line frame (direct feedthrough of F)",
+            0.0,
+            depends_on=("F",),
+        ),
     )
 
     def setup(self) -> None:

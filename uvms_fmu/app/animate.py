@@ -10,6 +10,7 @@ when the file has the environment's columns (``env.*``: intervention.toml's surf
 given); the time in the title. One frame per ``1/fps`` s of simulated time (``fps`` default
 ``animation_fps``), written with matplotlib's PillowWriter (GIF) or FFMpegWriter (.mp4).
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -56,8 +57,15 @@ def arm_points(model: ArmModel, mount: MountModel, q: np.ndarray) -> np.ndarray:
     return np.array([mount.r + mount.R_b0 @ o for o in kin.o])
 
 
-def animate(results: str | Path, out: str | Path, fps: float | None = None, seabed: float | None = None,
-            panel: tuple | None = None, dpi: int = 60, title: str | None = None) -> tuple[Path, int]:
+def animate(
+    results: str | Path,
+    out: str | Path,
+    fps: float | None = None,
+    seabed: float | None = None,
+    panel: tuple | None = None,
+    dpi: int = 60,
+    title: str | None = None,
+) -> tuple[Path, int]:
     """Write the animation of ``results`` (CSV or npz of the master) to ``out`` (.gif or .mp4);
     ``seabed`` the seabed depth m (NED z), ``panel`` (point (3,), normal (3,)) NED. Returns
     ``(path, number of frames)``."""
@@ -72,7 +80,9 @@ def animate(results: str | Path, out: str | Path, fps: float | None = None, seab
     res = read_results(results)
     missing = [n for n in NEEDED if n not in res.dtype.names]
     if missing:
-        raise UvmsFmuError(f"{results}: the animation needs the columns {', '.join(missing)} (record them: uvms run records them by default)")
+        raise UvmsFmuError(
+            f"{results}: the animation needs the columns {', '.join(missing)} (record them: uvms run records them by default)"
+        )
     ip = load_intervention()
     ps = load_parameters()
     model, mount = ArmModel.from_parameters(ps), MountModel.from_parameters(ps)

@@ -11,6 +11,7 @@ the monolithic reference (link drag off, as in the thesis scenarios).
 * "thesis" set: ``r_b[2]`` and the mount's forward position ``mount.position[0]`` together, to
   both pitches.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -28,7 +29,9 @@ TARGET_STOWED = 0.04  # rad, sections 8.1 and 9.1
 TARGET_EXTENDED = np.radians(8.6)  # rad, section 9.2
 
 
-def steady_pitch(ps: ParameterSet, q: np.ndarray, t_end: float = 60.0, window: float = 10.0, rtol: float = 1e-8) -> float:
+def steady_pitch(
+    ps: ParameterSet, q: np.ndarray, t_end: float = 60.0, window: float = 10.0, rtol: float = 1e-8
+) -> float:
     """Mean pitch (rad) over the last ``window`` s of a ``t_end`` s run with the arm held at ``q``."""
     model = UVMSModel.from_parameters(ps).with_drag(False)
     t_eval = np.linspace(t_end - window, t_end, 101)

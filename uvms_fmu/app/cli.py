@@ -13,6 +13,7 @@ complete ``results.<ext>``; the FMUs are terminated and their temporary folders 
 signals are turned into a flag polled between macro steps, so they never interrupt an FMU's
 own code.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -91,6 +92,7 @@ def _positive_float(option):
         if not (math.isfinite(v) and v > 0):
             raise argparse.ArgumentTypeError(f"{text} s must be a positive, finite number of seconds")
         return v
+
     conv.__name__ = option
     return conv
 
@@ -126,7 +128,9 @@ def _patterns(text):
     # commas inside [...] belong to a structured name (vehicle.added_mass[1,2]), not the list
     pats = [p.strip() for p in re.split(r",(?![^\[]*\])", text)]
     if not all(pats):
-        raise argparse.ArgumentTypeError(f"{text!r}: empty pattern (PATTERN[,PATTERN...], e.g. 'vehicle.nu.*,arm.tau.*')")
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: empty pattern (PATTERN[,PATTERN...], e.g. 'vehicle.nu.*,arm.tau.*')"
+        )
     return pats
 
 
@@ -156,8 +160,9 @@ def _scenario(path, args):
 
     scn = scenario.load_scenario(path)
     params = dict(getattr(args, "param", None) or ())
-    return scenario.with_overrides(scn, stop_time=getattr(args, "stop_time", None),
-                                   parameter_set=getattr(args, "set", None), params=params)
+    return scenario.with_overrides(
+        scn, stop_time=getattr(args, "stop_time", None), parameter_set=getattr(args, "set", None), params=params
+    )
 
 
 def _cmd_build(args) -> int:
@@ -192,20 +197,33 @@ def _run_one(path, args) -> dict:
     step = args.step if args.step is not None else scn.step
     tol = getattr(args, "tolerance", None)
     auto = step == "auto" or (args.step is None and scn.tolerance is not None)
-    if auto:   # the error-controlled step, rows on the AUTO_OUTPUT_INTERVAL grid (scn.step)
+    if auto:  # the error-controlled step, rows on the AUTO_OUTPUT_INTERVAL grid (scn.step)
         if tol is None and scn.tolerance is None:
-            raise scenario.ScenarioError(scn.path, "--tolerance", "missing: --step auto needs a tolerance on roll and pitch, rad (e.g. 1e-5)")
+            raise scenario.ScenarioError(
+                scn.path, "--tolerance", "missing: --step auto needs a tolerance on roll and pitch, rad (e.g. 1e-5)"
+            )
         tol = scenario.check_tolerance(tol, scn.path, "--tolerance") if tol is not None else scn.tolerance
         step = "auto"
     elif tol is not None:
-        raise scenario.ScenarioError(scn.path, "--tolerance", "only with --step auto (or a scenario with step = \"auto\")")
+        raise scenario.ScenarioError(
+            scn.path, "--tolerance", 'only with --step auto (or a scenario with step = "auto")'
+        )
     else:
-        scenario.check_step(args.stop_time if args.stop_time is not None else scn.stop_time, step, scn.path,
-                            "--stop-time" if args.stop_time is not None else "[scenario] stop_time",
-                            "--step" if args.step is not None else
-                            ("--stop-time (with [scenario] step)" if args.stop_time is not None else "[scenario] step"))
-    scn = scenario.with_overrides(scn if auto else dataclasses.replace(scn, step=step), stop_time=args.stop_time,
-                                  parameter_set=args.set, params=dict(args.param or ()))
+        scenario.check_step(
+            args.stop_time if args.stop_time is not None else scn.stop_time,
+            step,
+            scn.path,
+            "--stop-time" if args.stop_time is not None else "[scenario] stop_time",
+            "--step"
+            if args.step is not None
+            else ("--stop-time (with [scenario] step)" if args.stop_time is not None else "[scenario] step"),
+        )
+    scn = scenario.with_overrides(
+        scn if auto else dataclasses.replace(scn, step=step),
+        stop_time=args.stop_time,
+        parameter_set=args.set,
+        params=dict(args.param or ()),
+    )
     out = _out_folder(args.out, scn.slug)
     target = out / f"results{SUFFIX[args.format]}"
     if target.exists() and not target.is_file():
@@ -213,7 +231,7 @@ def _run_one(path, args) -> dict:
     if args.record:
         record = list(scenario.SUMMARY_RECORD) + [p for ps in args.record for p in ps]
     else:
-        record = None   # scenario.RECORD, and scenario.RECORD_DP when the system has the DP controller
+        record = None  # scenario.RECORD, and scenario.RECORD_DP when the system has the DP controller
     coupling = args.coupling or scn.coupling
     ordering = "jacobi" if scenario.COUPLINGS[coupling][2] else (args.ordering or scn.ordering)
     every = f", every {args.record_every} steps" if args.record_every > 1 else ""
@@ -221,18 +239,28 @@ def _run_one(path, args) -> dict:
     extra += "".join(f", {k} = {v}" for k, v in (args.param or ()))
     what = f"an error-controlled macro step (tolerance {tol:g} rad)" if auto else f"a {step:g} s macro step"
     print(f"{scn.name}: {scn.stop_time:g} s at {what} ({ordering}, {coupling} coupling{every}{extra})", flush=True)
-    writer = ResultWriter(target, args.format, precision=args.precision, stop_time=scn.stop_time,
-                          summary=scenario.SUMMARY_RECORD)
+    writer = ResultWriter(
+        target, args.format, precision=args.precision, stop_time=scn.stop_time, summary=scenario.SUMMARY_RECORD
+    )
     try:
         with SIGNALS.defer():
-            scenario.run(scn, step=step, ordering=args.ordering, coupling=args.coupling, tolerance=tol if auto else None,
-                         progress=None if not args.quiet else False, record=record,
-                         record_connections=False, sink=writer, record_every=args.record_every,
-                         interrupt=SIGNALS.poll)
+            scenario.run(
+                scn,
+                step=step,
+                ordering=args.ordering,
+                coupling=args.coupling,
+                tolerance=tol if auto else None,
+                progress=None if not args.quiet else False,
+                record=record,
+                record_connections=False,
+                sink=writer,
+                record_every=args.record_every,
+                interrupt=SIGNALS.poll,
+            )
     except CoSimulationError as e:
         if writer.state == "open":
             writer.abort(str(e), None)
-        e.args = (f"{scn.path}: {e}",)   # which scenario, for run-all
+        e.args = (f"{scn.path}: {e}",)  # which scenario, for run-all
         raise
     except BaseException:
         if writer.state == "open":
@@ -253,7 +281,16 @@ def _run_one(path, args) -> dict:
 
 
 def _print_summary(rows, path: Path | None):
-    cols = ["scenario", "final_depth_m", "min_roll_rad", "max_roll_rad", "min_pitch_rad", "max_pitch_rad", "min_yaw_rad", "max_yaw_rad"]
+    cols = [
+        "scenario",
+        "final_depth_m",
+        "min_roll_rad",
+        "max_roll_rad",
+        "min_pitch_rad",
+        "max_pitch_rad",
+        "min_yaw_rad",
+        "max_yaw_rad",
+    ]
     w = max([24] + [len(r["scenario"]) for r in rows])
     print("  ".join(f"{c:>14s}" if i else f"{c:{w}s}" for i, c in enumerate(cols)))
     for r in rows:
@@ -288,7 +325,7 @@ def _cmd_summary(args) -> int:
         raise OutputPathError(f"--out {args.out}: exists and is not a folder")
     rows = []
     for p in sorted(list(Path(args.out).glob("*/results.csv")) + list(Path(args.out).glob("*/results.npz"))):
-        info = read_stats(p)   # the sidecar `uvms run` wrote with the file: no re-parsing
+        info = read_stats(p)  # the sidecar `uvms run` wrote with the file: no re-parsing
         if info is not None and info.get("rows") and all(c in info["stats"] for c in SUMMARY_RECORD[:6]):
             rows.append(summary_row(p.parent.name, info["stats"]))
             continue
@@ -324,8 +361,10 @@ def _cmd_calibrate(args) -> int:
     from uvms_fmu.app import calibration
 
     r = calibration.calibrate_thesis() if args.set == "thesis" else calibration.calibrate_default()
-    print(f"r_b z = {num(r.r_b_z)} m, mount x = {num(r.mount_x)} m: steady pitch stowed {num(r.pitch_stowed)} rad, "
-          f"extended {num(r.pitch_extended)} rad")
+    print(
+        f"r_b z = {num(r.r_b_z)} m, mount x = {num(r.mount_x)} m: steady pitch stowed {num(r.pitch_stowed)} rad, "
+        f"extended {num(r.pitch_extended)} rad"
+    )
     print("record these values in uvms_fmu/data (minerva2.toml r_b; thesis_calibrated.toml) with the date")
     return 0
 
@@ -345,7 +384,7 @@ def _cmd_env(args) -> int:
 
     env = python_host_env()
     print("# environment for a non-Python FMI host (ecos CLI, C/C++ masters) to load the uvms FMUs")
-    print(f"# with this Python ({sys.executable}); use in a subshell: ( eval \"$(uvms env)\"; ecos simulate ... )")
+    print(f'# with this Python ({sys.executable}); use in a subshell: ( eval "$(uvms env)"; ecos simulate ... )')
     for key, value in env.items():
         print(f"export {key}={shlex.quote(value)}")
     return 0
@@ -362,7 +401,7 @@ def _cmd_engines(args) -> int:
     csv_path = out / f"{args.engine}.csv"
     print(f"{scn.name}: {args.stop_time or scn.stop_time:g} s at {scn.step:g} s in {args.engine} from {ssp}")
     res = run_scenario(scn, args.engine, ssp, stop_time=args.stop_time)
-    write_csv(res, csv_path)   # every engine: time, then the co-simulation's names (vehicle.euler.pitch, ...)
+    write_csv(res, csv_path)  # every engine: time, then the co-simulation's names (vehicle.euler.pitch, ...)
     print(f"  wrote {csv_path}")
     return 0
 
@@ -372,7 +411,14 @@ def _cmd_study(args) -> int:
 
     steps = tuple(args.steps) if args.steps else study.STEPS
     variants = study.VARIANTS if not args.coupling else tuple(v for v in study.VARIANTS if v[0] in args.coupling)
-    study.run_study(Path(args.out), steps=steps, case_names=args.cases, workers=args.workers, variants=variants, merge=bool(args.coupling or args.cases))
+    study.run_study(
+        Path(args.out),
+        steps=steps,
+        case_names=args.cases,
+        workers=args.workers,
+        variants=variants,
+        merge=bool(args.coupling or args.cases),
+    )
     print(f"wrote {Path(args.out) / 'study.csv'}, study_table.md, convergence.png")
     return 0
 
@@ -408,8 +454,11 @@ def _cmd_station_keeping(args) -> int:
         print(f"wrote {out}")
     if args.figures is not None:
         written = sk.write_figures(rows, args.figures)
-        print("wrote " + ", ".join(map(str, written)) if written else
-              f"no figure: they need the scenarios {', '.join(n for ns in sk.FIGURES.values() for n in ns)}")
+        print(
+            "wrote " + ", ".join(map(str, written))
+            if written
+            else f"no figure: they need the scenarios {', '.join(n for ns in sk.FIGURES.values() for n in ns)}"
+        )
     return 0
 
 
@@ -434,8 +483,16 @@ def _cmd_sweep(args) -> int:
             print(f"wrote {len(cases)} scenario files to {d}")
         return 0
     _out_folder(args.out, spec.name)
-    r = sweep.run_sweep(spec, out=args.out, scheduler=args.scheduler, workers=args.workers, progress=not args.quiet,
-                        fmt=args.format, retry_failed=args.retry_failed, maps=not args.no_maps)
+    r = sweep.run_sweep(
+        spec,
+        out=args.out,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        progress=not args.quiet,
+        fmt=args.format,
+        retry_failed=args.retry_failed,
+        maps=not args.no_maps,
+    )
     return 0 if r.failed < r.total else 1
 
 
@@ -457,101 +514,220 @@ def build_parser() -> argparse.ArgumentParser:
     from uvms_fmu.cosim.master import ORDERINGS
     from uvms_fmu.physics.params import PARAMETER_SETS
 
-    p = _OneLineParser(prog="uvms", description="Co-simulation of the Minerva 2 ROV with a Schilling Orion 7R arm (Groenstad 2019) as FMI 2.0 FMUs.")
+    p = _OneLineParser(
+        prog="uvms",
+        description="Co-simulation of the Minerva 2 ROV with a Schilling Orion 7R arm (Groenstad 2019) as FMI 2.0 FMUs.",
+    )
     sub = p.add_subparsers(dest="command", required=True, metavar="command")
 
-    b = sub.add_parser("build", help="build the three FMUs and the SSP system (fmus/*.fmu, SystemStructure.ssd, uvms.ssp, ssp/)")
+    b = sub.add_parser(
+        "build", help="build the three FMUs and the SSP system (fmus/*.fmu, SystemStructure.ssd, uvms.ssp, ssp/)"
+    )
     b.add_argument("--out", help="output folder (default: the repository's fmus/)")
     b.set_defaults(fn=_cmd_build)
 
     def scenario_opts(sp, stop_time=True):
         if stop_time:
-            sp.add_argument("--stop-time", type=_positive_float("--stop-time"), metavar="T",
-                            help="stop time in s (default: the scenario's); the macro step must divide it")
-        sp.add_argument("--set", choices=tuple(PARAMETER_SETS), help="parameter set (default: the scenario's; docs/parameters.md)")
-        sp.add_argument("--param", type=_assignment, action="append", metavar="KEY=VALUE",
-                        help="override one parameter (repeatable): a physics key a scenario's [parameters] may set, e.g. "
-                             "orion7r.mass_air=60 or environment.current_ned=[0.2,0,0] (uvms params lists them with units), "
-                             "or an FMU parameter instance.variable, e.g. vehicle.n_substeps=2; the value is read as TOML")
+            sp.add_argument(
+                "--stop-time",
+                type=_positive_float("--stop-time"),
+                metavar="T",
+                help="stop time in s (default: the scenario's); the macro step must divide it",
+            )
+        sp.add_argument(
+            "--set", choices=tuple(PARAMETER_SETS), help="parameter set (default: the scenario's; docs/parameters.md)"
+        )
+        sp.add_argument(
+            "--param",
+            type=_assignment,
+            action="append",
+            metavar="KEY=VALUE",
+            help="override one parameter (repeatable): a physics key a scenario's [parameters] may set, e.g. "
+            "orion7r.mass_air=60 or environment.current_ned=[0.2,0,0] (uvms params lists them with units), "
+            "or an FMU parameter instance.variable, e.g. vehicle.n_substeps=2; the value is read as TOML",
+        )
 
     def run_opts(sp):
-        sp.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default: results/); one sub-folder per scenario")
-        sp.add_argument("--step", type=_step_or_auto, help="macro step in s, positive and dividing the stop time, or 'auto' (error-controlled, with --tolerance; rows every 10 ms) (default: the scenario's)")
-        sp.add_argument("--tolerance", type=float, metavar="RAD", help="with --step auto: the bound on the roll and pitch error over the run, rad, in (0, 0.1] (default: the scenario's)")
+        sp.add_argument(
+            "--out", default=str(DEFAULT_OUT), help="results folder (default: results/); one sub-folder per scenario"
+        )
+        sp.add_argument(
+            "--step",
+            type=_step_or_auto,
+            help="macro step in s, positive and dividing the stop time, or 'auto' (error-controlled, with --tolerance; rows every 10 ms) (default: the scenario's)",
+        )
+        sp.add_argument(
+            "--tolerance",
+            type=float,
+            metavar="RAD",
+            help="with --step auto: the bound on the roll and pitch error over the run, rad, in (0, 0.1] (default: the scenario's)",
+        )
         scenario_opts(sp)
         sp.add_argument("--ordering", choices=ORDERINGS, help="master ordering (default: the scenario's)")
-        sp.add_argument("--coupling", choices=tuple(COUPLINGS), help="vehicle-arm coupling variant (default: the scenario's; docs/coupling.md)")
-        sp.add_argument("--reference", action="store_true", help="also compute the monolithic reference: drawn dotted black, and the difference co-simulation minus reference in two more panels")
+        sp.add_argument(
+            "--coupling",
+            choices=tuple(COUPLINGS),
+            help="vehicle-arm coupling variant (default: the scenario's; docs/coupling.md)",
+        )
+        sp.add_argument(
+            "--reference",
+            action="store_true",
+            help="also compute the monolithic reference: drawn dotted black, and the difference co-simulation minus reference in two more panels",
+        )
         sp.add_argument("--no-plot", action="store_true", help="write the CSV only")
         sp.add_argument("--quiet", action="store_true", help="no progress bar")
-        sp.add_argument("--record", type=_patterns, action="append", metavar="PATTERN[,PATTERN]",
-                        help="glob patterns over 'instance.variable' Real variables to record, e.g. 'vehicle.nu.*,arm.tau.*' (repeatable); "
-                             "the summary columns (vehicle position_ned and euler, arm q) are always recorded. Default: those plus arm qd, tau, "
-                             "ee_position, coupling.mount_power and coupling.tau_manipulator (the arm's wrench on the vehicle)")
-        sp.add_argument("--record-every", type=_positive_int, default=1, metavar="N", help="record every N-th macro step (default 1; t = 0 and the last point always)")
-        sp.add_argument("--format", choices=("csv", "npz"), default="csv", help="results file: csv (default) or npz (float64 chunks, exact, compact; uvms_fmu.cosim.results.read_results)")
-        sp.add_argument("--precision", type=_precision, default=10, metavar="DIGITS|full",
-                        help="CSV significant digits 1..17 (default 10); 'full' = 17 (%%.17g), which round-trips every float64")
+        sp.add_argument(
+            "--record",
+            type=_patterns,
+            action="append",
+            metavar="PATTERN[,PATTERN]",
+            help="glob patterns over 'instance.variable' Real variables to record, e.g. 'vehicle.nu.*,arm.tau.*' (repeatable); "
+            "the summary columns (vehicle position_ned and euler, arm q) are always recorded. Default: those plus arm qd, tau, "
+            "ee_position, coupling.mount_power and coupling.tau_manipulator (the arm's wrench on the vehicle)",
+        )
+        sp.add_argument(
+            "--record-every",
+            type=_positive_int,
+            default=1,
+            metavar="N",
+            help="record every N-th macro step (default 1; t = 0 and the last point always)",
+        )
+        sp.add_argument(
+            "--format",
+            choices=("csv", "npz"),
+            default="csv",
+            help="results file: csv (default) or npz (float64 chunks, exact, compact; uvms_fmu.cosim.results.read_results)",
+        )
+        sp.add_argument(
+            "--precision",
+            type=_precision,
+            default=10,
+            metavar="DIGITS|full",
+            help="CSV significant digits 1..17 (default 10); 'full' = 17 (%%.17g), which round-trips every float64",
+        )
 
-    r = sub.add_parser("run", help="run one scenario: CSV and plots (displacement, orientation, joint angles) in results/<scenario>/")
+    r = sub.add_parser(
+        "run", help="run one scenario: CSV and plots (displacement, orientation, joint angles) in results/<scenario>/"
+    )
     r.add_argument("scenario", help="scenario file, e.g. scenarios/8.3.2_downwards_moving.toml (or its file name)")
     run_opts(r)
     r.set_defaults(fn=_cmd_run)
 
     ra = sub.add_parser("run-all", help="run every scenario of a folder and print the summary table")
-    ra.add_argument("--scenarios", default=str(Path(__file__).resolve().parents[2] / "scenarios"), help="scenario folder (default: scenarios/)")
+    ra.add_argument(
+        "--scenarios",
+        default=str(Path(__file__).resolve().parents[2] / "scenarios"),
+        help="scenario folder (default: scenarios/)",
+    )
     run_opts(ra)
     ra.set_defaults(fn=_cmd_run_all)
 
-    s = sub.add_parser("summary", help="summary table (final depth, min/max roll, pitch, yaw) of the results in a folder")
+    s = sub.add_parser(
+        "summary", help="summary table (final depth, min/max roll, pitch, yaw) of the results in a folder"
+    )
     s.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default: results/)")
     s.set_defaults(fn=_cmd_summary)
 
-    pa = sub.add_parser("params", help="print every parameter with value, unit and source (--markdown: as Markdown tables)")
+    pa = sub.add_parser(
+        "params", help="print every parameter with value, unit and source (--markdown: as Markdown tables)"
+    )
     pa.add_argument("--set", default="default", choices=tuple(PARAMETER_SETS), help="parameter set")
-    pa.add_argument("--markdown", action="store_true", help="Markdown tables (as in docs/parameters.md) instead of the terminal layout")
+    pa.add_argument(
+        "--markdown",
+        action="store_true",
+        help="Markdown tables (as in docs/parameters.md) instead of the terminal layout",
+    )
     pa.add_argument("--update", metavar="FILE", help="rewrite the generated section of FILE (docs/parameters.md)")
     pa.set_defaults(fn=_cmd_params)
 
-    c = sub.add_parser("calibrate", help="re-run the calibration of the centre of buoyancy (and mount, --set thesis) against the thesis's pitches")
+    c = sub.add_parser(
+        "calibrate",
+        help="re-run the calibration of the centre of buoyancy (and mount, --set thesis) against the thesis's pitches",
+    )
     c.add_argument("--set", default="default", choices=tuple(PARAMETER_SETS), help="which parameter set to calibrate")
     c.set_defaults(fn=_cmd_calibrate)
 
-    st = sub.add_parser("study", help="coupling convergence/stability study: every scenario and stress case, coupling variant, ordering and macro step 1-100 ms (takes about 20 min)")
+    st = sub.add_parser(
+        "study",
+        help="coupling convergence/stability study: every scenario and stress case, coupling variant, ordering and macro step 1-100 ms (takes about 20 min)",
+    )
     st.add_argument("--out", default="docs/study", help="output folder (default: docs/study)")
-    st.add_argument("--steps", type=_positive_float("--steps"), nargs="+", help="macro steps in s (default: 0.001 0.002 0.005 0.01 0.02 0.05 0.1)")
+    st.add_argument(
+        "--steps",
+        type=_positive_float("--steps"),
+        nargs="+",
+        help="macro steps in s (default: 0.001 0.002 0.005 0.01 0.02 0.05 0.1)",
+    )
     st.add_argument("--cases", nargs="+", help="case names (default: all; see uvms_fmu/app/study.py)")
     st.add_argument("--workers", type=_positive_int, default=2, help="parallel processes (default 2)")
-    st.add_argument("--coupling", nargs="+", help="redo only these coupling variants and merge them into the existing study.csv")
+    st.add_argument(
+        "--coupling", nargs="+", help="redo only these coupling variants and merge them into the existing study.csv"
+    )
     st.set_defaults(fn=_cmd_study)
 
-    sk = sub.add_parser("station-keeping", help="run DP scenarios through the FMUs and print the station-keeping comparison table (docs/station_keeping.md)",
-                        description="Run each DP scenario (default: every file of scenarios/dp/) with the project's master and print the table of "
-                                    "docs/station_keeping.md: position, depth and attitude errors against the controller's reference, peak thrust, "
-                                    "time with a thruster at its bound, mechanical work and thrust effort (uvms_fmu/app/station_keeping.py).")
-    sk.add_argument("scenarios", nargs="*", metavar="SCENARIO", help="DP scenario files, e.g. scenarios/dp/8.3.2_downwards_moving_dp_none.toml (default: scenarios/dp/*.toml)")
-    sk.add_argument("--out", metavar="FILE", help="also write the table to FILE: .md (Markdown, as printed) or .csv (every figure at full precision)")
-    sk.add_argument("--stop-time", type=_positive_float("--stop-time"), help="stop time in s of every run (default: each scenario's)")
-    sk.add_argument("--figures", metavar="FOLDER", help="also draw the figures of docs/station_keeping.md into FOLDER (those whose scenarios were run: "
-                                                        "the four 8.2.2 feed-forward variants, the manoeuvre)")
+    sk = sub.add_parser(
+        "station-keeping",
+        help="run DP scenarios through the FMUs and print the station-keeping comparison table (docs/station_keeping.md)",
+        description="Run each DP scenario (default: every file of scenarios/dp/) with the project's master and print the table of "
+        "docs/station_keeping.md: position, depth and attitude errors against the controller's reference, peak thrust, "
+        "time with a thruster at its bound, mechanical work and thrust effort (uvms_fmu/app/station_keeping.py).",
+    )
+    sk.add_argument(
+        "scenarios",
+        nargs="*",
+        metavar="SCENARIO",
+        help="DP scenario files, e.g. scenarios/dp/8.3.2_downwards_moving_dp_none.toml (default: scenarios/dp/*.toml)",
+    )
+    sk.add_argument(
+        "--out",
+        metavar="FILE",
+        help="also write the table to FILE: .md (Markdown, as printed) or .csv (every figure at full precision)",
+    )
+    sk.add_argument(
+        "--stop-time",
+        type=_positive_float("--stop-time"),
+        help="stop time in s of every run (default: each scenario's)",
+    )
+    sk.add_argument(
+        "--figures",
+        metavar="FOLDER",
+        help="also draw the figures of docs/station_keeping.md into FOLDER (those whose scenarios were run: "
+        "the four 8.2.2 feed-forward variants, the manoeuvre)",
+    )
     sk.add_argument("--quiet", action="store_true", help="no progress bar")
     sk.set_defaults(fn=_cmd_station_keeping)
 
-    rp = sub.add_parser("report", help="regenerate the validation report against the thesis (docs/validation.md and docs/figures/)")
-    rp.add_argument("--docs", default=str(Path(__file__).resolve().parents[2] / "docs"), help="docs folder (default: the repository's docs/)")
+    rp = sub.add_parser(
+        "report", help="regenerate the validation report against the thesis (docs/validation.md and docs/figures/)"
+    )
+    rp.add_argument(
+        "--docs",
+        default=str(Path(__file__).resolve().parents[2] / "docs"),
+        help="docs folder (default: the repository's docs/)",
+    )
     rp.set_defaults(fn=_cmd_report)
 
     d = sub.add_parser("docs", help="regenerate the FMU and parameter tables in README.md and docs/")
     d.set_defaults(fn=_cmd_docs)
 
-    e = sub.add_parser("env", help="print the shell `export` lines a non-Python FMI host (ecos CLI, a C/C++ master) needs to load these pythonfmu FMUs with this Python",
-                       description="Print LD_PRELOAD (shared libpython), PYTHONPATH (site-packages with numpy), PYTHONHOME (with this interpreter's own libpython) and LD_LIBRARY_PATH (libtbb for ecos) as `export` lines; use them in a subshell: ( eval \"$(uvms env)\"; ecos simulate --path fmus/uvms.ssp --stepSize 0.01 --stopTime 10.005 --parameterSet default ). Fails with a message if this Python has no shared libpython.")
+    e = sub.add_parser(
+        "env",
+        help="print the shell `export` lines a non-Python FMI host (ecos CLI, a C/C++ master) needs to load these pythonfmu FMUs with this Python",
+        description='Print LD_PRELOAD (shared libpython), PYTHONPATH (site-packages with numpy), PYTHONHOME (with this interpreter\'s own libpython) and LD_LIBRARY_PATH (libtbb for ecos) as `export` lines; use them in a subshell: ( eval "$(uvms env)"; ecos simulate --path fmus/uvms.ssp --stepSize 0.01 --stopTime 10.005 --parameterSet default ). Fails with a message if this Python has no shared libpython.',
+    )
     e.set_defaults(fn=_cmd_env)
 
-    en = sub.add_parser("engines", help="run a scenario in a third-party engine (libcosim, ecos, ecos-cli) from its SSP and write results/<scenario>/<engine>.csv")
+    en = sub.add_parser(
+        "engines",
+        help="run a scenario in a third-party engine (libcosim, ecos, ecos-cli) from its SSP and write results/<scenario>/<engine>.csv",
+    )
     en.add_argument("scenario", help="scenario file, e.g. scenarios/8.3.2_downwards_moving.toml (or its file name)")
     en.add_argument("--engine", choices=tuple(ENGINES), default="libcosim", help="engine (default: libcosim)")
-    en.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default: results/); the scenario SSP is written there too")
+    en.add_argument(
+        "--out",
+        default=str(DEFAULT_OUT),
+        help="results folder (default: results/); the scenario SSP is written there too",
+    )
     scenario_opts(en)
     en.add_argument("--folder", action="store_true", help="run the folder form of the SSP instead of the .ssp archive")
     en.set_defaults(fn=_cmd_engines)
@@ -559,22 +735,43 @@ def build_parser() -> argparse.ArgumentParser:
     from uvms_fmu.app.sweep import DERIVED, KEY_FORMS
     from uvms_fmu.app.sweep_metrics import help_text
 
-    sw = sub.add_parser("sweep", help="parameter sweep of a scenario on Dask: one co-simulation per case, metrics in one table (docs/workspace_maps.md)",
-                        description="Run the cases of a sweep spec (scenarios/sweeps/*.toml: base scenario, grid / random / Latin-hypercube "
-                                    f"parameters, metrics, maps) on a local Dask cluster or on --scheduler. Sweep keys: {', '.join(KEY_FORMS)}, "
-                                    f"{', '.join(DERIVED)}. Metrics: {help_text()}. Results are stored per case under OUT/<name>/cases/ "
-                                    "as they complete: an interrupted sweep resumes, a repeated one reuses them.")
+    sw = sub.add_parser(
+        "sweep",
+        help="parameter sweep of a scenario on Dask: one co-simulation per case, metrics in one table (docs/workspace_maps.md)",
+        description="Run the cases of a sweep spec (scenarios/sweeps/*.toml: base scenario, grid / random / Latin-hypercube "
+        f"parameters, metrics, maps) on a local Dask cluster or on --scheduler. Sweep keys: {', '.join(KEY_FORMS)}, "
+        f"{', '.join(DERIVED)}. Metrics: {help_text()}. Results are stored per case under OUT/<name>/cases/ "
+        "as they complete: an interrupted sweep resumes, a repeated one reuses them.",
+    )
     sw.add_argument("spec", help="sweep spec file, e.g. scenarios/sweeps/workspace_open_loop.toml")
-    sw.add_argument("--out", default="results/sweeps", help="results folder (default: results/sweeps); the sweep writes OUT/<name>/")
-    sw.add_argument("--scheduler", metavar="ADDRESS", help="address of a running Dask scheduler, e.g. tcp://10.0.0.5:8786 "
-                                                           "(default: a local cluster, one worker process per core)")
-    sw.add_argument("--workers", type=_positive_int, help="worker processes of the local cluster (default: one per core)")
+    sw.add_argument(
+        "--out", default="results/sweeps", help="results folder (default: results/sweeps); the sweep writes OUT/<name>/"
+    )
+    sw.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="address of a running Dask scheduler, e.g. tcp://10.0.0.5:8786 "
+        "(default: a local cluster, one worker process per core)",
+    )
+    sw.add_argument(
+        "--workers", type=_positive_int, help="worker processes of the local cluster (default: one per core)"
+    )
     sw.add_argument("--format", choices=("parquet", "csv"), default="parquet", help="table format (default parquet)")
-    sw.add_argument("--retry-failed", action="store_true", help="run the stored failed cases again (a worker death is always retried)")
+    sw.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="run the stored failed cases again (a worker death is always retried)",
+    )
     sw.add_argument("--no-maps", action="store_true", help="do not draw the spec's [[map]] heat maps")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
-    sw.add_argument("--dry-run", action="store_true", help="validate the spec and every case, print the count, run nothing")
-    sw.add_argument("--write-cases", metavar="DIR", help="write each case as a scenario file DIR/<name>/case_NNNN.toml (for `uvms run`) and stop")
+    sw.add_argument(
+        "--dry-run", action="store_true", help="validate the spec and every case, print the count, run nothing"
+    )
+    sw.add_argument(
+        "--write-cases",
+        metavar="DIR",
+        help="write each case as a scenario file DIR/<name>/case_NNNN.toml (for `uvms run`) and stop",
+    )
     sw.set_defaults(fn=_cmd_sweep)
 
     sm = sub.add_parser("sweep-map", help="heat map of a sweep table over two columns coloured by a third")
@@ -586,12 +783,31 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--title", help="title of the figure")
     sm.set_defaults(fn=_cmd_sweep_map)
 
-    an = sub.add_parser("animate", help="3D animation (GIF or MP4) of a results file: the vehicle box with its thrusters, the arm's links, the contact surfaces, the time")
+    an = sub.add_parser(
+        "animate",
+        help="3D animation (GIF or MP4) of a results file: the vehicle box with its thrusters, the arm's links, the contact surfaces, the time",
+    )
     an.add_argument("results", help="results file (CSV or npz) of `uvms run`, e.g. results/int_push_panel/results.csv")
-    an.add_argument("--out", help="output file, .gif (PillowWriter) or .mp4 (FFMpegWriter); default: anim.gif next to the results")
-    an.add_argument("--fps", type=_positive_float("--fps"), help="frames per second of simulated time (default: intervention.toml animation_fps)")
-    an.add_argument("--seabed", type=float, help="seabed depth, m NED (drawn; default: intervention.toml's when the file has env.* columns)")
-    an.add_argument("--panel", type=float, nargs=6, metavar=("N", "E", "D", "NN", "NE", "ND"), help="panel point (m) and normal, NED")
+    an.add_argument(
+        "--out", help="output file, .gif (PillowWriter) or .mp4 (FFMpegWriter); default: anim.gif next to the results"
+    )
+    an.add_argument(
+        "--fps",
+        type=_positive_float("--fps"),
+        help="frames per second of simulated time (default: intervention.toml animation_fps)",
+    )
+    an.add_argument(
+        "--seabed",
+        type=float,
+        help="seabed depth, m NED (drawn; default: intervention.toml's when the file has env.* columns)",
+    )
+    an.add_argument(
+        "--panel",
+        type=float,
+        nargs=6,
+        metavar=("N", "E", "D", "NN", "NE", "ND"),
+        help="panel point (m) and normal, NED",
+    )
     an.add_argument("--dpi", type=int, default=60, help="resolution of the frames (default 60)")
     an.set_defaults(fn=_cmd_animate)
     return p
@@ -633,7 +849,7 @@ def main(argv=None) -> int:
     except MemoryError:
         print(f"{prog}: error: out of memory", file=sys.stderr)
         return 2
-    except BrokenPipeError:   # `uvms params | head`: the reader left; not an error
+    except BrokenPipeError:  # `uvms params | head`: the reader left; not an error
         with contextlib.suppress(OSError):
             sys.stdout = open(os.devnull, "w")
         return 0
@@ -644,7 +860,10 @@ def main(argv=None) -> int:
     except Exception as exc:
         if os.environ.get("UVMS_DEBUG"):
             raise
-        print(f"{prog}: internal error: {type(exc).__name__}: {_one_line(exc)} (UVMS_DEBUG=1 shows the traceback)", file=sys.stderr)
+        print(
+            f"{prog}: internal error: {type(exc).__name__}: {_one_line(exc)} (UVMS_DEBUG=1 shows the traceback)",
+            file=sys.stderr,
+        )
         return 1
 
 

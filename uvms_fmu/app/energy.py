@@ -9,6 +9,7 @@ solution creates. Link drag and current are left out (both are zero in the thesi
 a prescribed constant-rate trajectory changes the kinetic energy in a jump at its rate steps
 (docs/trajectories.md), which ``balance`` reports separately.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -56,7 +57,9 @@ class Balance:
     @property
     def scale(self) -> float:
         """Energy scale for relative residuals: the largest of |E - E0| and the works, J."""
-        return float(max(np.abs(self.E - self.E[0]).max(), np.abs(self.W_damping).max(), np.abs(self.W_joints).max(), 1e-12))
+        return float(
+            max(np.abs(self.E - self.E[0]).max(), np.abs(self.W_damping).max(), np.abs(self.W_joints).max(), 1e-12)
+        )
 
 
 def _cumtrapz(t, p):
@@ -70,7 +73,9 @@ def balance(model: UVMSModel, t, p_n, quat, nu, q, qd, tau_q, tau_thr=None, brea
     trapezoidal rule; at the times in ``breaks`` (rate jumps of a prescribed trajectory) the
     jump of E between the samples either side is removed from the residual."""
     n = len(t)
-    E = np.array([kinetic_energy(model, nu[k], q[k], qd[k]) + potential_energy(model, p_n[k], quat[k], q[k]) for k in range(n)])
+    E = np.array(
+        [kinetic_energy(model, nu[k], q[k], qd[k]) + potential_energy(model, p_n[k], quat[k], q[k]) for k in range(n)]
+    )
     Pd = np.array([damping_power(model, nu[k]) for k in range(n)])
     Pj = np.einsum("ij,ij->i", tau_q, qd)
     Pt = np.zeros(n) if tau_thr is None else np.einsum("ij,ij->i", tau_thr, nu)

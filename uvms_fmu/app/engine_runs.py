@@ -1,5 +1,6 @@
 """The UVMS scenarios in the third-party engines: scenario SSPs with their parameter set, the
 compared variables, and one call to run a scenario in an engine (uvms_fmu.cosim.engines)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -11,7 +12,6 @@ from uvms_fmu.app import signals
 
 #: the variables compared across engines: vehicle position and Euler angles, arm joint torques
 SCENARIO_VARIABLES: tuple[str, ...] = tuple(signals.POSITION + signals.EULER + signals.TAU)
-
 
 
 # ------------------------------------------------------------------------------------------
@@ -29,15 +29,20 @@ def _typed_parameters(params: Mapping[str, Any], fmu_paths: Mapping[str, Path]) 
 
     mds = {inst: read_model_description(str(p)) for inst, p in fmu_paths.items()}
     types = {inst: {v.name: v.type for v in md.modelVariables} for inst, md in mds.items()}
-    items = {inst: {v.name: {it.name: int(it.value) for it in v.declaredType.items}
-                    for v in md.modelVariables if v.type == "Enumeration" and v.declaredType is not None}
-             for inst, md in mds.items()}
+    items = {
+        inst: {
+            v.name: {it.name: int(it.value) for it in v.declaredType.items}
+            for v in md.modelVariables
+            if v.type == "Enumeration" and v.declaredType is not None
+        }
+        for inst, md in mds.items()
+    }
     aliases = {inst: integer_aliases(p) for inst, p in fmu_paths.items()}
     out: dict[str, dict[str, Any]] = {}
     for q, v in params.items():
         inst, var = q.split(".", 1)
         t = types[inst][var]
-        if t == "Enumeration" and isinstance(v, str):       # an item name ("quintic")
+        if t == "Enumeration" and isinstance(v, str):  # an item name ("quintic")
             v = items[inst][var][v]
         conv = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool}.get(t, str)
         out.setdefault(inst, {})[aliases[inst].get(var, var)] = conv(v)
@@ -74,9 +79,15 @@ def write_scenario_ssp(scn, dest_dir, fmu_dir=None, name: Optional[str] = None) 
     return archive, folder
 
 
-def run_scenario(scn, engine: str, ssp_path, stop_time: Optional[float] = None,
-                 step: Optional[float] = None, variables: Sequence[str] = SCENARIO_VARIABLES,
-                 out_csv=None) -> Results:
+def run_scenario(
+    scn,
+    engine: str,
+    ssp_path,
+    stop_time: Optional[float] = None,
+    step: Optional[float] = None,
+    variables: Sequence[str] = SCENARIO_VARIABLES,
+    out_csv=None,
+) -> Results:
     """Run a scenario SSP (from :func:`write_scenario_ssp`) in ``engine`` (one of
     :data:`ENGINES`) for ``stop_time`` (default the scenario's) at ``step``."""
     stop = stop_time or scn.stop_time
@@ -86,5 +97,3 @@ def run_scenario(scn, engine: str, ssp_path, stop_time: Optional[float] = None,
     if engine == "ecos-cli":
         return ENGINES[engine](ssp_path, stop, h, variables, out_csv=out_csv)
     return ENGINES[engine](ssp_path, stop, h, variables)
-
-

@@ -7,6 +7,7 @@ squares. Failed cases are drawn as black crosses. When both axes are joint angle
 (``joint.<name>_deg``) the thesis's arm configurations (ch. 8, eq. 8.1-8.6, from the scenario
 files) are marked.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -27,8 +28,10 @@ def thesis_configurations() -> list[tuple[str, list[float]]]:
         if not s.thesis_section:
             continue
         moving = s.trajectory.profile != "hold"
-        for label, q in (("start", s.trajectory.q_start), ("end", s.trajectory.q_end))[:2 if moving else 1]:
-            out.append((f"{s.thesis_section} {label}" if moving else s.thesis_section, np.round(np.degrees(q), 6).tolist()))
+        for label, q in (("start", s.trajectory.q_start), ("end", s.trajectory.q_end))[: 2 if moving else 1]:
+            out.append(
+                (f"{s.thesis_section} {label}" if moving else s.thesis_section, np.round(np.degrees(q), 6).tolist())
+            )
     return out
 
 
@@ -37,7 +40,7 @@ def _marks(ix: int, iy: int) -> dict[tuple[float, float], list[str]]:
     pts: dict[tuple[float, float], list[str]] = {}
     for label, q in thesis_configurations():
         at = pts.setdefault((q[ix], q[iy]), [])
-        if label not in at:   # the torque-mode intervention scenarios repeat 8.2.2 and 8.3.2
+        if label not in at:  # the torque-mode intervention scenarios repeat 8.2.2 and 8.3.2
             at.append(label)
     return pts
 
@@ -90,19 +93,32 @@ def heatmap(df, x: str, y: str, color: str, out: str | Path, title: str | None =
             lo, hi = (float(np.nanmin(vals)), float(np.nanmax(vals))) if len(vals) else (0.0, 1.0)
             for (i, j), val in np.ndenumerate(grid.to_numpy(float)):
                 if np.isfinite(val):
-                    dark = abs(val) > 0.6 * lim if signed else (val - lo) < 0.35 * (hi - lo)   # RdBu ends, viridis low end
-                    ax.text(xs[j], ys[i], f"{val:.3g}", ha="center", va="center", fontsize=7, color="w" if dark else "k")
+                    dark = (
+                        abs(val) > 0.6 * lim if signed else (val - lo) < 0.35 * (hi - lo)
+                    )  # RdBu ends, viridis low end
+                    ax.text(
+                        xs[j], ys[i], f"{val:.3g}", ha="center", va="center", fontsize=7, color="w" if dark else "k"
+                    )
     else:
         im = ax.scatter(ok[x].astype(float), ok[y].astype(float), c=vals, marker="s", s=40, **kw)
     if len(bad):
-        ax.scatter(bad[x].astype(float), bad[y].astype(float), marker="x", color="k", s=50, label=f"failed ({len(bad)})")
+        ax.scatter(
+            bad[x].astype(float), bad[y].astype(float), marker="x", color="k", s=50, label=f"failed ({len(bad)})"
+        )
     fig.colorbar(im, ax=ax, label=f"{color} ({unit})" if unit else color)
     ix, iy = _joint_index(x), _joint_index(y)
     if marks and ix is not None and iy is not None:
         for (px, py), labels in _marks(ix, iy).items():
             ax.plot(px, py, marker="o", mfc="none", mec="magenta", ms=13, mew=2)
-            ax.annotate(", ".join(labels), (px, py), textcoords="offset points", xytext=(8, 8), fontsize=7, color="darkmagenta",
-                        bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.8))
+            ax.annotate(
+                ", ".join(labels),
+                (px, py),
+                textcoords="offset points",
+                xytext=(8, 8),
+                fontsize=7,
+                color="darkmagenta",
+                bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.8),
+            )
         ax.plot([], [], marker="o", mfc="none", mec="magenta", ls="", label="thesis configurations (ch. 8), projected")
     ax.set_xlabel(x)
     ax.set_ylabel(y)

@@ -1,5 +1,6 @@
 """Render the parameter files as Markdown tables (docs/parameters.md is generated from this) or
 as a terminal listing (``uvms params``: matrices one row a line, sources wrapped)."""
+
 from __future__ import annotations
 
 import textwrap

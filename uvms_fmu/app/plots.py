@@ -14,6 +14,7 @@ orientation, (c) joint angles), made to show what they claim:
 Panels are laid out in two columns: the response on the left, differences and loads on the
 right.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -73,14 +74,20 @@ def response_axes(res, title: str, ref=None):
 
     names = _names(res)
     t = res["time"]
-    dp = THRUSTER_FORCE.present(names)   # the four-FMU system: thruster forces too
+    dp = THRUSTER_FORCE.present(names)  # the four-FMU system: thruster forces too
     wrench = TAU_MANIPULATOR.present(names)
     split_yaw = yaw_needs_own_axis(res)
     left = ["pos", "att", *(["yaw"] if split_yaw else []), "joints"]
-    right = ([("dpos"), ("datt")] if ref is not None else []) + (["force", "moment"] if wrench else []) + (["thrust"] if dp else [])
+    right = (
+        ([("dpos"), ("datt")] if ref is not None else [])
+        + (["force", "moment"] if wrench else [])
+        + (["thrust"] if dp else [])
+    )
     rows = max(len(left), len(right))
     ncols = 2 if right else 1
-    fig, axes = plt.subplots(rows, ncols, figsize=(13 if ncols == 2 else 8, 2.7 * rows + 0.8), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(
+        rows, ncols, figsize=(13 if ncols == 2 else 8, 2.7 * rows + 0.8), sharex=True, squeeze=False
+    )
     letters = iter("abcdefghijklmnop")
     used = []
 
@@ -98,7 +105,7 @@ def response_axes(res, title: str, ref=None):
 
     def legend(ax, ncol=1):
         h, lab = ax.get_legend_handles_labels()
-        order = sorted(range(len(lab)), key=lambda k: lab[k] == REF_LABEL)   # the reference last
+        order = sorted(range(len(lab)), key=lambda k: lab[k] == REF_LABEL)  # the reference last
         ax.legend([h[k] for k in order], [lab[k] for k in order], loc="best", fontsize=7, ncol=ncol)
 
     i = 0
@@ -183,7 +190,7 @@ def _thrust_panel(res, t, ax_f) -> None:
     names = _names(res)
     for i, (name, sat) in enumerate(zip(THRUSTER_FORCE, THRUSTER_SATURATED), 1):
         f = res[name]
-        line, = ax_f.plot(t, f, lw=1, label=f"thruster {i}")
+        (line,) = ax_f.plot(t, f, lw=1, label=f"thruster {i}")
         if sat in names and np.any(res[sat] > 0.5):
             ax_f.plot(t[res[sat] > 0.5], f[res[sat] > 0.5], ".", ms=2, color=line.get_color())
     ax_f.set_ylabel("thrust [N]")

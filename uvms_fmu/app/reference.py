@@ -14,6 +14,7 @@ zero rate of change of the base twist components (``A0 = [w_0 x v_0, 0]``), with
 buoyancy and drag. For a prescribed joint trajectory only the first row is solved, with ``qdd``
 given. Integrated with scipy's DOP853 (tight tolerances) between the trajectory's breakpoints.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -100,9 +101,17 @@ class ReferenceResult:
         cols = {"time": self.t}
         from uvms_fmu.app import signals as s
 
-        for group, data in ((s.POSITION, self.p_n), (s.QUATERNION, self.quat), (s.EULER, self.euler),
-                            (s.NU, self.nu), (s.NU_DOT, self.nu_dot), (s.Q, self.q), (s.QD, self.qd),
-                            (s.TAU, self.tau_q), (s.TAU_MANIPULATOR, self.tau_arm)):
+        for group, data in (
+            (s.POSITION, self.p_n),
+            (s.QUATERNION, self.quat),
+            (s.EULER, self.euler),
+            (s.NU, self.nu),
+            (s.NU_DOT, self.nu_dot),
+            (s.Q, self.q),
+            (s.QD, self.qd),
+            (s.TAU, self.tau_q),
+            (s.TAU_MANIPULATOR, self.tau_arm),
+        ):
             for j, name in enumerate(group):
                 cols[name] = data[:, j]
         return Results.from_columns(cols)
@@ -127,7 +136,9 @@ class MonolithicUVMS:
         self.F_ee = F_ee
 
     # ---- one evaluation of the coupled dynamics ------------------------------------------
-    def evaluate(self, t: float, quat: np.ndarray, nu: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd_given=None, full=True):
+    def evaluate(
+        self, t: float, quat: np.ndarray, nu: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd_given=None, full=True
+    ):
         """Return ``(nu_dot, qdd, tau_arm_CO, tau_q)`` of the coupled system (with ``full=False``
         the last two are ``None``: the integrator needs only the accelerations)."""
         m = self.model
@@ -214,7 +225,9 @@ class MonolithicUVMS:
         y = y0
         for a, b in zip(cuts[:-1], cuts[1:]):
             sel = (t_eval >= a) & ((t_eval < b) | ((b == t_end) & (t_eval <= b)))
-            sol = solve_ivp(self._rhs, (a, b), y, method=method, rtol=rtol, atol=atol, max_step=max_step, dense_output=True)
+            sol = solve_ivp(
+                self._rhs, (a, b), y, method=method, rtol=rtol, atol=atol, max_step=max_step, dense_output=True
+            )
             if not sol.success:
                 raise RuntimeError(f"reference integration failed on [{a}, {b}] s: {sol.message}")
             if np.any(sel):
@@ -239,7 +252,9 @@ class MonolithicUVMS:
                 qk, qdk = ys[k, 13:19], ys[k, 19:25]
                 nd, _, ta, tq = self.evaluate(t[k], quat[k], ys[k, 7:13], qk, qdk)
             q[k], qd[k], nu_dot[k], tau_arm[k], tau_q[k] = qk, qdk, nd, ta, tq
-        return ReferenceResult(t=t, p_n=ys[:, :3], quat=quat, nu=ys[:, 7:13], q=q, qd=qd, nu_dot=nu_dot, tau_arm=tau_arm, tau_q=tau_q)
+        return ReferenceResult(
+            t=t, p_n=ys[:, :3], quat=quat, nu=ys[:, 7:13], q=q, qd=qd, nu_dot=nu_dot, tau_arm=tau_arm, tau_q=tau_q
+        )
 
 
 # --------------------------------------------------------------------------------------------
@@ -275,7 +290,9 @@ def momentum(model: UVMSModel, p_n: np.ndarray, quat: np.ndarray, nu: np.ndarray
     return L, H
 
 
-def kinetic_energy(model: UVMSModel, nu: np.ndarray, q: np.ndarray, qd: np.ndarray, nu_r: np.ndarray | None = None) -> float:
+def kinetic_energy(
+    model: UVMSModel, nu: np.ndarray, q: np.ndarray, qd: np.ndarray, nu_r: np.ndarray | None = None
+) -> float:
     """Kinetic energy (J) of vehicle (``M_RB``, plus ``M_A`` on the relative velocity) and arm links."""
     nu_r = nu if nu_r is None else nu_r
     E = 0.5 * float(nu @ model.vehicle.M_RB @ nu) + 0.5 * float(nu_r @ model.vehicle.M_A @ nu_r)

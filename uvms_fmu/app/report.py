@@ -4,6 +4,7 @@ Runs the five thesis scenarios through the FMUs and the master (default coupling
 ``default`` and the ``thesis`` parameter sets, draws each next to the monolithic reference, and
 writes the table of what the thesis reports (ch. 8-9) beside what this package computes.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -56,7 +57,7 @@ def generate(docs: Path) -> Path:
     figs.mkdir(parents=True, exist_ok=True)
     rows = []
     for path in sc.list_scenarios():
-        if path.stem not in THESIS:   # the intervention scenarios (int_*) are not thesis cases
+        if path.stem not in THESIS:  # the intervention scenarios (int_*) are not thesis cases
             continue
         base = sc.load_scenario(path)
         for pset in ("default", "thesis"):
@@ -64,7 +65,9 @@ def generate(docs: Path) -> Path:
             res = sc.run(scn, progress=False)
             ref = sc.reference(scn, t_eval=res["time"])
             err = max(np.abs(res[n] - ref[n]).max() for n in EULER)
-            png = plots.response_figure(res, f"{scn.name}, parameter set '{pset}'", figs / f"{scn.slug}_{pset}.png", ref)
+            png = plots.response_figure(
+                res, f"{scn.name}, parameter set '{pset}'", figs / f"{scn.slug}_{pset}.png", ref
+            )
             rows.append((scn.slug, pset, _metrics(res), err, png.name))
     lines = [
         "# Validation against the thesis",
@@ -85,13 +88,19 @@ def generate(docs: Path) -> Path:
     by = {(r[0], r[1]): r for r in rows}
     for slug in THESIS:
         d, t = by[(slug, "default")], by[(slug, "thesis")]
-        lines.append(f"| {slug} | {THESIS[slug]} | {_package_text(slug, d[2])} | {_package_text(slug, t[2])} | {max(d[3], t[3]):.1e} |")
+        lines.append(
+            f"| {slug} | {THESIS[slug]} | {_package_text(slug, d[2])} | {_package_text(slug, t[2])} | {max(d[3], t[3]):.1e} |"
+        )
     lines += ["", "## Figures", ""]
     for slug in THESIS:
         for pset in ("default", "thesis"):
             lines.append(f"![{slug} {pset}](figures/{by[(slug, pset)][4]})")
         lines.append("")
-    lines += ["## Where this package differs from the thesis, and why", "", (docs / "validation_notes.md").read_text(encoding="utf-8") if (docs / "validation_notes.md").exists() else ""]
+    lines += [
+        "## Where this package differs from the thesis, and why",
+        "",
+        (docs / "validation_notes.md").read_text(encoding="utf-8") if (docs / "validation_notes.md").exists() else "",
+    ]
     out = docs / "validation.md"
     out.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return out

@@ -36,6 +36,7 @@ A scenario file::
 Everything a scenario sets reaches the FMUs as parameter values of the SSP system, and the
 monolithic reference is built from the same parameter set, so the two are comparable.
 """
+
 from __future__ import annotations
 
 import difflib
@@ -54,7 +55,16 @@ import numpy as np
 from fmpy import read_model_description
 
 from uvms_fmu.errors import ParameterError, ResourceLimitError, ScenarioError, SystemFileError
-from uvms_fmu.boundary import ARM_PARAMS, CONSTANT_INPUTS, DP_PARAMS, JOINTS, MOUNT_PARAMS, NED, VEHICLE_PARAMS, scenario_settable_keys
+from uvms_fmu.boundary import (
+    ARM_PARAMS,
+    CONSTANT_INPUTS,
+    DP_PARAMS,
+    JOINTS,
+    MOUNT_PARAMS,
+    NED,
+    VEHICLE_PARAMS,
+    scenario_settable_keys,
+)
 from uvms_fmu.app import signals
 from uvms_fmu.app.system import FMU_DIR, SYSTEMS
 from uvms_fmu.physics.params import ParameterSet, check_joint_range, load_parameters
@@ -82,15 +92,26 @@ COUPLINGS = {
     "iterated": (0, 3, True),
 }
 DEFAULT_COUPLING = "interface-inertia+extrapolation"
-SCENARIO_KEYS = ("name", "system", "thesis_section", "parameter_set", "stop_time", "step",
-                 "ordering", "coupling", "current_ned", "start", "tolerance")
+SCENARIO_KEYS = (
+    "name",
+    "system",
+    "thesis_section",
+    "parameter_set",
+    "stop_time",
+    "step",
+    "ordering",
+    "coupling",
+    "current_ned",
+    "start",
+    "tolerance",
+)
 #: ``[scenario] start``: "rest" (level, at rest: the thesis cases) or "trim" (:func:`initial_attitude`)
 STARTS = ("rest", "trim")
 #: step = "auto": the output grid (s), the variables the tolerance bounds (rad) and its range
 AUTO_OUTPUT_INTERVAL = 0.01
 AUTO_VARS = (signals.EULER["roll"], signals.EULER["pitch"])
 AUTO_SCALES = None
-AUTO_TOLERANCE_RANGE = (0.0, 0.1)   # rad, exclusive .. inclusive: above 0.1 rad (5.7 deg) it bounds nothing useful
+AUTO_TOLERANCE_RANGE = (0.0, 0.1)  # rad, exclusive .. inclusive: above 0.1 rad (5.7 deg) it bounds nothing useful
 TRAJECTORY_KEYS = ("q_start_deg", "q_end_deg", "t_start", "duration", "profile")
 #: a run of more macro steps is refused before it starts: at the measured ~0.65 ms of wall
 #: time per step of the three UVMS FMUs (2-core machine, 2026-12-14) that is about 18 hours;
@@ -102,15 +123,18 @@ STEP_RTOL = 1e-9
 
 def _did_you_mean(key: str, known) -> str:
     close = difflib.get_close_matches(key, list(known), n=1, cutoff=0.6)
-    return f"unknown key; did you mean {close[0]!r}?" if close else \
-        f"unknown key (known: {', '.join(known)})"
+    return f"unknown key; did you mean {close[0]!r}?" if close else f"unknown key (known: {', '.join(known)})"
 
 
 def check_tolerance(tol, file, field: str) -> float:
     """The ``step = "auto"`` tolerance (rad) or :class:`ScenarioError` naming ``field``."""
     lo, hi = AUTO_TOLERANCE_RANGE
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not math.isfinite(tol) or not lo < tol <= hi:
-        raise ScenarioError(file, field, f"{tol!r} rad: the step = \"auto\" tolerance on roll and pitch per macro step must be a number in ({lo:g}, {hi:g}] rad")
+        raise ScenarioError(
+            file,
+            field,
+            f'{tol!r} rad: the step = "auto" tolerance on roll and pitch per macro step must be a number in ({lo:g}, {hi:g}] rad',
+        )
     return float(tol)
 
 
@@ -119,20 +143,28 @@ def check_step(stop_time: float, step: float, file, stop_field: str, step_field:
     positive and finite and divides ``T`` within round-off (``|n*h - T| <= 1e-9*T``),
     :class:`ResourceLimitError` above :data:`MAX_STEPS` steps."""
     if isinstance(step, bool) or not isinstance(step, (int, float)) or not math.isfinite(step) or step <= 0:
-        raise ScenarioError(file, step_field, f"{step!r} s: the macro step must be a positive, finite number of seconds")
+        raise ScenarioError(
+            file, step_field, f"{step!r} s: the macro step must be a positive, finite number of seconds"
+        )
     if not (math.isfinite(stop_time) and stop_time > 0):
         raise ScenarioError(file, stop_field, f"{stop_time!r} s must be positive and finite")
     if step > stop_time:
         raise ScenarioError(file, step_field, f"{step!r} s is longer than stop_time = {stop_time!r} s")
     ratio = stop_time / step
     if ratio > MAX_STEPS:
-        raise ResourceLimitError(f"{file}: {stop_field} = {stop_time!r} s at a {step!r} s step ({step_field}) is "
-                                 f"{ratio:.3g} macro steps, more than the limit of {MAX_STEPS:.0e} (about 18 h of wall time at 0.65 ms per step)")
+        raise ResourceLimitError(
+            f"{file}: {stop_field} = {stop_time!r} s at a {step!r} s step ({step_field}) is "
+            f"{ratio:.3g} macro steps, more than the limit of {MAX_STEPS:.0e} (about 18 h of wall time at 0.65 ms per step)"
+        )
     n = int(round(ratio))
     if abs(n * step - stop_time) > STEP_RTOL * stop_time:
-        raise ScenarioError(file, step_field, f"{step!r} s does not divide stop_time = {stop_time!r} s "
-                            f"({ratio:.6g} steps; |n*h - T| must be <= {STEP_RTOL:g}*T); choose e.g. "
-                            f"{stop_time / max(n, 1):.9g} s")
+        raise ScenarioError(
+            file,
+            step_field,
+            f"{step!r} s does not divide stop_time = {stop_time!r} s "
+            f"({ratio:.6g} steps; |n*h - T| must be <= {STEP_RTOL:g}*T); choose e.g. "
+            f"{stop_time / max(n, 1):.9g} s",
+        )
     return n
 
 
@@ -211,7 +243,11 @@ def scenario_from_raw(raw: dict, path: Path) -> Scenario:
     tolerance = None
     if s.get("step") == "auto":
         if "tolerance" not in s:
-            raise ScenarioError(path, "[scenario] tolerance", 'missing: step = "auto" needs a tolerance on roll and pitch, rad (e.g. 1e-5)')
+            raise ScenarioError(
+                path,
+                "[scenario] tolerance",
+                'missing: step = "auto" needs a tolerance on roll and pitch, rad (e.g. 1e-5)',
+            )
         tolerance = check_tolerance(s["tolerance"], path, "[scenario] tolerance")
         step = AUTO_OUTPUT_INTERVAL
     else:
@@ -241,15 +277,23 @@ def scenario_from_raw(raw: dict, path: Path) -> Scenario:
         if k not in settable:
             close = difflib.get_close_matches(k, settable, n=1)
             hint = f"did you mean {close[0]!r}? " if close else ""
-            raise ScenarioError(path, f"[parameters] {k}", f"does not reach the FMUs (built into the models); {hint}a scenario may set: {', '.join(settable)}")
-    if "current_ned" in s:   # [scenario] current_ned: shorthand for [parameters] environment.current_ned
+            raise ScenarioError(
+                path,
+                f"[parameters] {k}",
+                f"does not reach the FMUs (built into the models); {hint}a scenario may set: {', '.join(settable)}",
+            )
+    if "current_ned" in s:  # [scenario] current_ned: shorthand for [parameters] environment.current_ned
         if "environment.current_ned" in params:
-            raise ScenarioError(path, "[scenario] current_ned", "given twice: also [parameters] environment.current_ned")
+            raise ScenarioError(
+                path, "[scenario] current_ned", "given twice: also [parameters] environment.current_ned"
+            )
         params = {**params, "environment.current_ned": s["current_ned"]}
     try:
         ps = load_parameters(pset, overrides=params)
     except ParameterError as exc:
-        raise ScenarioError(path, f"[parameters] {exc.key}" if exc.key in params else "[scenario] parameter_set", exc.reason) from None
+        raise ScenarioError(
+            path, f"[parameters] {exc.key}" if exc.key in params else "[scenario] parameter_set", exc.reason
+        ) from None
     t = raw.get("trajectory")
     if not isinstance(t, dict):
         raise ScenarioError(path, "[trajectory]", "missing")
@@ -265,11 +309,17 @@ def scenario_from_raw(raw: dict, path: Path) -> Scenario:
             qs.append(qs[0])
             continue
         v = t.get(key)
-        if not (isinstance(v, list) and len(v) == 6 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+        if not (
+            isinstance(v, list)
+            and len(v) == 6
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+        ):
             raise ScenarioError(path, f"[trajectory] {key}", f"must be a list of 6 joint angles in deg, got {v!r}")
         q = np.radians(np.asarray(v, float))
         try:
-            check_joint_range(q, np.radians(ps["orion7r.joint_lower_deg"]), np.radians(ps["orion7r.joint_upper_deg"]), key)
+            check_joint_range(
+                q, np.radians(ps["orion7r.joint_lower_deg"]), np.radians(ps["orion7r.joint_upper_deg"]), key
+            )
         except ParameterError as exc:
             raise ScenarioError(path, f"[trajectory] {key}", exc.reason) from None
         qs.append(q)
@@ -284,9 +334,11 @@ def scenario_from_raw(raw: dict, path: Path) -> Scenario:
         raise ScenarioError(path, "[fmu_parameters]", "must be a table")
     for k in fmu_params:
         if k.split(".", 1)[0] not in {**FMU_PARAM_MAPS, **OPTIONAL_PARAM_MAPS} or "." not in k:
-            raise ScenarioError(path, f"[fmu_parameters] {k}", "must be 'vehicle.<var>', 'arm.<var>', 'coupling.<var>' or 'dp.<var>'")
+            raise ScenarioError(
+                path, f"[fmu_parameters] {k}", "must be 'vehicle.<var>', 'arm.<var>', 'coupling.<var>' or 'dp.<var>'"
+            )
         if start == "trim" and k == "vehicle.euler_0":
-            raise ScenarioError(path, f"[fmu_parameters] {k}", "given twice: start = \"trim\" sets the initial attitude")
+            raise ScenarioError(path, f"[fmu_parameters] {k}", 'given twice: start = "trim" sets the initial attitude')
     system = _get(s, "system", str, path, "scenario", str(DEFAULT_SYSTEM))
     system = Path(DEFAULT_SYSTEM.parent / SYSTEM_FILES[system] if system in SYSTEM_FILES else system)
     if not system.is_absolute():
@@ -318,17 +370,29 @@ def parse_assignment(text: str, option: str = "--param") -> tuple[str, Any]:
     key, sep, value = text.partition("=")
     key, value = key.strip(), value.strip()
     if not sep or not key or not value:
-        raise ScenarioError("<command line>", f"{option} {text!r}", "expected KEY=VALUE, e.g. orion7r.mass_air=60 "
-                            "or environment.current_ned=[0.2,0,0] or vehicle.n_substeps=2")
+        raise ScenarioError(
+            "<command line>",
+            f"{option} {text!r}",
+            "expected KEY=VALUE, e.g. orion7r.mass_air=60 or environment.current_ned=[0.2,0,0] or vehicle.n_substeps=2",
+        )
     try:
         return key, tomllib.loads(f"v = {value}")["v"]
     except tomllib.TOMLDecodeError:
-        raise ScenarioError("<command line>", f"{option} {key}", f"value {value!r} is not a number, true/false "
-                            "or a list of numbers such as [0.2, 0, 0]") from None
+        raise ScenarioError(
+            "<command line>",
+            f"{option} {key}",
+            f"value {value!r} is not a number, true/false or a list of numbers such as [0.2, 0, 0]",
+        ) from None
 
 
-def with_overrides(scn: Scenario, *, stop_time: float | None = None, parameter_set: str | None = None,
-                   params: dict[str, Any] | None = None, option: str = "--param") -> Scenario:
+def with_overrides(
+    scn: Scenario,
+    *,
+    stop_time: float | None = None,
+    parameter_set: str | None = None,
+    params: dict[str, Any] | None = None,
+    option: str = "--param",
+) -> Scenario:
     """A copy of ``scn`` with the command line's overrides, checked as the scenario file's
     keys are: ``stop_time`` (s; the step must divide it), ``parameter_set``, and ``params``,
     each either a physics key a scenario may set (``[parameters]``, e.g. ``orion7r.mass_air``,
@@ -359,16 +423,22 @@ def with_overrides(scn: Scenario, *, stop_time: float | None = None, parameter_s
         else:
             close = difflib.get_close_matches(key, list(settable), n=1)
             hint = f"did you mean {close[0]!r}? " if close else ""
-            raise ScenarioError(scn.path, f"{option} {key}", f"not a parameter a scenario may set; {hint}physics keys: "
-                                f"{', '.join(settable)}; or an FMU parameter 'instance.variable' of "
-                                f"{', '.join(instances)}")
+            raise ScenarioError(
+                scn.path,
+                f"{option} {key}",
+                f"not a parameter a scenario may set; {hint}physics keys: "
+                f"{', '.join(settable)}; or an FMU parameter 'instance.variable' of "
+                f"{', '.join(instances)}",
+            )
     if params:
         try:
             load_parameters(pset, overrides=physics)
         except ParameterError as exc:
             if exc.key in params:
                 unit = load_parameters(pset).entries[exc.key].unit
-                raise ScenarioError(scn.path, f"{option} {exc.key}", f"{exc.reason}{f' ({unit})' if unit else ''}") from None
+                raise ScenarioError(
+                    scn.path, f"{option} {exc.key}", f"{exc.reason}{f' ({unit})' if unit else ''}"
+                ) from None
             raise ScenarioError(scn.path, "--set", f"{exc.key}: {exc.reason}") from None
         changes["parameters"], changes["fmu_parameters"] = physics, raw
     elif parameter_set is not None:
@@ -416,6 +486,7 @@ def _read_model_description(fmu: str, mtime_ns: int, size: int):
     if md.coSimulation is None:
         raise _FmuProblem("not a Co-Simulation FMU")
     from fmpy import platform
+
     with zipfile.ZipFile(fmu) as z:
         ident = md.coSimulation.modelIdentifier
         if not any(n.startswith(f"binaries/{platform}/{ident}.") for n in z.namelist()):
@@ -433,8 +504,12 @@ def _scalar_names(md_cache: dict, fmu: Path, var: str, component: str = "?", sys
 def check_connectors(spec, system_file) -> None:
     """Each declared connector of the system file against its FMU: the variable exists, its
     kind matches the FMU's causality and its unit the FMU's unit (SSP 1.0 section 5.3.5)."""
-    kinds = {"input": ("input", "inout"), "output": ("output", "inout"),
-             "parameter": ("parameter", "calculatedParameter", "input"), "calculatedParameter": ("calculatedParameter", "output")}
+    kinds = {
+        "input": ("input", "inout"),
+        "output": ("output", "inout"),
+        "parameter": ("parameter", "calculatedParameter", "input"),
+        "calculatedParameter": ("calculatedParameter", "output"),
+    }
     for (comp, name), (kind, typ, unit, where) in getattr(spec, "connectors", {}).items():
         if comp not in spec.components:
             continue
@@ -443,9 +518,13 @@ def check_connectors(spec, system_file) -> None:
         if v is None:
             close = difflib.get_close_matches(name, [x.name for x in md.modelVariables], n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise SystemFileError(system_file, where, f"the FMU {spec.fmu_path(comp).name} has no variable {name!r}{hint}")
+            raise SystemFileError(
+                system_file, where, f"the FMU {spec.fmu_path(comp).name} has no variable {name!r}{hint}"
+            )
         if v.causality in kinds and kind not in kinds[v.causality]:
-            raise SystemFileError(system_file, where, f"kind {kind!r} but {comp}.{name} has causality {v.causality!r} in its FMU")
+            raise SystemFileError(
+                system_file, where, f"kind {kind!r} but {comp}.{name} has causality {v.causality!r} in its FMU"
+            )
         if typ is not None and typ != v.type and not (typ == "Integer" and v.type == "Enumeration"):
             raise SystemFileError(system_file, where, f"type {typ} but {comp}.{name} is {v.type} in its FMU")
         if typ == "Real" and (unit or None) != (v.unit or None):
@@ -465,8 +544,11 @@ def expand_record(spec, patterns, system_file, option: str = "--record") -> list
         hit = [pat] if pat in names else [n for n in names if fnmatch.fnmatchcase(n, pat)]
         if not hit:
             close = difflib.get_close_matches(pat, names, n=2)
-            hint = f"; did you mean {' or '.join(map(repr, close))}?" if close else \
-                f" (components: {', '.join(spec.components)}; e.g. 'vehicle.nu.*')"
+            hint = (
+                f"; did you mean {' or '.join(map(repr, close))}?"
+                if close
+                else f" (components: {', '.join(spec.components)}; e.g. 'vehicle.nu.*')"
+            )
             raise ScenarioError(system_file, option, f"pattern {pat!r} matches no Real variable of the system{hint}")
         out += hit
     return list(dict.fromkeys(out))
@@ -486,10 +568,15 @@ def initial_attitude(scn: Scenario) -> np.ndarray:
 
     ps = scn.parameter_set_obj()
     try:
-        trim = solve_trim(VehicleModel.from_parameters(ps), ArmModel.from_parameters(ps), MountModel.from_parameters(ps),
-                          scn.trajectory.q_start, ps["environment.g"])
+        trim = solve_trim(
+            VehicleModel.from_parameters(ps),
+            ArmModel.from_parameters(ps),
+            MountModel.from_parameters(ps),
+            scn.trajectory.q_start,
+            ps["environment.g"],
+        )
     except ValueError as exc:
-        raise ScenarioError(scn.path, "[scenario] start", f"\"trim\": {exc}") from None
+        raise ScenarioError(scn.path, "[scenario] start", f'"trim": {exc}') from None
     return trim.euler
 
 
@@ -521,8 +608,8 @@ def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str
     for inst, mapping in {**FMU_PARAM_MAPS, **optional}.items():
         for var, key in mapping.items():
             put(inst, var, ps[key])
-    for key, targets in CONSTANT_INPUTS.items():   # e.g. the ocean current, to both FMUs
-        if np.any(np.asarray(ps[key]) != 0):         # zero is every FMU's start value
+    for key, targets in CONSTANT_INPUTS.items():  # e.g. the ocean current, to both FMUs
+        if np.any(np.asarray(ps[key]) != 0):  # zero is every FMU's start value
             for inst, var in targets:
                 put(inst, var, ps[key])
     tr = scn.trajectory
@@ -535,11 +622,11 @@ def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str
     c, e, _ = COUPLINGS[coupling or scn.coupling]
     put(signals.VEHICLE, "coupling", c)
     put(signals.VEHICLE, "extrapolation", e)
-    if scn.start == "trim":   # the vehicle at its trim attitude; under DP the integral preloaded to match
+    if scn.start == "trim":  # the vehicle at its trim attitude; under DP the integral preloaded to match
         put(signals.VEHICLE, "euler_0", initial_attitude(scn))
         if signals.DP in paths:
             put(signals.DP, "trim_start", True)
-    if signals.ARMCTL in paths:   # the joint torque controller follows the scenario's trajectory
+    if signals.ARMCTL in paths:  # the joint torque controller follows the scenario's trajectory
         put(signals.ARMCTL, "q_start", tr.q_start)
         put(signals.ARMCTL, "q_end", tr.q_end)
         put(signals.ARMCTL, "t_start", float(tr.t_start))
@@ -548,13 +635,19 @@ def fmu_parameters(scn: Scenario, spec, coupling: str | None = None) -> dict[str
     for k, v in scn.fmu_parameters.items():
         inst, var = k.split(".", 1)
         if inst not in paths:
-            raise ScenarioError(scn.path, f"[fmu_parameters] {k}", f"the system has no component {inst!r} (a 'dp.' parameter needs system = \"uvms_dp\")")
+            raise ScenarioError(
+                scn.path,
+                f"[fmu_parameters] {k}",
+                f"the system has no component {inst!r} (a 'dp.' parameter needs system = \"uvms_dp\")",
+            )
         try:
             put(inst, var, v)
         except ScenarioError as e:
             raise ScenarioError(scn.path, f"[fmu_parameters] {k}", e.problem) from None
         except (TypeError, ValueError):
-            raise ScenarioError(scn.path, f"[fmu_parameters] {k}", f"value {v!r} is not a number, a list of numbers or a boolean") from None
+            raise ScenarioError(
+                scn.path, f"[fmu_parameters] {k}", f"value {v!r} is not a number, a list of numbers or a boolean"
+            ) from None
     return out
 
 
@@ -572,24 +665,36 @@ ITERATION_VARS = signals.BASE_ACCELERATION + signals.TAU_MANIPULATOR
 
 
 RECORD = (
-    signals.POSITION + signals.EULER + signals.Q + signals.QD + signals.TAU + signals.EE_POSITION
+    signals.POSITION
+    + signals.EULER
+    + signals.Q
+    + signals.QD
+    + signals.TAU
+    + signals.EE_POSITION
     + [signals.MOUNT_POWER]
-    + signals.TAU_MANIPULATOR   # the response plot's wrench panels
+    + signals.TAU_MANIPULATOR  # the response plot's wrench panels
 )
 
 
 #: recorded besides RECORD when the system has the DP controller
-RECORD_DP = (signals.THRUSTER_FORCE + signals.THRUSTER_SATURATED + signals.TAU_CMD + signals.TAU_FEEDFORWARD
-             + signals.REFERENCE_POSE)
+RECORD_DP = (
+    signals.THRUSTER_FORCE
+    + signals.THRUSTER_SATURATED
+    + signals.TAU_CMD
+    + signals.TAU_FEEDFORWARD
+    + signals.REFERENCE_POSE
+)
 
 
 #: recorded besides RECORD when the system has these components (issue 11, docs/interventions.md)
 RECORD_OPTIONAL = {
     signals.ARMCTL: [n for v in ("q_ref", "tau", "saturated") for n in signals.Group(signals.ARMCTL, v, JOINTS)]
     + [signals.MANIPULABILITY],
-    signals.ENV: ([n for v in ("penetration", "normal_force") for n in signals.Group(signals.ENV, v, ("seabed", "panel"))]
-                  + [n for v in ("contact_force_ned", "tip_ned") for n in signals.Group(signals.ENV, v, NED)]
-                  + signals.CONTACT_WRENCH),
+    signals.ENV: (
+        [n for v in ("penetration", "normal_force") for n in signals.Group(signals.ENV, v, ("seabed", "panel"))]
+        + [n for v in ("contact_force_ned", "tip_ned") for n in signals.Group(signals.ENV, v, NED)]
+        + signals.CONTACT_WRENCH
+    ),
 }
 
 
@@ -597,11 +702,25 @@ RECORD_OPTIONAL = {
 SUMMARY_RECORD = RECORD[:12]
 
 
-def run(scn: Scenario, system: Path | None = None, step: float | None = None, ordering: str | None = None,
-        progress: bool | None = None, output_csv: Path | None = None, stop_time: float | None = None,
-        coupling: str | None = None, iterate=None, record=None, record_connections: bool = True,
-        sink=None, record_every: int = 1, interrupt=None, ensure_fmus: bool = True, tolerance: float | None = None,
-        **master_kw):
+def run(
+    scn: Scenario,
+    system: Path | None = None,
+    step: float | None = None,
+    ordering: str | None = None,
+    progress: bool | None = None,
+    output_csv: Path | None = None,
+    stop_time: float | None = None,
+    coupling: str | None = None,
+    iterate=None,
+    record=None,
+    record_connections: bool = True,
+    sink=None,
+    record_every: int = 1,
+    interrupt=None,
+    ensure_fmus: bool = True,
+    tolerance: float | None = None,
+    **master_kw,
+):
     """Co-simulate a scenario with the project's master; returns the master's structured array
     (or ``sink``, a :class:`uvms_fmu.cosim.results.ResultWriter`, when given: results streamed).
 
@@ -628,14 +747,21 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
     if auto:
         tol = tolerance if tolerance is not None else scn.tolerance
         if tol is None:
-            raise ScenarioError(scn.path, "tolerance", 'missing: step = "auto" needs a tolerance on roll and pitch, rad')
+            raise ScenarioError(
+                scn.path, "tolerance", 'missing: step = "auto" needs a tolerance on roll and pitch, rad'
+            )
         tol = check_tolerance(tol, scn.path, "tolerance" if tolerance is not None else "[scenario] tolerance")
         step = None
     elif tolerance is not None:
         raise ScenarioError(scn.path, "tolerance", 'only with step = "auto"')
     h = step if step is not None else (AUTO_OUTPUT_INTERVAL if auto else scn.step)
-    check_step(T, h, scn.path, "stop_time" if stop_time is not None else "[scenario] stop_time",
-               "step" if step is not None else "[scenario] step")
+    check_step(
+        T,
+        h,
+        scn.path,
+        "stop_time" if stop_time is not None else "[scenario] stop_time",
+        "step" if step is not None else "[scenario] step",
+    )
     if ensure_fmus and system.resolve() in {(DEFAULT_SYSTEM.parent / f).resolve() for f in SYSTEM_FILES.values()}:
         ensure_built(FMU_DIR)
     extract = None
@@ -645,7 +771,9 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
         spec = read_ssd(system, extract_dir=extract)
         for inst in FMU_PARAM_MAPS:
             if inst not in spec.components:
-                raise ScenarioError(system, f"component {inst!r}", "missing: the system must have the vehicle, arm and coupling FMUs")
+                raise ScenarioError(
+                    system, f"component {inst!r}", "missing: the system must have the vehicle, arm and coupling FMUs"
+                )
         check_connectors(spec, getattr(spec, "source_file", system))
         coupling = coupling or scn.coupling
         if coupling not in COUPLINGS:
@@ -657,12 +785,18 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
             ordering = "jacobi"  # the iterated step is a repeated Jacobi step (uvms_fmu.cosim.master)
             iterate = iterate or default_iteration()
             if auto:
-                raise ScenarioError(scn.path, "coupling", f'{coupling!r} (an iterated step) cannot be combined with step = "auto"')
+                raise ScenarioError(
+                    scn.path, "coupling", f'{coupling!r} (an iterated step) cannot be combined with step = "auto"'
+                )
         if auto:
             from uvms_fmu.cosim.adaptive import AdaptiveStep
 
-            master_kw["adaptive"] = AdaptiveStep(tolerance=tol, vars=tuple(AUTO_VARS), output_interval=h,
-                                                 scales=None if AUTO_SCALES is None else tuple(x if x else 1.0 / T for x in AUTO_SCALES))
+            master_kw["adaptive"] = AdaptiveStep(
+                tolerance=tol,
+                vars=tuple(AUTO_VARS),
+                output_interval=h,
+                scales=None if AUTO_SCALES is None else tuple(x if x else 1.0 / T for x in AUTO_SCALES),
+            )
         try:
             return simulate(
                 spec,
@@ -670,13 +804,19 @@ def run(scn: Scenario, system: Path | None = None, step: float | None = None, or
                 step="auto" if auto else h,
                 ordering=ordering or scn.ordering,
                 iterate=iterate,
-                record=(RECORD + (RECORD_DP if signals.DP in spec.components else [])
-                        + [r for c, rr in RECORD_OPTIONAL.items() if c in spec.components for r in rr]) if record is None else record,
+                record=(
+                    RECORD
+                    + (RECORD_DP if signals.DP in spec.components else [])
+                    + [r for c, rr in RECORD_OPTIONAL.items() if c in spec.components for r in rr]
+                )
+                if record is None
+                else record,
                 record_connections=record_connections,
                 progress=progress,
                 parameter_overrides=params,
                 output_csv=output_csv,
-                order=([signals.DP] if signals.DP in spec.components else []) + [signals.VEHICLE, signals.COUPLING, signals.ARM]
+                order=([signals.DP] if signals.DP in spec.components else [])
+                + [signals.VEHICLE, signals.COUPLING, signals.ARM]
                 + [c for c in TRAILING_COMPONENTS if c in spec.components],
                 sink=sink,
                 record_every=record_every,
@@ -706,7 +846,7 @@ def reference(scn: Scenario, t_eval: np.ndarray | None = None, stop_time: float 
     T = stop_time or scn.stop_time
     if t_eval is None:
         t_eval = np.linspace(0.0, T, int(round(T / scn.step)) + 1)
-    x0 = None if scn.start == "rest" else initial_state(euler=initial_attitude(scn))   # rest: unchanged
+    x0 = None if scn.start == "rest" else initial_state(euler=initial_attitude(scn))  # rest: unchanged
     return MonolithicUVMS(model, scn.trajectory).simulate(T, x0=x0, t_eval=t_eval).to_results()
 
 

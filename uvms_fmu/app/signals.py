@@ -11,6 +11,7 @@ FMUs' model descriptions and that no other app module spells one of these names 
     EULER["pitch"]              # 'vehicle.euler.pitch'
     POSITION.stack(results)     # (n, 3) array of the north, east, down columns
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -81,34 +82,51 @@ class Group:
 
 
 # ---- the vehicle (fmus/minerva2)
-POSITION = Group(VEHICLE, "position_ned", NED)          # m, NED
-QUATERNION = Group(VEHICLE, "quaternion", QUAT)         # body to NED
-EULER = Group(VEHICLE, "euler", RPY)                    # rad, ZYX
-NU = Group(VEHICLE, "nu", DOF)                          # m/s, rad/s, body frame
-NU_DOT = Group(VEHICLE, "nu_dot", DOF)                  # m/s2, rad/s2, body frame
+POSITION = Group(VEHICLE, "position_ned", NED)  # m, NED
+QUATERNION = Group(VEHICLE, "quaternion", QUAT)  # body to NED
+EULER = Group(VEHICLE, "euler", RPY)  # rad, ZYX
+NU = Group(VEHICLE, "nu", DOF)  # m/s, rad/s, body frame
+NU_DOT = Group(VEHICLE, "nu_dot", DOF)  # m/s2, rad/s2, body frame
 # ---- the arm (fmus/orion7r)
-Q = Group(ARM, "q", JOINTS)                             # rad
-QD = Group(ARM, "qd", JOINTS)                           # rad/s
-TAU = Group(ARM, "tau", JOINTS)                         # N.m
-EE_POSITION = Group(ARM, "ee_position", XYZ)            # m, frame 0
-CONTACT_WRENCH = Group(ARM, "contact_wrench", WR)       # N, N.m, frame 0
+Q = Group(ARM, "q", JOINTS)  # rad
+QD = Group(ARM, "qd", JOINTS)  # rad/s
+TAU = Group(ARM, "tau", JOINTS)  # N.m
+EE_POSITION = Group(ARM, "ee_position", XYZ)  # m, frame 0
+CONTACT_WRENCH = Group(ARM, "contact_wrench", WR)  # N, N.m, frame 0
 # ---- the coupling (fmus/coupling)
-TAU_MANIPULATOR = Group(COUPLING, "tau_manipulator", GEN)       # N, N.m, body frame at CO
-BASE_ACCELERATION = Group(COUPLING, "base_acceleration", TW)    # m/s2, rad/s2, frame 0
-MOUNT_POWER = f"{COUPLING}.mount_power"                         # W
+TAU_MANIPULATOR = Group(COUPLING, "tau_manipulator", GEN)  # N, N.m, body frame at CO
+BASE_ACCELERATION = Group(COUPLING, "base_acceleration", TW)  # m/s2, rad/s2, frame 0
+MOUNT_POWER = f"{COUPLING}.mount_power"  # W
 # ---- the DP controller (fmus/dp)
-THRUSTER_FORCE = Group(DP, "thruster_force", size=7)            # N, Tables 1.3-1.4
-THRUSTER_SATURATED = Group(DP, "thruster_saturated", size=7)    # 1
+THRUSTER_FORCE = Group(DP, "thruster_force", size=7)  # N, Tables 1.3-1.4
+THRUSTER_SATURATED = Group(DP, "thruster_saturated", size=7)  # 1
 TAU_CMD = Group(DP, "tau_cmd", GEN)
 TAU_ACHIEVED = Group(DP, "tau_achieved", GEN)
 TAU_FEEDFORWARD = Group(DP, "tau_feedforward", GEN)
-REFERENCE_POSE = Group(DP, "reference_pose", NED + RPY)         # m, rad
+REFERENCE_POSE = Group(DP, "reference_pose", NED + RPY)  # m, rad
 # ---- the arm controller (fmus/armctl)
 MANIPULABILITY = f"{ARMCTL}.manipulability"
 
 #: every group (the test checks each against the FMUs)
-GROUPS = (POSITION, QUATERNION, EULER, NU, NU_DOT, Q, QD, TAU, EE_POSITION, CONTACT_WRENCH,
-          TAU_MANIPULATOR, BASE_ACCELERATION, THRUSTER_FORCE, THRUSTER_SATURATED, TAU_CMD,
-          TAU_ACHIEVED, TAU_FEEDFORWARD, REFERENCE_POSE)
+GROUPS = (
+    POSITION,
+    QUATERNION,
+    EULER,
+    NU,
+    NU_DOT,
+    Q,
+    QD,
+    TAU,
+    EE_POSITION,
+    CONTACT_WRENCH,
+    TAU_MANIPULATOR,
+    BASE_ACCELERATION,
+    THRUSTER_FORCE,
+    THRUSTER_SATURATED,
+    TAU_CMD,
+    TAU_ACHIEVED,
+    TAU_FEEDFORWARD,
+    REFERENCE_POSE,
+)
 #: single scalars
 SCALARS = (MOUNT_POWER, MANIPULABILITY)

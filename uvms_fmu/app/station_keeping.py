@@ -11,16 +11,35 @@ interval (s). Energy: the thrusters' mechanical work on the vehicle, ``int |(T f
 (J; the thesis gives no propeller data, so no electrical power), and the thrust effort
 ``int sum_i |f_i| dt`` (N s).
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-from uvms_fmu.app.signals import (EULER, NU, POSITION, REFERENCE_POSE, TAU_ACHIEVED, TAU_FEEDFORWARD, TAU_MANIPULATOR,
-                                  THRUSTER_FORCE, THRUSTER_SATURATED)
+from uvms_fmu.app.signals import (
+    EULER,
+    NU,
+    POSITION,
+    REFERENCE_POSE,
+    TAU_ACHIEVED,
+    TAU_FEEDFORWARD,
+    TAU_MANIPULATOR,
+    THRUSTER_FORCE,
+    THRUSTER_SATURATED,
+)
 
 #: what a DP run must record for :func:`metrics`
-RECORD_SK = (POSITION + EULER + NU + THRUSTER_FORCE + THRUSTER_SATURATED + TAU_ACHIEVED + REFERENCE_POSE
-             + TAU_MANIPULATOR + TAU_FEEDFORWARD)
+RECORD_SK = (
+    POSITION
+    + EULER
+    + NU
+    + THRUSTER_FORCE
+    + THRUSTER_SATURATED
+    + TAU_ACHIEVED
+    + REFERENCE_POSE
+    + TAU_MANIPULATOR
+    + TAU_FEEDFORWARD
+)
 
 
 def _wrap(a):
@@ -94,7 +113,10 @@ def _g(x: float) -> str:
 COLUMNS = (
     ("max / RMS position error (m)", lambda m: f"{_g(m['max_position_error_m'])} / {_g(m['rms_position_error_m'])}"),
     ("max depth error (m)", lambda m: _g(m["max_depth_error_m"])),
-    ("max / RMS attitude error (deg)", lambda m: f"{_g(m['max_attitude_error_deg'])} / {_g(m['rms_attitude_error_deg'])}"),
+    (
+        "max / RMS attitude error (deg)",
+        lambda m: f"{_g(m['max_attitude_error_deg'])} / {_g(m['rms_attitude_error_deg'])}",
+    ),
     ("max roll / pitch / yaw error (deg)", lambda m: " / ".join(_g(m[f"max_{a}_error_deg"]) for a in EULER.components)),
     ("peak thrust (N)", lambda m: f"{m['peak_thrust_N']:.0f}"),
     ("time saturated / longest (s)", lambda m: f"{m['time_saturated_s']:.2f} / {m['longest_saturated_s']:.2f}"),
@@ -102,9 +124,21 @@ COLUMNS = (
     ("thrust effort (kN s)", lambda m: f"{m['thrust_effort_Ns'] / 1000:.1f}"),
 )
 #: CSV columns: the scenario, then every scalar of :func:`metrics` at full precision
-CSV_KEYS = ("max_position_error_m", "rms_position_error_m", "max_depth_error_m", "max_attitude_error_deg", "rms_attitude_error_deg",
-            "max_roll_error_deg", "max_pitch_error_deg", "max_yaw_error_deg", "peak_thrust_N", "time_saturated_s",
-            "longest_saturated_s", "energy_J", "thrust_effort_Ns")
+CSV_KEYS = (
+    "max_position_error_m",
+    "rms_position_error_m",
+    "max_depth_error_m",
+    "max_attitude_error_deg",
+    "rms_attitude_error_deg",
+    "max_roll_error_deg",
+    "max_pitch_error_deg",
+    "max_yaw_error_deg",
+    "peak_thrust_N",
+    "time_saturated_s",
+    "longest_saturated_s",
+    "energy_J",
+    "thrust_effort_Ns",
+)
 
 
 def markdown_table(rows: list[tuple[str, dict]]) -> str:
@@ -121,7 +155,9 @@ def csv_table(rows: list[tuple[str, dict]]) -> str:
     return "\n".join(out) + "\n"
 
 
-def run_table(scenarios, stop_time: float | None = None, progress: bool = True, system=None, keep=()) -> list[tuple[str, dict]]:
+def run_table(
+    scenarios, stop_time: float | None = None, progress: bool = True, system=None, keep=()
+) -> list[tuple[str, dict]]:
     """Run each DP scenario (paths or :class:`uvms_fmu.app.scenario.Scenario`) through the FMUs
     with :func:`run_metrics` (``stop_time`` s replaces the scenarios'), a tqdm bar over the runs;
     returns ``[(scenario slug, metrics), ...]`` in the given order. The results of the slugs in
@@ -193,7 +229,9 @@ def write_figures(rows: list[tuple[str, dict]], folder) -> list:
         axes[1].plot(t, np.degrees(r[REFERENCE_POSE["yaw"]]), "--", label="reference")
         for i, name in enumerate(THRUSTER_FORCE, 1):
             axes[2].plot(t, r[name], lw=0.9, label=f"f{i}")
-        axes[0].set_title("manoeuvre: 1 m surge + 30 deg heading at t = 5 s while the arm moves (measured feed-forward)", fontsize=9)
+        axes[0].set_title(
+            "manoeuvre: 1 m surge + 30 deg heading at t = 5 s while the arm moves (measured feed-forward)", fontsize=9
+        )
         for ax, yl in zip(axes, ("m", "deg", "N")):
             ax.set_ylabel(yl)
             ax.grid(True)
@@ -206,4 +244,14 @@ def write_figures(rows: list[tuple[str, dict]], folder) -> list:
     return out
 
 
-__all__ = ["RECORD_SK", "metrics", "run_metrics", "COLUMNS", "markdown_table", "csv_table", "run_table", "FIGURES", "write_figures"]
+__all__ = [
+    "RECORD_SK",
+    "metrics",
+    "run_metrics",
+    "COLUMNS",
+    "markdown_table",
+    "csv_table",
+    "run_table",
+    "FIGURES",
+    "write_figures",
+]

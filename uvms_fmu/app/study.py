@@ -8,6 +8,7 @@ monolithic reference over the run, whether the run stayed stable, and its wall t
 observed order of convergence and the largest stable step of each. Writes ``study.csv``, a
 Markdown table and a convergence plot.
 """
+
 from __future__ import annotations
 
 import csv
@@ -58,7 +59,9 @@ def _one(args):
     t0 = time.perf_counter()
     row = {"case": name, "coupling": coupling, "ordering": ordering, "step_s": h}
     try:
-        res = sc.run(scn, system=system, step=h, stop_time=DURATION, coupling=coupling, ordering=ordering, progress=False)
+        res = sc.run(
+            scn, system=system, step=h, stop_time=DURATION, coupling=coupling, ordering=ordering, progress=False
+        )
         k = int(round(h / ref_dt))
         e = ref_euler[::k]
         p = ref_pos[::k]
@@ -68,7 +71,14 @@ def _one(args):
         ok = all(math.isfinite(x) for x in errs + [perr]) and max(errs) < STABLE_BOUND
         row.update(err_roll=errs[0], err_pitch=errs[1], err_yaw=errs[2], err_pos=perr, stable=ok)
     except Exception as exc:  # a diverging run ends in an FMU error: that is the result
-        row.update(err_roll=math.nan, err_pitch=math.nan, err_yaw=math.nan, err_pos=math.nan, stable=False, error=type(exc).__name__)
+        row.update(
+            err_roll=math.nan,
+            err_pitch=math.nan,
+            err_yaw=math.nan,
+            err_pos=math.nan,
+            stable=False,
+            error=type(exc).__name__,
+        )
     row["wall_s"] = time.perf_counter() - t0
     return row
 
@@ -84,7 +94,9 @@ def _read_csv(path: Path) -> list[dict]:
     return rows
 
 
-def run_study(out_dir: Path, steps=STEPS, case_names=None, workers: int = 2, progress=print, variants=VARIANTS, merge=False) -> list[dict]:
+def run_study(
+    out_dir: Path, steps=STEPS, case_names=None, workers: int = 2, progress=print, variants=VARIANTS, merge=False
+) -> list[dict]:
     """Run the study; with ``merge`` the new rows replace the matching ones of an existing
     ``study.csv`` in ``out_dir`` (to redo one variant)."""
     import tempfile
@@ -119,7 +131,11 @@ def run_study(out_dir: Path, steps=STEPS, case_names=None, workers: int = 2, pro
                 progress(f"{i + 1}/{len(jobs)} runs")
     if merge and (out_dir / "study.csv").exists():
         new = {(r["case"], r["coupling"], r["ordering"], r["step_s"]) for r in rows}
-        old = [r for r in _read_csv(out_dir / "study.csv") if (r["case"], r["coupling"], r["ordering"], r["step_s"]) not in new]
+        old = [
+            r
+            for r in _read_csv(out_dir / "study.csv")
+            if (r["case"], r["coupling"], r["ordering"], r["step_s"]) not in new
+        ]
         rows = old + rows
         order = {n: i for i, n in enumerate(cases())}
         vorder = {v: i for i, v in enumerate(VARIANTS)}
@@ -130,8 +146,15 @@ def run_study(out_dir: Path, steps=STEPS, case_names=None, workers: int = 2, pro
 
 def observed_order(rows, case, coupling, ordering) -> float:
     """Slope of log(max attitude error) against log(step) over the stable steps <= 20 ms."""
-    pts = [(r["step_s"], max(r["err_roll"], r["err_pitch"], r["err_yaw"])) for r in rows
-           if r["case"] == case and r["coupling"] == coupling and r["ordering"] == ordering and r["stable"] and r["step_s"] <= 0.02]
+    pts = [
+        (r["step_s"], max(r["err_roll"], r["err_pitch"], r["err_yaw"]))
+        for r in rows
+        if r["case"] == case
+        and r["coupling"] == coupling
+        and r["ordering"] == ordering
+        and r["stable"]
+        and r["step_s"] <= 0.02
+    ]
     pts = [(h, e) for h, e in pts if e > 0]
     if len(pts) < 2:
         return math.nan
@@ -142,7 +165,10 @@ def observed_order(rows, case, coupling, ordering) -> float:
 def largest_stable_step(rows, case, coupling, ordering) -> float:
     """Largest step such that it and every smaller step studied were stable (s)."""
     best = math.nan
-    for r in sorted((r for r in rows if r["case"] == case and r["coupling"] == coupling and r["ordering"] == ordering), key=lambda r: r["step_s"]):
+    for r in sorted(
+        (r for r in rows if r["case"] == case and r["coupling"] == coupling and r["ordering"] == ordering),
+        key=lambda r: r["step_s"],
+    ):
         if not r["stable"]:
             break
         best = r["step_s"]
@@ -162,16 +188,30 @@ def write(rows: list[dict], out_dir: Path) -> None:
         w.writeheader()
         w.writerows(rows)
     case_names = list(dict.fromkeys(r["case"] for r in rows))
-    lines = ["| case | coupling | ordering | max attitude error at 10 ms (rad) | position error at 10 ms (m) | observed order | largest stable step (s) | wall time at 10 ms (s) |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| case | coupling | ordering | max attitude error at 10 ms (rad) | position error at 10 ms (m) | observed order | largest stable step (s) | wall time at 10 ms (s) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for case in case_names:
         for coupling, ordering in VARIANTS:
-            r10 = next((r for r in rows if r["case"] == case and r["coupling"] == coupling and r["ordering"] == ordering and abs(r["step_s"] - 0.01) < 1e-12), None)
+            r10 = next(
+                (
+                    r
+                    for r in rows
+                    if r["case"] == case
+                    and r["coupling"] == coupling
+                    and r["ordering"] == ordering
+                    and abs(r["step_s"] - 0.01) < 1e-12
+                ),
+                None,
+            )
             if r10 is None:
                 continue
             att = max(r10["err_roll"], r10["err_pitch"], r10["err_yaw"]) if r10["stable"] else math.nan
-            lines.append(f"| {case} | {coupling} | {ordering} | {att:.2e} | {r10['err_pos']:.2e} | {observed_order(rows, case, coupling, ordering):.2f} | "
-                         f"{largest_stable_step(rows, case, coupling, ordering):g} | {r10['wall_s']:.2f} |")
+            lines.append(
+                f"| {case} | {coupling} | {ordering} | {att:.2e} | {r10['err_pos']:.2e} | {observed_order(rows, case, coupling, ordering):.2f} | "
+                f"{largest_stable_step(rows, case, coupling, ordering):g} | {r10['wall_s']:.2f} |"
+            )
     (out_dir / "study_table.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     _plot(rows, out_dir / "convergence.png", case_names)
 
@@ -215,7 +255,7 @@ def convergence_figure(rows, case_names):
     nrows = math.ceil(n / cols)
     fig, axes = plt.subplots(nrows, cols, figsize=(14, 3.4 * nrows + 0.9), squeeze=False)
     palette = plt.get_cmap("tab10").colors
-    colors = {v: palette[i] for i, v in enumerate(VARIANTS)}   # fixed per variant
+    colors = {v: palette[i] for i, v in enumerate(VARIANTS)}  # fixed per variant
     err = lambda r: max(r["err_roll"], r["err_pitch"], r["err_yaw"])
     for ax, case in zip(axes.flat, case_names):
         top = blended_transform_factory(ax.transData, ax.transAxes)
@@ -225,11 +265,20 @@ def convergence_figure(rows, case_names):
             pts = sorted((r["step_s"], err(r)) for r in mine if r["stable"] and err(r) > 0)
             marker, size = STYLES.get((coupling, ordering), ("o", 6))
             c = colors[(coupling, ordering)]
-            ax.loglog([p[0] for p in pts], [p[1] for p in pts], ls="-" if ordering == "gauss-seidel" else "--",
-                      marker=marker, ms=size, mfc="none", mew=1.2, lw=1.1, color=c)
+            ax.loglog(
+                [p[0] for p in pts],
+                [p[1] for p in pts],
+                ls="-" if ordering == "gauss-seidel" else "--",
+                marker=marker,
+                ms=size,
+                mfc="none",
+                mew=1.2,
+                lw=1.1,
+                color=c,
+            )
             mid += [e for h, e in pts if abs(h - 0.01) < 1e-12]
             bad = sorted(r["step_s"] for r in mine if not r["stable"])
-            if bad:   # unstable: a cross in the variant's colour near the top edge, one row per variant
+            if bad:  # unstable: a cross in the variant's colour near the top edge, one row per variant
                 ax.plot(bad, [0.97 - 0.035 * iv] * len(bad), "x", ms=7, mew=1.6, color=c, transform=top, clip_on=False)
         if mid:
             h = np.array([min(r["step_s"] for r in rows), max(r["step_s"] for r in rows)])
@@ -242,14 +291,38 @@ def convergence_figure(rows, case_names):
         ax.grid(True, which="both", alpha=0.3)
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
-    handles = [Line2D([], [], color=colors[v], ls="-" if v[1] == "gauss-seidel" else "--", marker=STYLES[v][0],
-                      ms=STYLES[v][1], mfc="none", mew=1.2, label=f"{v[0]}, {v[1]}") for v in VARIANTS]
-    handles += [Line2D([], [], color="0.55", ls=(0, (1, 2)), label="order 1 (error ~ h)"),
-                Line2D([], [], color="0.55", ls=(0, (5, 2, 1, 2)), label="order 2 (error ~ h^2)"),
-                Line2D([], [], color="0.2", ls="none", marker="x", ms=7, mew=1.6,
-                       label=f"unstable run at that step (error > {STABLE_BOUND:g} rad or FMU error), near the top edge")]
+    handles = [
+        Line2D(
+            [],
+            [],
+            color=colors[v],
+            ls="-" if v[1] == "gauss-seidel" else "--",
+            marker=STYLES[v][0],
+            ms=STYLES[v][1],
+            mfc="none",
+            mew=1.2,
+            label=f"{v[0]}, {v[1]}",
+        )
+        for v in VARIANTS
+    ]
+    handles += [
+        Line2D([], [], color="0.55", ls=(0, (1, 2)), label="order 1 (error ~ h)"),
+        Line2D([], [], color="0.55", ls=(0, (5, 2, 1, 2)), label="order 2 (error ~ h^2)"),
+        Line2D(
+            [],
+            [],
+            color="0.2",
+            ls="none",
+            marker="x",
+            ms=7,
+            mew=1.6,
+            label=f"unstable run at that step (error > {STABLE_BOUND:g} rad or FMU error), near the top edge",
+        ),
+    ]
     fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8, frameon=False)
-    fig.suptitle(f"Coupling error against the monolithic reference over {DURATION:g} s "
-                 "(reference slopes through the geometric mean of the errors at 10 ms)")
+    fig.suptitle(
+        f"Coupling error against the monolithic reference over {DURATION:g} s "
+        "(reference slopes through the geometric mean of the errors at 10 ms)"
+    )
     fig.tight_layout(rect=(0, 0.75 / (3.4 * nrows + 0.9), 1, 1))
     return fig

@@ -49,6 +49,7 @@ iteration that does not converge, a worker process that dies twice) is recorded 
 its error and the sweep goes on; a task lost with its worker is run again on another (the
 scheduler's ``allowed-failures``, :data:`ALLOWED_FAILURES`).
 """
+
 from __future__ import annotations
 
 import copy
@@ -79,16 +80,31 @@ SPEC_SECTIONS = ("sweep", "fixed", "grid", "random", "lhs", "map")
 SWEEP_KEYS = ("name", "scenario", "metrics", "steady_window", "stable_bound_deg", "seed")
 MAP_KEYS = ("x", "y", "color", "title")
 JOINTS = ("base_yaw", "shoulder_pitch", "elbow_pitch", "forearm_roll", "wrist_pitch", "wrist_roll")
-KEY_FORMS = ("scenario.<key>", "trajectory.<key>[i]", "parameters.<physics key>[i]",
-             "fmu_parameters.<instance>.<variable>[i]")
+KEY_FORMS = (
+    "scenario.<key>",
+    "trajectory.<key>[i]",
+    "parameters.<physics key>[i]",
+    "fmu_parameters.<instance>.<variable>[i]",
+)
 #: derived sweep keys -> (unit, what they set)
 DERIVED = {
-    **{f"joint.{j}_deg": ("deg", f"trajectory q_start_deg[{i}] (and q_end_deg[{i}] when the profile is 'hold')")
-       for i, j in enumerate(JOINTS)},
-    "current.speed": ("m/s", "the horizontal speed of environment.current_ned (direction kept or current.direction_deg)"),
-    "current.direction_deg": ("deg", "the direction environment.current_ned flows toward, from north, clockwise (speed kept or current.speed)"),
-    "payload.mass_kg": ("kg", "a payload in the gripper: added to orion7r.gripper_mass, mass_air and mass_water "
-                              "(assumption: negligible volume, as the rated-payload case of uvms_fmu/app/study.py)"),
+    **{
+        f"joint.{j}_deg": ("deg", f"trajectory q_start_deg[{i}] (and q_end_deg[{i}] when the profile is 'hold')")
+        for i, j in enumerate(JOINTS)
+    },
+    "current.speed": (
+        "m/s",
+        "the horizontal speed of environment.current_ned (direction kept or current.direction_deg)",
+    ),
+    "current.direction_deg": (
+        "deg",
+        "the direction environment.current_ned flows toward, from north, clockwise (speed kept or current.speed)",
+    ),
+    "payload.mass_kg": (
+        "kg",
+        "a payload in the gripper: added to orion7r.gripper_mass, mass_air and mass_water "
+        "(assumption: negligible volume, as the rated-payload case of uvms_fmu/app/study.py)",
+    ),
 }
 #: analysis defaults: steady values over the last quarter of the run; a peak roll or pitch above
 #: 30 deg is far outside anything the thesis's cases show (< 6 deg, ch. 8) and means the run went wrong
@@ -101,16 +117,29 @@ ALLOWED_FAILURES = 1
 WORKER_SATURATION = 1.0
 #: the scheduler settings a sweep needs (a local cluster gets them; an external scheduler needs them
 #: in its environment, docs/workspace_maps.md)
-SCHEDULER_CONFIG = {"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
-                    "distributed.scheduler.worker-saturation": WORKER_SATURATION}
+SCHEDULER_CONFIG = {
+    "distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+    "distributed.scheduler.worker-saturation": WORKER_SATURATION,
+}
 #: worker settings: no statistical profiler (it samples the task thread's stack every 10 ms and made
 #: a 2 s case 29 % slower: 0.865 s against 0.671 s per case, benchmarks/bench_sweep.py, 2026-12-14),
 #: no GIL monitor
 WORKER_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.system-monitor.gil.enabled": False}
 #: files whose content decides a case's result (hashed into every case key)
-MODEL_SOURCES = ("uvms_fmu/errors.py", "uvms_fmu/boundary.py", "uvms_fmu/physics/**/*.py", "uvms_fmu/physics/**/*.toml",
-                 "uvms_fmu/fmi/*.py", "uvms_fmu/fmi/*.c", "uvms_fmu/cosim/**/*.py", "uvms_fmu/app/scenario.py",
-                 "uvms_fmu/app/system.py", "uvms_fmu/app/station_keeping.py", "uvms_fmu/app/sweep_metrics.py", "fmus/*/*.py")
+MODEL_SOURCES = (
+    "uvms_fmu/errors.py",
+    "uvms_fmu/boundary.py",
+    "uvms_fmu/physics/**/*.py",
+    "uvms_fmu/physics/**/*.toml",
+    "uvms_fmu/fmi/*.py",
+    "uvms_fmu/fmi/*.c",
+    "uvms_fmu/cosim/**/*.py",
+    "uvms_fmu/app/scenario.py",
+    "uvms_fmu/app/system.py",
+    "uvms_fmu/app/station_keeping.py",
+    "uvms_fmu/app/sweep_metrics.py",
+    "fmus/*/*.py",
+)
 
 
 @functools.lru_cache(maxsize=1)
@@ -129,10 +158,10 @@ def model_hash() -> str:
 class Spec:
     path: Path
     name: str
-    base: Path                      # the base scenario file
-    base_raw: dict                  # its parsed tables
+    base: Path  # the base scenario file
+    base_raw: dict  # its parsed tables
     metrics: list[str]
-    steady_window: float            # s
+    steady_window: float  # s
     stable_bound_deg: float
     seed: int
     fixed: dict[str, Any]
@@ -164,8 +193,17 @@ def _grid_values(path, key, v) -> list:
         return v
     if isinstance(v, dict):
         unknown = set(v) - {"start", "stop", "num"}
-        if unknown or not all(_number(v.get(k)) for k in ("start", "stop")) or not isinstance(v.get("num"), int) or v["num"] < 1:
-            raise _err(path, where, f"{v!r}: a grid is a list of values or {{start = a, stop = b, num = n}} (n >= 1, inclusive)")
+        if (
+            unknown
+            or not all(_number(v.get(k)) for k in ("start", "stop"))
+            or not isinstance(v.get("num"), int)
+            or v["num"] < 1
+        ):
+            raise _err(
+                path,
+                where,
+                f"{v!r}: a grid is a list of values or {{start = a, stop = b, num = n}} (n >= 1, inclusive)",
+            )
         return [float(x) for x in np.linspace(v["start"], v["stop"], v["num"])]
     raise _err(path, where, f"{v!r}: a grid is a list of values or {{start = a, stop = b, num = n}}")
 
@@ -188,7 +226,13 @@ def _sample_block(path, raw, section, allow_choices):
             if not (math.isfinite(v["low"]) and math.isfinite(v["high"]) and v["low"] < v["high"]):
                 raise _err(path, where, f"{v!r}: low < high, both finite")
             out[key] = {"low": float(v["low"]), "high": float(v["high"])}
-        elif allow_choices and isinstance(v, dict) and set(v) == {"choices"} and isinstance(v["choices"], list) and v["choices"]:
+        elif (
+            allow_choices
+            and isinstance(v, dict)
+            and set(v) == {"choices"}
+            and isinstance(v["choices"], list)
+            and v["choices"]
+        ):
             out[key] = {"choices": v["choices"]}
         else:
             forms = "{low = a, high = b}" + (" or {choices = [...]}" if allow_choices else "")
@@ -223,7 +267,7 @@ def load_spec(path: str | Path) -> Spec:
     base = (path.parent / s["scenario"]).resolve()
     if not base.is_file():
         raise _err(path, "[sweep] scenario", f"base scenario {base} not found")
-    base_scn = sc.load_scenario(base)   # the base itself must be a valid scenario
+    base_scn = sc.load_scenario(base)  # the base itself must be a valid scenario
     base_raw = tomllib.loads(base.read_text(encoding="utf-8"))
     metrics = s.get("metrics")
     if not (isinstance(metrics, list) and metrics and all(isinstance(m, str) for m in metrics)):
@@ -265,14 +309,38 @@ def load_spec(path: str | Path) -> Spec:
     columns = set(seen) | set(metrics)
     for i, m in enumerate(maps):
         where = f"[[map]] #{i + 1}"
-        if not isinstance(m, dict) or any(k not in MAP_KEYS for k in m) or not all(isinstance(m.get(k), str) for k in ("x", "y", "color")):
-            raise _err(path, where, f"{m!r}: needs x, y, color (names of swept parameters or metrics) and optionally title")
+        if (
+            not isinstance(m, dict)
+            or any(k not in MAP_KEYS for k in m)
+            or not all(isinstance(m.get(k), str) for k in ("x", "y", "color"))
+        ):
+            raise _err(
+                path, where, f"{m!r}: needs x, y, color (names of swept parameters or metrics) and optionally title"
+            )
         for k in ("x", "y", "color"):
             if m[k] not in columns:
-                raise _err(path, f"{where} {k}", f"{m[k]!r} is not a swept parameter or metric of this spec; {sc._did_you_mean(m[k], sorted(columns))}")
-    spec = Spec(path=path, name=s.get("name", path.stem), base=base, base_raw=base_raw, metrics=metrics,
-                steady_window=float(window), stable_bound_deg=float(bound), seed=seed, fixed=fixed, grid=grid,
-                random=rnd, random_n=rn, lhs=lhs, lhs_n=ln, maps=maps)
+                raise _err(
+                    path,
+                    f"{where} {k}",
+                    f"{m[k]!r} is not a swept parameter or metric of this spec; {sc._did_you_mean(m[k], sorted(columns))}",
+                )
+    spec = Spec(
+        path=path,
+        name=s.get("name", path.stem),
+        base=base,
+        base_raw=base_raw,
+        metrics=metrics,
+        steady_window=float(window),
+        stable_bound_deg=float(bound),
+        seed=seed,
+        fixed=fixed,
+        grid=grid,
+        random=rnd,
+        random_n=rn,
+        lhs=lhs,
+        lhs_n=ln,
+        maps=maps,
+    )
     needs = {c for m in metrics for c in sm.METRICS[m].needs}
     if needs:
         from uvms_fmu.cosim.ssp import read_ssd
@@ -284,8 +352,12 @@ def load_spec(path: str | Path) -> Spec:
         for m in metrics:
             missing = [c for c in sm.METRICS[m].needs if c not in comps]
             if missing:
-                raise _err(path, "[sweep] metrics", f"{m!r} needs the {'/'.join(missing)} component, which the base scenario's system "
-                           f"{base_scn.system.name} does not have (a DP metric needs system = \"uvms_dp\")")
+                raise _err(
+                    path,
+                    "[sweep] metrics",
+                    f"{m!r} needs the {'/'.join(missing)} component, which the base scenario's system "
+                    f'{base_scn.system.name} does not have (a DP metric needs system = "uvms_dp")',
+                )
     if not re_safe(spec.name):
         raise _err(path, "[sweep] name", f"{spec.name!r}: letters, digits, '.', '_' and '-' only (it names a folder)")
     return spec
@@ -316,11 +388,18 @@ def _parse_key(spec_path, where, key: str):
         return ("plain", section, rest, index)
     if section == "fmu_parameters" and "." in rest:
         return ("plain", section, rest, index)
-    known = [f"scenario.{k}" for k in sc.SCENARIO_KEYS if k != "name"] + [f"trajectory.{k}" for k in sc.TRAJECTORY_KEYS] + list(DERIVED)
+    known = (
+        [f"scenario.{k}" for k in sc.SCENARIO_KEYS if k != "name"]
+        + [f"trajectory.{k}" for k in sc.TRAJECTORY_KEYS]
+        + list(DERIVED)
+    )
     close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
     hint = f"did you mean {close[0]!r}? " if close else ""
-    raise _err(spec_path, where, f"{key!r} is not a sweep key; {hint}a key is one of {', '.join(KEY_FORMS)} "
-               f"or {', '.join(DERIVED)}")
+    raise _err(
+        spec_path,
+        where,
+        f"{key!r} is not a sweep key; {hint}a key is one of {', '.join(KEY_FORMS)} or {', '.join(DERIVED)}",
+    )
 
 
 def _fields_of(key: str) -> tuple[str, ...]:
@@ -388,13 +467,21 @@ def _set(raw, spec_path, where, section, name, index, value, base=None):
     except UvmsFmuError as e:
         raise _err(spec_path, where, str(e)) from None
     except KeyError:
-        vec = None   # an unknown physics key: the loader names it below
+        vec = None  # an unknown physics key: the loader names it below
         tbl[name] = value
         return
     if not isinstance(vec, list):
-        raise _err(spec_path, where, f"{section}.{name} is not a vector in the base scenario; set the whole vector in [fixed] first")
+        raise _err(
+            spec_path,
+            where,
+            f"{section}.{name} is not a vector in the base scenario; set the whole vector in [fixed] first",
+        )
     if index >= len(vec):
-        raise _err(spec_path, where, f"index {index} is out of range: {section}.{name} has {len(vec)} elements (0..{len(vec) - 1})")
+        raise _err(
+            spec_path,
+            where,
+            f"index {index} is out of range: {section}.{name} has {len(vec)} elements (0..{len(vec) - 1})",
+        )
     vec = list(vec)
     vec[index] = value
     tbl[name] = vec
@@ -415,7 +502,7 @@ def apply_values(spec: Spec, values: dict[str, Any], where_of: dict[str, str]) -
         if not _number(v):
             raise _err(spec.path, where_of[key], f"{v!r} {DERIVED[key][0]}: must be a number")
         if key.startswith("joint."):
-            i = JOINTS.index(key[len("joint."):-len("_deg")])
+            i = JOINTS.index(key[len("joint.") : -len("_deg")])
             hold = traj.get("profile", "hold") == "hold"
             for name in ("q_start_deg",) + (("q_end_deg",) if hold and "q_end_deg" in traj else ()):
                 if name not in traj:
@@ -428,10 +515,18 @@ def apply_values(spec: Spec, values: dict[str, Any], where_of: dict[str, str]) -
         from uvms_fmu.physics.params import load_parameters
 
         scn_tbl = raw.get("scenario", {})
-        cur = scn_tbl.pop("current_ned", None) or params.get("environment.current_ned") or load_parameters(pset)["environment.current_ned"]
+        cur = (
+            scn_tbl.pop("current_ned", None)
+            or params.get("environment.current_ned")
+            or load_parameters(pset)["environment.current_ned"]
+        )
         cur = [float(x) for x in cur]
         speed = float(derived.get("current.speed", math.hypot(cur[0], cur[1])))
-        d = math.radians(derived["current.direction_deg"]) if "current.direction_deg" in derived else math.atan2(cur[1], cur[0])
+        d = (
+            math.radians(derived["current.direction_deg"])
+            if "current.direction_deg" in derived
+            else math.atan2(cur[1], cur[0])
+        )
         params["environment.current_ned"] = [speed * math.cos(d), speed * math.sin(d), cur[2]]
     if "payload.mass_kg" in derived:
         from uvms_fmu.physics.params import load_parameters
@@ -507,23 +602,42 @@ def build_cases(spec: Spec, check_fmu_parameters: bool = True) -> list[dict]:
                     fspec_cache[scn.system] = read_ssd(scn.system)
                 sc.fmu_parameters(scn, fspec_cache[scn.system])
         except ScenarioError as e:
-            keys = [k for k in list(values) + list(spec.fixed) if e.field in _fields_of(k)] or list(values) + list(spec.fixed)
-            joint = re.search(r"joint (\d+) angle", e.problem)   # check_joint_range names the joint, 1-based
+            keys = [k for k in list(values) + list(spec.fixed) if e.field in _fields_of(k)] or list(values) + list(
+                spec.fixed
+            )
+            joint = re.search(r"joint (\d+) angle", e.problem)  # check_joint_range names the joint, 1-based
             if joint and 1 <= int(joint.group(1)) <= len(JOINTS):
                 j = int(joint.group(1)) - 1
                 keys = [k for k in keys if k == f"joint.{JOINTS[j]}_deg" or k.endswith(f"[{j}]")] or keys
             where = where_of[keys[0]] if keys else "[sweep] scenario"
-            raise _err(spec.path, where, f"case {i} ({shown}): {e.field}: {e.problem} (base scenario {spec.base.name})") from None
+            raise _err(
+                spec.path, where, f"case {i} ({shown}): {e.field}: {e.problem} (base scenario {spec.base.name})"
+            ) from None
         ps = scn.parameter_set_obj()
         system_bytes = scn.system.read_bytes() if scn.system.is_file() else b""
-        ident = {"raw": raw, "metrics": spec.metrics, "steady_window": spec.steady_window,
-                 "stable_bound_deg": spec.stable_bound_deg, "model": mh,
-                 "system": hashlib.sha256(system_bytes).hexdigest()}
+        ident = {
+            "raw": raw,
+            "metrics": spec.metrics,
+            "steady_window": spec.steady_window,
+            "stable_bound_deg": spec.stable_bound_deg,
+            "model": mh,
+            "system": hashlib.sha256(system_bytes).hexdigest(),
+        }
         key = hashlib.sha256(_canonical(ident).encode()).hexdigest()[:20]
-        cases.append({"index": i, "key": key, "values": {k: _plain(v) for k, v in values.items()}, "raw": raw,
-                      "base": str(spec.base), "metrics": spec.metrics, "steady_window": spec.steady_window,
-                      "stable_bound_deg": spec.stable_bound_deg, "model": mh,
-                      "thruster_max_force": float(np.max(ps["minerva2.thruster_max_force"]))})
+        cases.append(
+            {
+                "index": i,
+                "key": key,
+                "values": {k: _plain(v) for k, v in values.items()},
+                "raw": raw,
+                "base": str(spec.base),
+                "metrics": spec.metrics,
+                "steady_window": spec.steady_window,
+                "stable_bound_deg": spec.stable_bound_deg,
+                "model": mh,
+                "thruster_max_force": float(np.max(ps["minerva2.thruster_max_force"])),
+            }
+        )
     return cases
 
 
@@ -543,26 +657,39 @@ def run_case(case: dict) -> dict:
     rec = {"key": case["key"], "index": case["index"], "values": case["values"], "worker": _worker_name()}
     try:
         if model_hash() != case["model"]:
-            raise UvmsFmuError("this worker's uvms_fmu sources differ from the client's (model hash); "
-                               "start the workers from the same checkout")
+            raise UvmsFmuError(
+                "this worker's uvms_fmu sources differ from the client's (model hash); "
+                "start the workers from the same checkout"
+            )
         scn = sc.scenario_from_raw(case["raw"], Path(case["base"]))
-        res = sc.run(scn, progress=False, record=sm.record_for(case["metrics"]), record_connections=False,
-                     ensure_fmus=False)
+        res = sc.run(
+            scn, progress=False, record=sm.record_for(case["metrics"]), record_connections=False, ensure_fmus=False
+        )
         ctx = sm.Context(case["steady_window"], case["stable_bound_deg"], case["thruster_max_force"])
         rec.update(status="ok", error="", metrics=sm.compute(case["metrics"], res, ctx))
-    except Exception as e:   # the run's failure is the result: recorded, the sweep goes on
-        rec.update(status="failed", error=f"{type(e).__name__}: {' '.join(str(e).split())[:500]}",
-                   metrics={m: (0.0 if m == "stable" else math.nan) for m in case["metrics"]})
+    except Exception as e:  # the run's failure is the result: recorded, the sweep goes on
+        rec.update(
+            status="failed",
+            error=f"{type(e).__name__}: {' '.join(str(e).split())[:500]}",
+            metrics={m: (0.0 if m == "stable" else math.nan) for m in case["metrics"]},
+        )
     rec["wall_s"] = time.perf_counter() - t0
     return rec
 
 
 def _died_record(case, exc) -> dict:
-    return {"key": case["key"], "index": case["index"], "values": case["values"], "worker": "",
-            "status": "failed", "infrastructure": True,
-            "error": f"{type(exc).__name__}: the worker process died running this case "
-                     f"({ALLOWED_FAILURES + 1} attempts): {' '.join(str(exc).split())[:300]}",
-            "metrics": {m: (0.0 if m == "stable" else math.nan) for m in case["metrics"]}, "wall_s": math.nan}
+    return {
+        "key": case["key"],
+        "index": case["index"],
+        "values": case["values"],
+        "worker": "",
+        "status": "failed",
+        "infrastructure": True,
+        "error": f"{type(exc).__name__}: the worker process died running this case "
+        f"({ALLOWED_FAILURES + 1} attempts): {' '.join(str(exc).split())[:300]}",
+        "metrics": {m: (0.0 if m == "stable" else math.nan) for m in case["metrics"]},
+        "wall_s": math.nan,
+    }
 
 
 # ------------------------------------------------------------------------------ the store
@@ -624,7 +751,7 @@ def write_table(df, path: Path, fmt: str = "parquet") -> Path:
     if fmt == "parquet":
         df.to_parquet(tmp, index=False)
     else:
-        df.to_csv(tmp, index=False, float_format="%.17g")   # round-trips every float64
+        df.to_csv(tmp, index=False, float_format="%.17g")  # round-trips every float64
     os.replace(tmp, path)
     return path
 
@@ -648,7 +775,7 @@ def read_table(path: str | Path):
 @dataclasses.dataclass
 class SweepResult:
     table_path: Path
-    frame: Any                      # pandas DataFrame
+    frame: Any  # pandas DataFrame
     total: int
     reused: int
     ran: int
@@ -686,9 +813,18 @@ def write_case_file(case: dict, path: Path) -> Path:
     return Path(path)
 
 
-def run_sweep(spec: Spec | str | Path, out: str | Path = "results/sweeps", scheduler: str | None = None,
-              workers: int | None = None, progress: bool = True, fmt: str = "parquet", retry_failed: bool = False,
-              task: Callable = run_case, maps: bool = True, log: Callable = print) -> SweepResult:
+def run_sweep(
+    spec: Spec | str | Path,
+    out: str | Path = "results/sweeps",
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+    fmt: str = "parquet",
+    retry_failed: bool = False,
+    task: Callable = run_case,
+    maps: bool = True,
+    log: Callable = print,
+) -> SweepResult:
     """Run (or resume) a sweep on Dask and write its table; see the module docstring.
 
     ``scheduler``: the address of a running Dask scheduler (``tcp://host:8786``); ``None``: a
@@ -705,15 +841,17 @@ def run_sweep(spec: Spec | str | Path, out: str | Path = "results/sweeps", sched
             todo.append(c)
         else:
             reused += 1
-    unique = list({c["key"]: c for c in todo}.values())   # a case listed twice runs once
-    log(f"{spec.name}: {len(cases)} cases of {spec.base.name} ({', '.join(spec.swept) or 'no swept parameter'}); "
-        f"{reused} stored in {store.cases}, {len(unique)} to run")
+    unique = list({c["key"]: c for c in todo}.values())  # a case listed twice runs once
+    log(
+        f"{spec.name}: {len(cases)} cases of {spec.base.name} ({', '.join(spec.swept) or 'no swept parameter'}); "
+        f"{reused} stored in {store.cases}, {len(unique)} to run"
+    )
     dashboard = None
     failed_now = 0
     if unique:
         from uvms_fmu.app.system import FMU_DIR, ensure_built
 
-        ensure_built(FMU_DIR)   # once, here: the workers never build (ensure_fmus=False)
+        ensure_built(FMU_DIR)  # once, here: the workers never build (ensure_fmus=False)
         dashboard, failed_now = _run_on_dask(unique, store, scheduler, workers, progress, task, log)
     df = table(spec, cases, store)
     table_path = write_table(df, store.folder / f"{spec.name}.{'parquet' if fmt == 'parquet' else 'csv'}", fmt)
@@ -722,8 +860,16 @@ def run_sweep(spec: Spec | str | Path, out: str | Path = "results/sweeps", sched
         from uvms_fmu.app import maps as mp
 
         for i, m in enumerate(spec.maps):
-            pngs.append(mp.heatmap(df, m["x"], m["y"], m["color"], store.folder / f"map_{i + 1}_{m['color']}.png",
-                                   title=m.get("title") or f"{spec.name}: {m['color']}"))
+            pngs.append(
+                mp.heatmap(
+                    df,
+                    m["x"],
+                    m["y"],
+                    m["color"],
+                    store.folder / f"map_{i + 1}_{m['color']}.png",
+                    title=m.get("title") or f"{spec.name}: {m['color']}",
+                )
+            )
     failed = int((df["status"] != "ok").sum())
     wall = time.perf_counter() - t_start
     log(f"wrote {table_path} ({len(df)} cases, {failed} failed; {wall:.1f} s)" + "".join(f", {p}" for p in pngs))
@@ -739,17 +885,27 @@ def _run_on_dask(todo, store, scheduler, workers, progress, task, log):
     from distributed.scheduler import KilledWorker
     from tqdm import tqdm
 
-    if not os.environ.get("UVMS_DEBUG"):   # a dying worker is reported in the table, not as log noise
-        for name in ("distributed", "distributed.nanny", "distributed.scheduler", "distributed.worker", "distributed.core"):
+    if not os.environ.get("UVMS_DEBUG"):  # a dying worker is reported in the table, not as log noise
+        for name in (
+            "distributed",
+            "distributed.nanny",
+            "distributed.scheduler",
+            "distributed.worker",
+            "distributed.core",
+        ):
             logging.getLogger(name).setLevel(logging.CRITICAL)
     done = failed = 0
     with contextlib.ExitStack() as stack:
-        stack.enter_context(dask.config.set({**SCHEDULER_CONFIG, **WORKER_CONFIG}))   # the nanny passes it to the workers
+        stack.enter_context(
+            dask.config.set({**SCHEDULER_CONFIG, **WORKER_CONFIG})
+        )  # the nanny passes it to the workers
         if scheduler:
             try:
                 client = stack.enter_context(Client(scheduler, timeout="20s"))
             except (OSError, TimeoutError) as e:
-                raise UvmsFmuError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler there ({' '.join(str(e).split())[:200]})") from None
+                raise UvmsFmuError(
+                    f"--scheduler {scheduler}: cannot connect to a Dask scheduler there ({' '.join(str(e).split())[:200]})"
+                ) from None
             n = len(client.scheduler_info().get("workers", {}))
             if n == 0:
                 log("the scheduler has no workers yet; waiting for one (start them with `dask worker ADDRESS`)")
@@ -757,8 +913,15 @@ def _run_on_dask(todo, store, scheduler, workers, progress, task, log):
             log(f"scheduler {scheduler}: {len(client.scheduler_info()['workers'])} workers")
         else:
             n = workers or os.cpu_count() or 1
-            cluster = stack.enter_context(LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                                       dashboard_address=":0", silence_logs=logging.CRITICAL))
+            cluster = stack.enter_context(
+                LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":0",
+                    silence_logs=logging.CRITICAL,
+                )
+            )
             client = stack.enter_context(Client(cluster))
             log(f"local Dask cluster: {n} worker processes, 1 thread each")
         dashboard = client.dashboard_link
@@ -774,9 +937,12 @@ def _run_on_dask(todo, store, scheduler, workers, progress, task, log):
                     rec = fut.result()
                 except KilledWorker as e:
                     rec = _died_record(case, e)
-                except Exception as e:   # e.g. the task function itself raised
-                    rec = {**_died_record(case, e), "infrastructure": False,
-                           "error": f"{type(e).__name__}: {' '.join(str(e).split())[:500]}"}
+                except Exception as e:  # e.g. the task function itself raised
+                    rec = {
+                        **_died_record(case, e),
+                        "infrastructure": False,
+                        "error": f"{type(e).__name__}: {' '.join(str(e).split())[:500]}",
+                    }
                 store.put(rec)
                 fut.release()
                 done += 1
@@ -785,7 +951,9 @@ def _run_on_dask(todo, store, scheduler, workers, progress, task, log):
                 bar.update(1)
         except BaseException:
             bar.close()
-            log(f"stopped: {done} of {len(futures)} cases of this run stored in {store.cases}; the same command resumes")
+            log(
+                f"stopped: {done} of {len(futures)} cases of this run stored in {store.cases}; the same command resumes"
+            )
             for f in futures:
                 f.cancel()
             raise

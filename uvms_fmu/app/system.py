@@ -16,6 +16,7 @@ communication point; the loop vehicle -> arm -> vehicle closes through the vehic
 ``nu_dot`` output, which is the acceleration at the end of the vehicle's last step: that is the
 one documented step of delay (docs/coupling.md).
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -57,8 +58,13 @@ WIRING = [
 #: of the FMI layer and the parameter data. Nothing else is bundled (tests/test_robustness.py
 #: checks the built FMUs against it).
 FMU_BUNDLE = (
-    "__init__.py", "errors.py", "boundary.py", "physics/*",
-    "fmi/__init__.py", "fmi/interface.py", "fmi/slave.py",
+    "__init__.py",
+    "errors.py",
+    "boundary.py",
+    "physics/*",
+    "fmi/__init__.py",
+    "fmi/interface.py",
+    "fmi/slave.py",
 )
 SSD_NAME = "SystemStructure.ssd"
 SSP_ARCHIVE = "uvms.ssp"
@@ -119,8 +125,22 @@ SSP_FOLDER_CONTACT = "ssp_contact"
 SYSTEMS = {
     "uvms": (FMUS, WIRING, SSD_NAME, SSP_ARCHIVE, SSP_FOLDER, "UVMS_Minerva2_Orion7R"),
     "uvms_dp": (FMUS_DP, WIRING_DP, SSD_NAME_DP, SSP_ARCHIVE_DP, SSP_FOLDER_DP, "UVMS_Minerva2_Orion7R_DP"),
-    "uvms_armctl": (FMUS_ARMCTL, WIRING_ARMCTL, SSD_NAME_ARMCTL, SSP_ARCHIVE_ARMCTL, SSP_FOLDER_ARMCTL, "UVMS_Minerva2_Orion7R_ArmCtl"),
-    "uvms_contact": (FMUS_CONTACT, WIRING_CONTACT, SSD_NAME_CONTACT, SSP_ARCHIVE_CONTACT, SSP_FOLDER_CONTACT, "UVMS_Minerva2_Orion7R_Contact"),
+    "uvms_armctl": (
+        FMUS_ARMCTL,
+        WIRING_ARMCTL,
+        SSD_NAME_ARMCTL,
+        SSP_ARCHIVE_ARMCTL,
+        SSP_FOLDER_ARMCTL,
+        "UVMS_Minerva2_Orion7R_ArmCtl",
+    ),
+    "uvms_contact": (
+        FMUS_CONTACT,
+        WIRING_CONTACT,
+        SSD_NAME_CONTACT,
+        SSP_ARCHIVE_CONTACT,
+        SSP_FOLDER_CONTACT,
+        "UVMS_Minerva2_Orion7R_Contact",
+    ),
 }
 #: every FMU of every system (what build_all builds)
 ALL_FMUS = {inst: src for fmus in SYSTEMS.values() for inst, src in fmus[0].items()}
@@ -148,7 +168,7 @@ def system_spec(fmu_dir: Path = FMU_DIR, parameters: dict | None = None, system:
     conns = []
     for a, va, b, vb in SYSTEMS[system][1]:
         sa, sb = _scalars(paths[a], va), _scalars(paths[b], vb)
-        if [s[len(va):] for s in sa] != [s[len(vb):] for s in sb]:
+        if [s[len(va) :] for s in sa] != [s[len(vb) :] for s in sb]:
             raise SystemDefinitionError(f"{a}.{va} and {b}.{vb} have different components")
         conns += [(a, x, b, y) for x, y in zip(sa, sb)]
     return SystemSpec(
@@ -165,8 +185,11 @@ def system_spec(fmu_dir: Path = FMU_DIR, parameters: dict | None = None, system:
 def default_step(paths: dict[str, Path]) -> float:
     """The smallest ``DefaultExperiment`` step size of the FMUs ``paths`` (s; 0.01 s for the
     UVMS FMUs), the communication step of the system files that need one (OspSystemStructure)."""
-    steps = [md.defaultExperiment.stepSize for md in (read_model_description(str(p)) for p in paths.values())
-             if md.defaultExperiment is not None and md.defaultExperiment.stepSize]
+    steps = [
+        md.defaultExperiment.stepSize
+        for md in (read_model_description(str(p)) for p in paths.values())
+        if md.defaultExperiment is not None and md.defaultExperiment.stepSize
+    ]
     return min(float(s) for s in steps) if steps else 0.01
 
 
@@ -196,8 +219,17 @@ def build_all(fmu_dir: Path = FMU_DIR, source_dir: Path = FMU_DIR, verbose: bool
 def ensure_built(fmu_dir: Path = FMU_DIR) -> None:
     """Build the FMUs if any is missing or older than its sources or the physics package."""
     paths = {inst: Path(fmu_dir) / f"{mid}.fmu" for inst, (_, mid) in ALL_FMUS.items()}
-    newest_src = max(p.stat().st_mtime for p in list((REPO / "uvms_fmu").rglob("*.py")) + list((REPO / "uvms_fmu" / "physics").rglob("*.toml")) + list(FMU_DIR.glob("*/*.py")) + list((REPO / "uvms_fmu").rglob("*.c")))
-    if all(p.exists() and p.stat().st_mtime >= newest_src for p in paths.values()) and (Path(fmu_dir) / SSD_NAME).exists() \
-            and all((Path(fmu_dir) / sys_[2]).exists() for sys_ in SYSTEMS.values()):
+    newest_src = max(
+        p.stat().st_mtime
+        for p in list((REPO / "uvms_fmu").rglob("*.py"))
+        + list((REPO / "uvms_fmu" / "physics").rglob("*.toml"))
+        + list(FMU_DIR.glob("*/*.py"))
+        + list((REPO / "uvms_fmu").rglob("*.c"))
+    )
+    if (
+        all(p.exists() and p.stat().st_mtime >= newest_src for p in paths.values())
+        and (Path(fmu_dir) / SSD_NAME).exists()
+        and all((Path(fmu_dir) / sys_[2]).exists() for sys_ in SYSTEMS.values())
+    ):
         return
     build_all(fmu_dir)

@@ -33,6 +33,7 @@ of exactly the variables the tolerance is stated on, and its estimate followed t
 against the monolithic reference; a residual of the wrench extrapolation would need the master
 to know which inputs are extrapolated and how.
 """
+
 from __future__ import annotations
 
 import math
@@ -100,13 +101,16 @@ class AdaptiveStep:
 
     def __post_init__(self) -> None:
         def bad(name: str, value, need: str) -> ValueError:
-            return ValueError(f"AdaptiveStep.{name} = {value!r}{' s' if name.startswith(('h_', 'output')) else ''} "
-                              f"must be {need}")
+            return ValueError(
+                f"AdaptiveStep.{name} = {value!r}{' s' if name.startswith(('h_', 'output')) else ''} must be {need}"
+            )
+
         num = lambda x: isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)  # noqa: E731
         if not (num(self.tolerance) and self.tolerance > 0):
             raise bad("tolerance", self.tolerance, "a positive finite number (the unit of the checked variables)")
-        if self.scales is not None and (self.vars is None or len(self.scales) != len(self.vars)
-                                        or not all(num(x) and x > 0 for x in self.scales)):
+        if self.scales is not None and (
+            self.vars is None or len(self.scales) != len(self.vars) or not all(num(x) and x > 0 for x in self.scales)
+        ):
             raise bad("scales", self.scales, "positive numbers, one per variable of vars")
         if self.control not in ("global", "local"):
             raise ValueError(f"AdaptiveStep.control = {self.control!r} not 'global' or 'local'")
@@ -144,12 +148,21 @@ class AutoStep:
     ``accepted`` and ``rejected`` list the ``(t, H)`` of every accepted and rejected step.
     """
 
-    def __init__(self, step_ops: Sequence, vals: np.ndarray, instances: Instances, options: AdaptiveStep,
-                 check_idx: np.ndarray, check_names: Sequence[str], start_time: float, stop_time: float):
+    def __init__(
+        self,
+        step_ops: Sequence,
+        vals: np.ndarray,
+        instances: Instances,
+        options: AdaptiveStep,
+        check_idx: np.ndarray,
+        check_names: Sequence[str],
+        start_time: float,
+        stop_time: float,
+    ):
         self.ops, self.vals, self.instances, self.opt = list(step_ops), vals, instances, options
         self.check_idx, self.check_names = check_idx, list(check_names)
         self.stop_time = stop_time
-        self.t = start_time                       # time the FMUs have reached
+        self.t = start_time  # time the FMUs have reached
         self.h = min(options.h_initial or options.output_interval, options.max_step)
         self.expo = -1.0 / (options.order + (1 if options.control == "local" else 0))
         self.span = stop_time - start_time
@@ -161,7 +174,7 @@ class AutoStep:
         self.out = np.zeros(n)
         self.accepted: list[tuple[float, float]] = []
         self.rejected: list[tuple[float, float]] = []
-        self.max_error = 0.0                      # largest accepted error ratio
+        self.max_error = 0.0  # largest accepted error ratio
 
     def __call__(self, t: float, h: float) -> np.ndarray:
         target = t + h
@@ -183,8 +196,9 @@ class AutoStep:
     def _replay_step(self) -> None:
         t, h = self.opt.replay[len(self.accepted)]
         if t != self.t:
-            raise ValueError(f"AdaptiveStep.replay: step {len(self.accepted)} starts at t = {t!r} s, "
-                             f"the run is at {self.t!r} s")
+            raise ValueError(
+                f"AdaptiveStep.replay: step {len(self.accepted)} starts at t = {t!r} s, the run is at {self.t!r} s"
+            )
         y_start = self.vals.copy()
         execute(self.ops, t, 0.5 * h, 0)
         mid = self.vals.copy()
@@ -207,7 +221,7 @@ class AutoStep:
         while True:
             h = min(self.h, opt.max_step)
             if h >= left * (1 - 1e-9) or left - h < opt.h_min:
-                h = left                         # land on the stop time, no sliver step
+                h = left  # land on the stop time, no sliver step
             execute(ops, t, h, 0)
             big = vals[self.check_idx].copy()
             inst.restore_states("auto", t)
@@ -219,7 +233,7 @@ class AutoStep:
             tol_h = opt.tolerance * h / self.span if opt.control == "global" else opt.tolerance
             ratio = np.abs(fine - big) / (tol_h * self.scale + opt.rel_tol * np.abs(fine))
             err = float(ratio.max()) if len(ratio) else 0.0
-            factor = opt.grow if err == 0.0 else min(opt.grow, max(opt.shrink, opt.safety * err ** self.expo))
+            factor = opt.grow if err == 0.0 else min(opt.grow, max(opt.shrink, opt.safety * err**self.expo))
             if err <= 1.0:
                 self.accepted.append((t, h))
                 self.max_error = max(self.max_error, err)
@@ -239,7 +253,10 @@ class AutoStep:
                     f"{abs(fine[worst] - big[worst]):.3g} between one step and two half steps "
                     f"(bound {tol_h:.3g} = tolerance {opt.tolerance:g}"
                     f"{f' * h / {self.span:g} s' if opt.control == 'global' else ''} + rel_tol {opt.rel_tol:g} * |x|)",
-                    time=t, step=h, variable=self.check_names[worst])
+                    time=t,
+                    step=h,
+                    variable=self.check_names[worst],
+                )
             inst.restore_states("auto", t)
             vals[:] = y_start
             self.h = max(opt.h_min, h * min(factor, 0.9))

@@ -16,6 +16,7 @@ Robustness rules kept here (each learnt from a crash):
 * :meth:`Instances.free_all` frees the saved FMU states, terminates the initialised instances,
   frees every instance and removes the extracted folders, whatever happened before.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -45,8 +46,12 @@ def logger_callbacks(messages: dict[str, deque]) -> Any:
     """fmi2CallbackFunctions whose logger appends ``(status, category, message)`` to
     ``messages[instance name]`` and logs to the ``uvms_fmu.cosim.master`` logger (DEBUG for ok,
     WARNING, ERROR); kept alive for good (module docstring)."""
-    from fmpy.fmi2 import (fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
-                           fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE)
+    from fmpy.fmi2 import (
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+    )
     from fmpy import calloc, free
 
     def logger(env, instance_name, status, category, message):  # noqa: ANN001
@@ -54,10 +59,8 @@ def logger_callbacks(messages: dict[str, deque]) -> Any:
         text = message.decode("utf-8", "replace") if message else ""
         cat = category.decode("utf-8", "replace") if category else ""
         messages.setdefault(name, deque(maxlen=100)).append((status, cat, text))
-        level = logging.ERROR if status > 1 else logging.WARNING if status == 1 else \
-            logging.DEBUG
-        log.log(level, "[%s] %s (%s): %s", name, STATUS[status] if 0 <= status < 6
-                else status, cat, text)
+        level = logging.ERROR if status > 1 else logging.WARNING if status == 1 else logging.DEBUG
+        log.log(level, "[%s] %s (%s): %s", name, STATUS[status] if 0 <= status < 6 else status, cat, text)
 
     cb = fmi2CallbackFunctions()
     cb.logger = fmi2CallbackLoggerTYPE(logger)
@@ -65,6 +68,7 @@ def logger_callbacks(messages: dict[str, deque]) -> Any:
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     try:
         from fmpy.logging import addLoggerProxy
+
         addLoggerProxy(ctypes.byref(cb))
     except Exception as e:  # pragma: no cover - formatting proxy is optional
         log.warning("FMPy logger proxy unavailable (%s); FMU messages are unformatted", e)
@@ -135,33 +139,52 @@ class Instances:
                 self._extract_dirs.append(d)
                 unzipped[key] = extract(str(info.path), unzipdir=d)
             try:
-                c.fmu = FMU2Slave(guid=info.md.guid, unzipDirectory=unzipped[key],
-                                  modelIdentifier=info.md.coSimulation.modelIdentifier,
-                                  instanceName=info.name)
+                c.fmu = FMU2Slave(
+                    guid=info.md.guid,
+                    unzipDirectory=unzipped[key],
+                    modelIdentifier=info.md.coSimulation.modelIdentifier,
+                    instanceName=info.name,
+                )
             except Exception as e:
                 from fmpy import platform
+
                 text = " ".join(str(e).split()) or type(e).__name__
                 raise SystemDefinitionError(
                     f"component {info.name!r}: FMU {info.path} cannot be loaded on {platform} "
                     f"(binaries/{platform}/{info.md.coSimulation.modelIdentifier}.so): "
-                    f"{text}") from None
+                    f"{text}"
+                ) from None
         for c in self.items:
-            self.call(c, "instantiate", start_time, lambda: c.fmu.instantiate(
-                callbacks=self._callbacks, loggingOn=self.logging_on))
+            self.call(
+                c,
+                "instantiate",
+                start_time,
+                lambda: c.fmu.instantiate(callbacks=self._callbacks, loggingOn=self.logging_on),
+            )
             c.component = c.fmu.component
-            self.call(c, "fmi2SetupExperiment", start_time,
-                      lambda: c.fmu.setupExperiment(startTime=start_time, stopTime=stop_time))
+            self.call(
+                c,
+                "fmi2SetupExperiment",
+                start_time,
+                lambda: c.fmu.setupExperiment(startTime=start_time, stopTime=stop_time),
+            )
             self._set_parameters(c, self.plan.params[c.name], start_time)
         for c in self.items:
-            self.call(c, "fmi2EnterInitializationMode", start_time,
-                      c.fmu.enterInitializationMode)
+            self.call(c, "fmi2EnterInitializationMode", start_time, c.fmu.enterInitializationMode)
 
     def _set_parameters(self, c: Instance, params: Mapping[str, Any], t: float) -> None:
         vars_ = c.info.vars
-        for typ, setter in (("Real", c.fmu.setReal), ("Integer", c.fmu.setInteger),
-                            ("Boolean", c.fmu.setBoolean), ("String", c.fmu.setString)):
-            items = [(n, v) for n, v in params.items() if vars_[n].type == typ or
-                     (typ == "Integer" and vars_[n].type == "Enumeration")]
+        for typ, setter in (
+            ("Real", c.fmu.setReal),
+            ("Integer", c.fmu.setInteger),
+            ("Boolean", c.fmu.setBoolean),
+            ("String", c.fmu.setString),
+        ):
+            items = [
+                (n, v)
+                for n, v in params.items()
+                if vars_[n].type == typ or (typ == "Integer" and vars_[n].type == "Enumeration")
+            ]
             if items:
                 vrs = [vars_[n].valueReference for n, _ in items]
                 vals = [v for _, v in items]
@@ -199,8 +222,7 @@ class Instances:
                     pass
             c.states.clear()
             if c.component is not None and c.fatal:
-                log.warning("%s: not freed after fmi2Fatal (no FMI call is allowed after it)",
-                            c.name)
+                log.warning("%s: not freed after fmi2Fatal (no FMI call is allowed after it)", c.name)
                 _ABANDONED.append((c.fmu, self._callbacks))
             elif c.component is not None:
                 if c.initialized:

@@ -64,6 +64,7 @@ lifecycle), :mod:`~uvms_fmu.cosim.ops` (the compiled FMI operations),
 :mod:`~uvms_fmu.cosim.recording` (rows, sinks, error text); this module holds the one run loop
 and the step strategies that plug into it (:class:`PlainStep`, :class:`IteratedStep`).
 """
+
 from __future__ import annotations
 
 import logging
@@ -83,8 +84,18 @@ from uvms_fmu.cosim.plan import Plan, build_plan
 from uvms_fmu.cosim.recording import Recorder, fmu_error, to_csv
 from uvms_fmu.cosim.ssp import SystemSpec, read_ssd
 
-__all__ = ["simulate", "Master", "IterationOptions", "AdaptiveStep", "to_csv", "ORDERINGS",
-           "INITIALIZATIONS", "PlainStep", "IteratedStep", "AutoStep"]
+__all__ = [
+    "simulate",
+    "Master",
+    "IterationOptions",
+    "AdaptiveStep",
+    "to_csv",
+    "ORDERINGS",
+    "INITIALIZATIONS",
+    "PlainStep",
+    "IteratedStep",
+    "AutoStep",
+]
 
 log = logging.getLogger(__name__)
 
@@ -125,8 +136,10 @@ class IterationOptions:
         if self.max_iter < 2:
             raise ValueError(f"IterationOptions.max_iter = {self.max_iter} must be >= 2")
         if not (self.rel_tol >= 0 and self.abs_tol >= 0) or self.rel_tol + self.abs_tol == 0:
-            raise ValueError(f"IterationOptions tolerances rel_tol = {self.rel_tol}, abs_tol = "
-                             f"{self.abs_tol} must be >= 0 and not both 0")
+            raise ValueError(
+                f"IterationOptions tolerances rel_tol = {self.rel_tol}, abs_tol = "
+                f"{self.abs_tol} must be >= 0 and not both 0"
+            )
         if self.hold not in ("end", "mean"):
             raise ValueError(f"IterationOptions.hold = {self.hold!r} not 'end' or 'mean'")
 
@@ -150,8 +163,16 @@ class IteratedStep:
     """A Jacobi step repeated with every FMU rolled back until the checked variables settle
     (:class:`IterationOptions`)."""
 
-    def __init__(self, ops: CompiledOps, vals: np.ndarray, held: np.ndarray, instances: Instances,
-                 options: IterationOptions, check_idx: np.ndarray, check_names: Sequence[str]):
+    def __init__(
+        self,
+        ops: CompiledOps,
+        vals: np.ndarray,
+        held: np.ndarray,
+        instances: Instances,
+        options: IterationOptions,
+        check_idx: np.ndarray,
+        check_names: Sequence[str],
+    ):
         self.first, self.next = ops.iter_first, ops.iter_next
         self.vals, self.held, self.instances, self.options = vals, held, instances, options
         self.check_idx, self.check_names = check_idx, list(check_names)
@@ -185,8 +206,12 @@ class IteratedStep:
             f"iterated step from t = {t:.9g} s did not converge in {it.max_iter} iterations: "
             f"{name} changed by {change[worst]:.3g} > {thr[worst]:.3g} (abs_tol {it.abs_tol:g}"
             f" + rel_tol {it.rel_tol:g} * |{cur[worst]:.6g}|)",
-            iterations=it.max_iter, worst_variable=name, change=float(change[worst]),
-            threshold=float(thr[worst]), time=t)
+            iterations=it.max_iter,
+            worst_variable=name,
+            change=float(change[worst]),
+            threshold=float(thr[worst]),
+            time=t,
+        )
 
 
 class Master:
@@ -235,8 +260,10 @@ class Master:
         if ordering not in ORDERINGS:
             raise ValueError(f"ordering {ordering!r} not one of {ORDERINGS}")
         if iterate is not None and ordering != "jacobi":
-            raise ValueError(f"iterate needs ordering='jacobi' (the iterated step is a "
-                             f"repeated Jacobi step), got ordering={ordering!r}")
+            raise ValueError(
+                f"iterate needs ordering='jacobi' (the iterated step is a "
+                f"repeated Jacobi step), got ordering={ordering!r}"
+            )
         if initialization not in INITIALIZATIONS:
             raise ValueError(f"initialization {initialization!r} not one of {INITIALIZATIONS}")
         self.system = system
@@ -244,29 +271,31 @@ class Master:
         self.initialization = initialization
         self.iterate = iterate
         self.logging_on = logging_on
-        self.plan: Plan = build_plan(system, record=record, record_connections=record_connections,
-                                     order=order, parameter_overrides=parameter_overrides,
-                                     base_dir=base_dir)
+        self.plan: Plan = build_plan(
+            system,
+            record=record,
+            record_connections=record_connections,
+            order=order,
+            parameter_overrides=parameter_overrides,
+            base_dir=base_dir,
+        )
         if iterate is not None:
-            self._check_names = (self.plan.connection_sources if iterate.vars is None
-                                 else list(iterate.vars))
-            self._check_idx = np.array(self.plan.check_slots(self._check_names, "IterationOptions.vars"),
-                                       dtype=np.intp)
+            self._check_names = self.plan.connection_sources if iterate.vars is None else list(iterate.vars)
+            self._check_idx = np.array(self.plan.check_slots(self._check_names, "IterationOptions.vars"), dtype=np.intp)
         self.adaptive = adaptive
         if adaptive is not None:
             if iterate is not None:
                 raise ValueError("adaptive (step='auto') and iterate cannot be combined")
-            self._auto_names = (self.plan.connection_sources if adaptive.vars is None
-                                else list(adaptive.vars))
-            self._auto_idx = np.array(self.plan.check_slots(self._auto_names, "AdaptiveStep.vars"),
-                                      dtype=np.intp)
+            self._auto_names = self.plan.connection_sources if adaptive.vars is None else list(adaptive.vars)
+            self._auto_idx = np.array(self.plan.check_slots(self._auto_names, "AdaptiveStep.vars"), dtype=np.intp)
             for ci in self.plan.comp_list:
                 cs = ci.md.coSimulation
                 for flag in ("canHandleVariableCommunicationStepSize", "canGetAndSetFMUstate"):
                     if not getattr(cs, flag, False):
                         raise SystemDefinitionError(
                             f"step='auto': component {ci.name!r} ({ci.path.name}) does not declare "
-                            f"{flag}=\"true\" (needed to vary the step and to roll a step back)")
+                            f'{flag}="true" (needed to vary the step and to roll a step back)'
+                        )
         self.instances = Instances(self.plan, logging_on=logging_on)
 
     # the plan's layout, as attributes of the master (historical names)
@@ -282,16 +311,24 @@ class Master:
     def n_slots(self) -> int:
         return self.plan.n_slots
 
-    def _strategy(self, ops: CompiledOps, auto: bool, start_time: float, stop_time: float
-                  ) -> Callable[[float, float], np.ndarray]:
+    def _strategy(
+        self, ops: CompiledOps, auto: bool, start_time: float, stop_time: float
+    ) -> Callable[[float, float], np.ndarray]:
         if auto:
-            self.auto_step = AutoStep(ops.step, self.vals, self.instances, self.adaptive,
-                                      self._auto_idx, self._auto_names, start_time, stop_time)
+            self.auto_step = AutoStep(
+                ops.step,
+                self.vals,
+                self.instances,
+                self.adaptive,
+                self._auto_idx,
+                self._auto_names,
+                start_time,
+                stop_time,
+            )
             return self.auto_step
         if self.iterate is None:
             return PlainStep(ops, self.vals)
-        return IteratedStep(ops, self.vals, self.mix, self.instances, self.iterate,
-                            self._check_idx, self._check_names)
+        return IteratedStep(ops, self.vals, self.mix, self.instances, self.iterate, self._check_idx, self._check_names)
 
     def run(
         self,
@@ -353,8 +390,9 @@ class Master:
             raise ValueError(f"stop_time - start_time = {span!r} s must be finite")
         n_steps = int(round(span / step))
         if n_steps < 1 or abs(n_steps * step - span) > 1e-9 * max(1.0, abs(span)):
-            raise ValueError(f"stop_time - start_time = {span!r} s is not a positive whole "
-                             f"number of steps of {step!r} s")
+            raise ValueError(
+                f"stop_time - start_time = {span!r} s is not a positive whole number of steps of {step!r} s"
+            )
         if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
             raise ValueError(f"record_every = {record_every!r} must be an integer >= 1")
         every = record_every
@@ -363,20 +401,29 @@ class Master:
             progress = sys.stderr.isatty()
         plan = self.plan
         col_idx = np.array([plan.slot[(c.comp, c.var)] for c in plan.columns], dtype=np.intp)
-        rec = Recorder([c.name for c in plan.columns], col_idx, n_rows, sink,
-                       what=f"{n_steps} steps of {step!r} s to {stop_time!r} s")
+        rec = Recorder(
+            [c.name for c in plan.columns],
+            col_idx,
+            n_rows,
+            sink,
+            what=f"{n_steps} steps of {step!r} s to {stop_time!r} s",
+        )
         self.vals = np.zeros(plan.n_slots)
         self.mix = np.zeros(plan.n_slots)
-        self._t_done: Optional[float] = None   # last communication point completed
+        self._t_done: Optional[float] = None  # last communication point completed
         phase = "instantiate"
         inst = self.instances
         inst.clear_messages()
         try:
             inst.instantiate(start_time, stop_time)
-            ops = compile_ops(plan, inst.items, self.vals, ordering=self.ordering,
-                              initialization=self.initialization,
-                              held=(None if self.iterate is None else
-                                    self.mix if self.iterate.hold == "mean" else self.vals))
+            ops = compile_ops(
+                plan,
+                inst.items,
+                self.vals,
+                ordering=self.ordering,
+                initialization=self.initialization,
+                held=(None if self.iterate is None else self.mix if self.iterate.hold == "mean" else self.vals),
+            )
             phase = "initialize"
             # in initialisation mode: the calculated outputs (FMI 2.0 section 3.2.3) propagated
             # to the connected inputs, twice (vehicle -> coupling -> arm -> coupling -> vehicle),
@@ -388,14 +435,31 @@ class Master:
             rec.add(start_time, self.vals)
             self._t_done = start_time
             phase = "step"
-            self._loop(self._strategy(ops, auto, start_time, stop_time), rec, start_time, stop_time, step,
-                       n_steps, every, progress, interrupt)
+            self._loop(
+                self._strategy(ops, auto, start_time, stop_time),
+                rec,
+                start_time,
+                stop_time,
+                step,
+                n_steps,
+                every,
+                progress,
+                interrupt,
+            )
             if auto:
                 a_ = self.auto_step
                 hs = [h for _, h in a_.accepted]
-                log.info("step='auto' (%s): %d steps accepted (h %.4g .. %.4g s, mean %.4g s), %d rejected; "
-                         "largest accepted error %.3g of the tolerance", self.system.name, len(hs), min(hs),
-                         max(hs), (stop_time - start_time) / len(hs), len(a_.rejected), a_.max_error)
+                log.info(
+                    "step='auto' (%s): %d steps accepted (h %.4g .. %.4g s, mean %.4g s), %d rejected; "
+                    "largest accepted error %.3g of the tolerance",
+                    self.system.name,
+                    len(hs),
+                    min(hs),
+                    max(hs),
+                    (stop_time - start_time) / len(hs),
+                    len(a_.rejected),
+                    a_.max_error,
+                )
             rec.flush()
         except Fail as f:
             c = inst.items[f.index]
@@ -426,9 +490,18 @@ class Master:
             inst.free_all()
         return rec.finish(output_csv)
 
-    def _loop(self, advance: Callable[[float, float], np.ndarray], rec: Recorder, start_time: float,
-              stop_time: float, step: float, n_steps: int, every: int, progress: bool,
-              interrupt: Optional[Callable[[], Optional[str]]]) -> None:
+    def _loop(
+        self,
+        advance: Callable[[float, float], np.ndarray],
+        rec: Recorder,
+        start_time: float,
+        stop_time: float,
+        step: float,
+        n_steps: int,
+        every: int,
+        progress: bool,
+        interrupt: Optional[Callable[[], Optional[str]]],
+    ) -> None:
         """The run loop: ``n_steps`` communication intervals of ``step``, each advanced by the
         strategy ``advance(t, h) -> values at t + h``; rows recorded every ``every``-th point
         and at the last; interrupts polled and the progress bar updated per interval.
@@ -436,6 +509,7 @@ class Master:
         bar = None
         if progress:
             from tqdm import tqdm
+
             bar = tqdm(total=n_steps, unit="step", desc=self.system.name, leave=False)
         chunk = max(1, n_steps // 200)
         last = n_steps - 1
@@ -449,8 +523,7 @@ class Master:
                         rec.flush()
                         if rec.sink is not None:
                             rec.sink.abort(text, t_done)
-                        raise RunInterrupted(text, reason=why, time=t_done, stop_time=stop_time,
-                                             results=rec.so_far())
+                        raise RunInterrupted(text, reason=why, time=t_done, stop_time=stop_time, results=rec.so_far())
                 values = advance(start_time + step * k, step)
                 self._t_done = start_time + step * (k + 1)
                 if (k + 1) % every == 0 or k == last:
@@ -487,10 +560,25 @@ def simulate(
 
     ``progress=None`` shows a tqdm bar only when stderr is a terminal.
     """
-    m = Master(system, ordering=ordering, order=order, record=record, iterate=iterate,
-               parameter_overrides=parameter_overrides, base_dir=base_dir,
-               record_connections=record_connections, initialization=initialization,
-               adaptive=adaptive)
-    return m.run(stop_time, step, start_time=start_time, progress=progress,
-                 output_csv=output_csv, sink=sink, record_every=record_every,
-                 interrupt=interrupt)
+    m = Master(
+        system,
+        ordering=ordering,
+        order=order,
+        record=record,
+        iterate=iterate,
+        parameter_overrides=parameter_overrides,
+        base_dir=base_dir,
+        record_connections=record_connections,
+        initialization=initialization,
+        adaptive=adaptive,
+    )
+    return m.run(
+        stop_time,
+        step,
+        start_time=start_time,
+        progress=progress,
+        output_csv=output_csv,
+        sink=sink,
+        record_every=record_every,
+        interrupt=interrupt,
+    )

@@ -14,6 +14,7 @@ its value-reference array and its value buffer, so that executing one allocates 
 each phase and ordering (:class:`CompiledOps`); :func:`execute` runs a list and raises
 :class:`Fail` on an FMI error status (> fmi2Warning).
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -44,13 +45,13 @@ class SetReal:
 
     comp_index: int
     inputs: tuple[str, ...]
-    vrs: Any                      # ctypes c_uint array
+    vrs: Any  # ctypes c_uint array
     n: int
     src: np.ndarray
-    src_idx: np.ndarray           # slots of the sources, in the order of ``inputs``
-    contiguous: bool              # the buffer points into ``src`` (no gather)
-    buffer: Any                   # ctypes pointer into src, or a c_double array of n
-    buffer_np: Optional[np.ndarray]   # numpy view of the own buffer (None when contiguous)
+    src_idx: np.ndarray  # slots of the sources, in the order of ``inputs``
+    contiguous: bool  # the buffer points into ``src`` (no gather)
+    buffer: Any  # ctypes pointer into src, or a c_double array of n
+    buffer_np: Optional[np.ndarray]  # numpy view of the own buffer (None when contiguous)
     call: Callable[[float, float, int], int] = field(repr=False, default=None)
     function = "fmi2SetReal"
 
@@ -59,6 +60,7 @@ class SetReal:
         op = cls(**kw)
         fn, vrs, n, buf = fmu.dll.fmi2SetReal, op.vrs, op.n, op.buffer
         if op.contiguous:
+
             def call(t: float, h: float, no_prior: int) -> int:
                 return fn(component, vrs, n, buf)
         else:
@@ -67,6 +69,7 @@ class SetReal:
             def call(t: float, h: float, no_prior: int) -> int:
                 take(src, idx, out=out, mode="clip")
                 return fn(component, vrs, n, buf)
+
         op.call = call
         return op
 
@@ -85,6 +88,7 @@ class DoStep:
 
         def call(t: float, h: float, no_prior: int) -> int:
             return fn(component, t, h, no_prior)
+
         return cls(comp_index, call)
 
 
@@ -100,8 +104,16 @@ class GetReal:
     function = "fmi2GetReal"
 
     @classmethod
-    def bind(cls, fmu: Any, component: Any, comp_index: int, outputs: Sequence[str], vrs: Sequence[int],
-             start: int, vals: np.ndarray) -> "GetReal":
+    def bind(
+        cls,
+        fmu: Any,
+        component: Any,
+        comp_index: int,
+        outputs: Sequence[str],
+        vrs: Sequence[int],
+        start: int,
+        vals: np.ndarray,
+    ) -> "GetReal":
         n = len(outputs)
         fn = fmu.dll.fmi2GetReal
         vr = (ctypes.c_uint * n)(*vrs)
@@ -109,6 +121,7 @@ class GetReal:
 
         def call(t: float, h: float, no_prior: int) -> int:
             return fn(component, vr, n, ptr)
+
         return cls(comp_index, tuple(outputs), start, n, call)
 
 
@@ -141,8 +154,15 @@ class CompiledOps:
     iter_next: list = field(default_factory=list)
 
 
-def compile_ops(plan: Plan, instances: Sequence[Any], vals: np.ndarray, *, ordering: str,
-                initialization: str, held: Optional[np.ndarray] = None) -> CompiledOps:
+def compile_ops(
+    plan: Plan,
+    instances: Sequence[Any],
+    vals: np.ndarray,
+    *,
+    ordering: str,
+    initialization: str,
+    held: Optional[np.ndarray] = None,
+) -> CompiledOps:
     """Bind the operations of ``plan`` to ``instances`` (objects with ``fmu``, ``component``,
     indexed like ``plan.comp_list``) and the value array ``vals``. ``held`` (the iterated
     mode's input array, or ``None``: no iterated lists)."""
@@ -152,8 +172,7 @@ def compile_ops(plan: Plan, instances: Sequence[Any], vals: np.ndarray, *, order
         names = [v for v in plan.reads[ci.name] if start <= plan.slot[(ci.name, v)] < start + n]
         names.sort(key=lambda v: plan.slot[(ci.name, v)])
         inst = instances[ci.index]
-        return GetReal.bind(inst.fmu, inst.component, ci.index, names, [ci.vr(v) for v in names],
-                            start, vals)
+        return GetReal.bind(inst.fmu, inst.component, ci.index, names, [ci.vr(v) for v in names], start, vals)
 
     def set_op(ci, inputs: Sequence[str], src: np.ndarray) -> Optional[SetReal]:
         inputs = [i for i in inputs if (ci.name, i) in plan.sources]
@@ -167,11 +186,16 @@ def compile_ops(plan: Plan, instances: Sequence[Any], vals: np.ndarray, *, order
         if np.all(np.diff(idx) == 1):
             # sources contiguous in the value array: pass a pointer into it (no copy)
             ptr = ctypes.cast(src.ctypes.data + 8 * int(idx[0]), _c_double_p)
-            return SetReal.bind(inst.fmu, inst.component, contiguous=True, buffer=ptr,
-                                buffer_np=None, **common)
+            return SetReal.bind(inst.fmu, inst.component, contiguous=True, buffer=ptr, buffer_np=None, **common)
         buf = (ctypes.c_double * n)()
-        return SetReal.bind(inst.fmu, inst.component, contiguous=False, buffer=buf,
-                            buffer_np=np.frombuffer(buf, dtype=np.float64), **common)
+        return SetReal.bind(
+            inst.fmu,
+            inst.component,
+            contiguous=False,
+            buffer=buf,
+            buffer_np=np.frombuffer(buf, dtype=np.float64),
+            **common,
+        )
 
     def step_op(ci) -> DoStep:
         inst = instances[ci.index]
@@ -209,8 +233,7 @@ def compile_ops(plan: Plan, instances: Sequence[Any], vals: np.ndarray, *, order
     init_mode: list = []
     if initialization == "resolved":
         init += full
-        one_pass = [op for c in comp_list for op in gets_all(c)] + \
-            [op for c in comp_list for op in set_all(c, vals)]
+        one_pass = [op for c in comp_list for op in gets_all(c)] + [op for c in comp_list for op in set_all(c, vals)]
         init_mode = one_pass + one_pass
 
     if ordering == "gauss-seidel":
@@ -218,18 +241,22 @@ def compile_ops(plan: Plan, instances: Sequence[Any], vals: np.ndarray, *, order
         for c in plan.order:
             step += set_all(c, vals) + [step_op(c)] + gets_post(c) + resolve(plan.affected[c.name], vals)
     elif ordering == "jacobi":
-        step = [op for c in comp_list for op in set_all(c, vals)] + \
-            [step_op(c) for c in comp_list] + \
-            [op for c in comp_list for op in gets_post(c)] + full
+        step = (
+            [op for c in comp_list for op in set_all(c, vals)]
+            + [step_op(c) for c in comp_list]
+            + [op for c in comp_list for op in gets_post(c)]
+            + full
+        )
     else:  # jacobi-delayed
-        step = [op for c in comp_list for op in set_all(c, vals)] + \
-            [step_op(c) for c in comp_list] + \
-            [op for c in comp_list for op in gets_all(c)]
+        step = (
+            [op for c in comp_list for op in set_all(c, vals)]
+            + [step_op(c) for c in comp_list]
+            + [op for c in comp_list for op in gets_all(c)]
+        )
     out = CompiledOps(init_mode=init_mode, init=init, step=drop_redundant_sets(init, step))
     if held is not None:
         # first evaluation: inputs from t_k (vals); later ones: from the held values
-        tail = [step_op(c) for c in comp_list] + \
-            [op for c in comp_list for op in gets_post(c)] + full
+        tail = [step_op(c) for c in comp_list] + [op for c in comp_list for op in gets_post(c)] + full
         out.iter_first = [op for c in comp_list for op in set_all(c, vals)] + tail
         out.iter_next = [op for c in comp_list for op in set_all(c, held)] + tail
     return out

@@ -12,6 +12,7 @@ libcosim 0.11 does not set Enumeration values).
 libcosim validates the file against its XML schema when it loads it; element order follows
 that schema (StartTime, BaseStepSize, Algorithm, Simulators, Connections).
 """
+
 from __future__ import annotations
 
 import math
@@ -90,8 +91,7 @@ def osp_xml(spec: SystemSpec, step: float, fmu_paths: Optional[Mapping[str, Path
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def write_osp(spec: SystemSpec, path: Path, step: float,
-              fmu_paths: Optional[Mapping[str, Path]] = None) -> Path:
+def write_osp(spec: SystemSpec, path: Path, step: float, fmu_paths: Optional[Mapping[str, Path]] = None) -> Path:
     """Write :func:`osp_xml` to ``path``; return ``path``."""
     path = Path(path)
     path.write_bytes(osp_xml(spec, step, fmu_paths))
@@ -105,6 +105,7 @@ def write_osp_folder(spec: SystemSpec, fmu_paths: Mapping[str, Path], folder: Pa
     folder = Path(folder)
     for arc in files:
         if not (folder / arc).is_file():
-            raise SystemFileError(str(folder / arc), "OspSystemStructure.xml", "FMU not in the folder "
-                                  "(write the SSP folder first)")
+            raise SystemFileError(
+                str(folder / arc), "OspSystemStructure.xml", "FMU not in the folder (write the SSP folder first)"
+            )
     return write_osp(packed, folder / OSP_NAME, step, {c: fmu_paths[c] for c in spec.components})

@@ -17,6 +17,7 @@ connections, parameters, recorded names) and lays out
 :mod:`uvms_fmu.cosim.ops` compiles a plan into FMI calls; :mod:`uvms_fmu.cosim.master` runs
 them.
 """
+
 from __future__ import annotations
 
 import difflib
@@ -45,11 +46,11 @@ class ComponentInfo:
         try:
             self.md = read_model_description(str(path), validate=False)
         except Exception as e:
-            raise SystemDefinitionError(f"component {name!r}: cannot read the model "
-                                        f"description of {path}: {e}") from None
+            raise SystemDefinitionError(
+                f"component {name!r}: cannot read the model description of {path}: {e}"
+            ) from None
         if self.md.coSimulation is None:
-            raise SystemDefinitionError(f"component {name!r}: {path} is not a "
-                                        "Co-Simulation FMU")
+            raise SystemDefinitionError(f"component {name!r}: {path} is not a Co-Simulation FMU")
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
         # output name -> list of input names it depends on (direct feedthrough)
@@ -58,16 +59,16 @@ class ComponentInfo:
             if u.dependencies is None:
                 self.deps[u.variable.name] = list(self.inputs)
             else:
-                self.deps[u.variable.name] = [d.name for d in u.dependencies
-                                              if d.causality == "input"]
+                self.deps[u.variable.name] = [d.name for d in u.dependencies if d.causality == "input"]
 
     def var(self, name: str, what: str) -> Any:
         v = self.vars.get(name)
         if v is None:
             close = difflib.get_close_matches(name, self.vars, n=3)
             hint = f"; did you mean {', '.join(map(repr, close))}?" if close else ""
-            raise SystemDefinitionError(f"{what}: component {self.name!r} ({self.path.name}) "
-                                        f"has no variable {name!r}{hint}")
+            raise SystemDefinitionError(
+                f"{what}: component {self.name!r} ({self.path.name}) has no variable {name!r}{hint}"
+            )
         return v
 
     def is_ft(self, out: str) -> bool:
@@ -81,8 +82,9 @@ def split_name(qname: str, comps: Mapping[str, ComponentInfo], what: str) -> tup
     """``'comp.var'`` -> (component, variable name); a clear error naming ``what`` otherwise."""
     comp, _, var = qname.partition(".")
     if comp not in comps or not var:
-        raise SystemDefinitionError(f"{what} {qname!r}: expected 'component.variable' with a "
-                                    f"component among {list(comps)}")
+        raise SystemDefinitionError(
+            f"{what} {qname!r}: expected 'component.variable' with a component among {list(comps)}"
+        )
     return comps[comp], var
 
 
@@ -166,8 +168,11 @@ def build_plan(
     Raises:
         SystemDefinitionError: see :class:`~uvms_fmu.cosim.master.Master`.
     """
-    base = Path(base_dir) if base_dir is not None else (
-        Path(system.base_dir) if system.base_dir is not None else Path.cwd())
+    base = (
+        Path(base_dir)
+        if base_dir is not None
+        else (Path(system.base_dir) if system.base_dir is not None else Path.cwd())
+    )
     comps: dict[str, ComponentInfo] = {}
     for i, (name, src) in enumerate(system.components.items()):
         if "." in name:
@@ -176,31 +181,41 @@ def build_plan(
         comps[name] = ComponentInfo(name, p if p.is_absolute() else base / p, i)
     params = _collect_parameters(comps, system.parameters, parameter_overrides or {})
     sources, connections = _build_graph(comps, system.connections)
-    columns, reads = _columns(comps, sources, connections, list(dict.fromkeys(record)),
-                              bool(record_connections))
+    columns, reads = _columns(comps, sources, connections, list(dict.fromkeys(record)), bool(record_connections))
     ft_order = _feedthrough_order(comps, sources, reads)
     batches: list[Batch] = []
-    for (c, o) in ft_order:
+    for c, o in ft_order:
         if batches and batches[-1].comp == c:
             batches[-1] = Batch(c, batches[-1].outputs + (o,))
         else:
             batches.append(Batch(c, (o,)))
     slot, post, block, n_slots = _slots(comps, reads, batches)
-    plan = Plan(comps=comps, params=params, sources=sources, connections=connections,
-                columns=columns, reads=reads, feedthrough_order=ft_order, batches=batches,
-                slot=slot, post=post, block=block, n_slots=n_slots,
-                order=_stepping_order(comps, order))
+    plan = Plan(
+        comps=comps,
+        params=params,
+        sources=sources,
+        connections=connections,
+        columns=columns,
+        reads=reads,
+        feedthrough_order=ft_order,
+        batches=batches,
+        slot=slot,
+        post=post,
+        block=block,
+        n_slots=n_slots,
+        order=_stepping_order(comps, order),
+    )
     plan.affected = _affected(plan)
     return plan
 
 
-def _collect_parameters(comps: Mapping[str, ComponentInfo], params: Mapping[str, Mapping[str, Any]],
-                        overrides: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+def _collect_parameters(
+    comps: Mapping[str, ComponentInfo], params: Mapping[str, Mapping[str, Any]], overrides: Mapping[str, Any]
+) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {c: {} for c in comps}
     for comp, values in params.items():
         if comp not in comps:
-            raise SystemDefinitionError(f"parameters given for unknown component {comp!r} "
-                                        f"(components: {list(comps)})")
+            raise SystemDefinitionError(f"parameters given for unknown component {comp!r} (components: {list(comps)})")
         for var, value in values.items():
             out[comp][var] = typed_value(comps[comp], var, value, "system parameter")
     for qname, value in overrides.items():
@@ -215,13 +230,14 @@ def typed_value(c: ComponentInfo, var: str, value: Any, what: str) -> Any:
     v = c.var(var, what)
     where = f"{what} {c.name}.{var} = {value!r}"
     if v.causality not in ("parameter", "input") and not (
-            v.causality == "local" and v.variability in ("fixed", "tunable")):
-        raise SystemDefinitionError(f"{where}: variable has causality {v.causality!r}; "
-                                    "only parameters (and inputs) can be set")
+        v.causality == "local" and v.variability in ("fixed", "tunable")
+    ):
+        raise SystemDefinitionError(
+            f"{where}: variable has causality {v.causality!r}; only parameters (and inputs) can be set"
+        )
     if v.type == "Real":
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise SystemDefinitionError(f"{where}: Real variable ({v.unit or 'no unit'}) "
-                                        "needs a number")
+            raise SystemDefinitionError(f"{where}: Real variable ({v.unit or 'no unit'}) needs a number")
         return float(value)
     if v.type == "Enumeration" and v.declaredType is not None and v.declaredType.items:
         # an item name ("torque") or its value; anything else names the items
@@ -229,14 +245,16 @@ def typed_value(c: ComponentInfo, var: str, value: Any, what: str) -> Any:
         listing = ", ".join(f"{k} = {n}" for n, k in items.items())
         if isinstance(value, str) and value in items:
             return items[value]
-        if not isinstance(value, bool) and isinstance(value, (int, float)) and \
-                float(value) == int(value) and int(value) in items.values():
+        if (
+            not isinstance(value, bool)
+            and isinstance(value, (int, float))
+            and float(value) == int(value)
+            and int(value) in items.values()
+        ):
             return int(value)
-        raise SystemDefinitionError(f"{where}: not an item of the Enumeration "
-                                    f"{v.declaredType.name} ({listing})")
+        raise SystemDefinitionError(f"{where}: not an item of the Enumeration {v.declaredType.name} ({listing})")
     if v.type in ("Integer", "Enumeration"):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-                float(value) != int(value):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or float(value) != int(value):
             raise SystemDefinitionError(f"{where}: {v.type} variable needs an integer")
         return int(value)
     if v.type == "Boolean":
@@ -253,48 +271,49 @@ def typed_value(c: ComponentInfo, var: str, value: Any, what: str) -> Any:
 def _build_graph(comps: Mapping[str, ComponentInfo], connections: Sequence[tuple[str, str, str, str]]):
     sources: dict[VarKey, VarKey] = {}
     kept: list[tuple[str, str, str, str]] = []
-    for (fc, fv, tc, tv) in connections:
+    for fc, fv, tc, tv in connections:
         for comp in (fc, tc):
             if comp not in comps:
-                raise SystemDefinitionError(f"connection {fc}.{fv} -> {tc}.{tv}: unknown "
-                                            f"component {comp!r}")
+                raise SystemDefinitionError(f"connection {fc}.{fv} -> {tc}.{tv}: unknown component {comp!r}")
         a = comps[fc].var(fv, f"connection {fc}.{fv} -> {tc}.{tv}")
         b = comps[tc].var(tv, f"connection {fc}.{fv} -> {tc}.{tv}")
         if a.causality != "output":
-            raise SystemDefinitionError(f"connection {fc}.{fv} -> {tc}.{tv}: start "
-                                        f"{fc}.{fv} has causality {a.causality!r}, not output")
+            raise SystemDefinitionError(
+                f"connection {fc}.{fv} -> {tc}.{tv}: start {fc}.{fv} has causality {a.causality!r}, not output"
+            )
         if b.causality != "input":
-            raise SystemDefinitionError(f"connection {fc}.{fv} -> {tc}.{tv}: end "
-                                        f"{tc}.{tv} has causality {b.causality!r}, not input")
+            raise SystemDefinitionError(
+                f"connection {fc}.{fv} -> {tc}.{tv}: end {tc}.{tv} has causality {b.causality!r}, not input"
+            )
         if a.type != "Real" or b.type != "Real":
-            raise SystemDefinitionError(f"connection {fc}.{fv} -> {tc}.{tv}: only Real "
-                                        f"connections are supported ({a.type} -> {b.type})")
+            raise SystemDefinitionError(
+                f"connection {fc}.{fv} -> {tc}.{tv}: only Real connections are supported ({a.type} -> {b.type})"
+            )
         if a.unit != b.unit:
-            raise SystemDefinitionError(f"connection {fc}.{fv} -> {tc}.{tv}: unit "
-                                        f"{a.unit!r} does not match {b.unit!r}")
+            raise SystemDefinitionError(f"connection {fc}.{fv} -> {tc}.{tv}: unit {a.unit!r} does not match {b.unit!r}")
         if (tc, tv) in sources:
-            raise SystemDefinitionError(f"input {tc}.{tv} is connected twice (from "
-                                        f"{'.'.join(sources[(tc, tv)])} and {fc}.{fv})")
+            raise SystemDefinitionError(
+                f"input {tc}.{tv} is connected twice (from {'.'.join(sources[(tc, tv)])} and {fc}.{fv})"
+            )
         sources[(tc, tv)] = (fc, fv)
         kept.append((fc, fv, tc, tv))
     return sources, kept
 
 
 def _columns(comps, sources, connections, record_names: list[str], record_connections: bool):
-    needed: dict[str, list[str]] = {c: [] for c in comps}   # vars read per comp
-    for (fc, fv, _, _) in connections:
+    needed: dict[str, list[str]] = {c: [] for c in comps}  # vars read per comp
+    for fc, fv, _, _ in connections:
         if fv not in needed[fc]:
             needed[fc].append(fv)
     columns: list[Column] = []
     if record_connections:
-        for (fc, fv) in dict.fromkeys((fc, fv) for (fc, fv, _, _) in connections):
+        for fc, fv in dict.fromkeys((fc, fv) for (fc, fv, _, _) in connections):
             columns.append(Column(f"{fc}.{fv}", fc, fv))
     for qname in record_names:
         c, var = split_name(qname, comps, "record")
         v = c.var(var, "record")
         if v.type != "Real":
-            raise SystemDefinitionError(f"record {qname!r}: only Real variables can be "
-                                        f"recorded (type {v.type})")
+            raise SystemDefinitionError(f"record {qname!r}: only Real variables can be recorded (type {v.type})")
         src = sources.get((c.name, var), (c.name, var))
         if src[1] not in needed[src[0]]:
             needed[src[0]].append(src[1])
@@ -309,7 +328,7 @@ def _feedthrough_order(comps, sources, needed) -> list[VarKey]:
     component order."""
     ft_nodes = [(c, v) for c in comps for v in needed[c] if comps[c].is_ft(v)]
     preds: dict[VarKey, set] = {n: set() for n in ft_nodes}
-    for (c, o) in ft_nodes:
+    for c, o in ft_nodes:
         for i in comps[c].deps[o]:
             src = sources.get((c, i))
             if src is not None and src in preds:
@@ -322,7 +341,8 @@ def _feedthrough_order(comps, sources, needed) -> list[VarKey]:
             raise SystemDefinitionError(
                 "algebraic loop through the direct-feedthrough outputs "
                 + ", ".join(f"{c}.{v}" for c, v in remaining)
-                + " (use an FMU without feedthrough on the loop)")
+                + " (use an FMU without feedthrough on the loop)"
+            )
         last = order[-1][0] if order else None
         ready.sort(key=lambda n: (n[0] != last, comps[n[0]].index))
         n = ready[0]
@@ -357,8 +377,7 @@ def _stepping_order(comps: Mapping[str, ComponentInfo], order: Optional[Sequence
         return list(comps.values())
     order = list(order)
     if sorted(order) != sorted(comps):
-        raise SystemDefinitionError(f"order {order} must list every component exactly once "
-                                    f"({list(comps)})")
+        raise SystemDefinitionError(f"order {order} must list every component exactly once ({list(comps)})")
     return [comps[n] for n in order]
 
 

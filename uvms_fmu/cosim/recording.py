@@ -4,6 +4,7 @@
 hands them to a :class:`uvms_fmu.cosim.results.ResultWriter` in chunks; :func:`fmu_error`
 turns an FMI error status into the :class:`~uvms_fmu.errors.CoSimulationError` the user sees.
 """
+
 from __future__ import annotations
 
 import os
@@ -40,8 +41,7 @@ def to_csv(results: np.ndarray, path: Union[str, Path]) -> Path:
     """Write a results array (structured, ``'time'`` first) as CSV with a header row."""
     path = Path(path)
     names = results.dtype.names or ()
-    data = np.column_stack([results[n] for n in names]) if len(results) else \
-        np.zeros((0, len(names)))
+    data = np.column_stack([results[n] for n in names]) if len(results) else np.zeros((0, len(names)))
     np.savetxt(path, data, delimiter=",", header=csv_header(names), comments="", fmt="%.17g")
     return path
 
@@ -61,8 +61,7 @@ class Recorder:
         what: the run's description for the memory error.
     """
 
-    def __init__(self, names: Sequence[str], col_idx: np.ndarray, n_rows: int, sink: Any = None,
-                 what: str = "the run"):
+    def __init__(self, names: Sequence[str], col_idx: np.ndarray, n_rows: int, sink: Any = None, what: str = "the run"):
         self.names = ["time"] + list(names)
         self.col_idx = col_idx
         self.sink = sink
@@ -75,15 +74,17 @@ class Recorder:
                     f"{what}: the in-memory result "
                     f"({n_rows} rows x {ncol} columns x 8 B = {need / 2**30:.3g} GiB) exceeds "
                     f"the available memory ({avail / 2**30:.3g} GiB); record fewer points "
-                    "(record_every) or stream to a file (sink=uvms_fmu.cosim.results.ResultWriter)")
+                    "(record_every) or stream to a file (sink=uvms_fmu.cosim.results.ResultWriter)"
+                )
             self.buf = np.full((n_rows, ncol), np.nan)
         else:
             from uvms_fmu.cosim.results import CHUNK_ROWS
+
             self.buf = np.full((min(CHUNK_ROWS, n_rows), ncol), np.nan)
             sink.open(self.names, expected_rows=n_rows)
         self.cap = len(self.buf)
-        self.fill = 0        # rows of buf that are complete
-        self.flushed = 0     # rows handed to the sink
+        self.fill = 0  # rows of buf that are complete
+        self.flushed = 0  # rows handed to the sink
 
     def add(self, t: float, values: np.ndarray) -> None:
         """Record the row of time ``t`` from the value array ``values``."""
@@ -96,7 +97,7 @@ class Recorder:
 
     def flush(self) -> None:
         if self.sink is not None and self.fill:
-            self.sink.write(self.buf[:self.fill])
+            self.sink.write(self.buf[: self.fill])
             self.flushed += self.fill
             self.fill = 0
 
@@ -104,8 +105,7 @@ class Recorder:
         """The rows recorded so far (with a sink: its decimated preview)."""
         if self.sink is None:
             return as_structured(self.buf, self.fill, self.names)
-        return self.sink.preview() if getattr(self.sink, "names", None) else \
-            as_structured(self.buf, 0, self.names)
+        return self.sink.preview() if getattr(self.sink, "names", None) else as_structured(self.buf, 0, self.names)
 
     def fail(self, text: str, t_done: Optional[float], results: np.ndarray, output_csv=None) -> None:
         """After a failure: mark the sink partial with ``text`` and the time reached, or write
@@ -126,8 +126,7 @@ class Recorder:
         return results
 
 
-def fmu_error(info: Any, f: Fail, phase: str, messages: Sequence[tuple], results: np.ndarray
-              ) -> CoSimulationError:
+def fmu_error(info: Any, f: Fail, phase: str, messages: Sequence[tuple], results: np.ndarray) -> CoSimulationError:
     """The error of FMI call failure ``f`` of component ``info`` (a ComponentInfo): the
     instance, the function and status, when, the variable named in the FMU's last log message,
     that message, and the rows recorded so far."""
@@ -142,14 +141,20 @@ def fmu_error(info: Any, f: Fail, phase: str, messages: Sequence[tuple], results
             break
     label = STATUS[f.status] if 0 <= f.status < 6 else str(f.status)
     where = "during initialisation" if phase != "step" else f"in the step from t = {f.t:.9g} s"
-    text = (f"FMU instance {info.name!r} ({info.path.name}): {f.function} returned {label} "
-            f"{where}")
+    text = f"FMU instance {info.name!r} ({info.path.name}): {f.function} returned {label} {where}"
     if variable:
         text += f"; variable {variable!r}"
     if msgs:
-        text += "; FMU log: " + " | ".join(ln.strip() for ln in msgs[-1].splitlines()
-                                          if ln.strip())
+        text += "; FMU log: " + " | ".join(ln.strip() for ln in msgs[-1].splitlines() if ln.strip())
     text += f"; {len(results)} communication points recorded"
     cls = InitializationError if phase != "step" else CoSimulationError
-    return cls(text, instance=info.name, variable=variable, time=f.t, function=f.function,
-               status=f.status, log=msgs, results=results)
+    return cls(
+        text,
+        instance=info.name,
+        variable=variable,
+        time=f.t,
+        function=f.function,
+        status=f.status,
+        log=msgs,
+        results=results,
+    )

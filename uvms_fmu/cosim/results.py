@@ -42,6 +42,7 @@ The writer also keeps, in bounded memory, what the command line needs afterwards
 min/max/last (:attr:`ResultWriter.stats`, for the summary table) and a decimated copy of at
 most ``preview_rows`` rows (:meth:`ResultWriter.preview`, for the plots).
 """
+
 from __future__ import annotations
 
 import csv
@@ -56,8 +57,18 @@ import numpy as np
 
 from uvms_fmu.errors import ResourceLimitError, UvmsFmuError
 
-__all__ = ["Results", "ResultWriter", "read_results", "read_stats", "stats_path", "partial_paths",
-           "estimate_bytes", "FORMATS", "DEFAULT_PRECISION", "CHUNK_ROWS"]
+__all__ = [
+    "Results",
+    "ResultWriter",
+    "read_results",
+    "read_stats",
+    "stats_path",
+    "partial_paths",
+    "estimate_bytes",
+    "FORMATS",
+    "DEFAULT_PRECISION",
+    "CHUNK_ROWS",
+]
 
 FORMATS = ("csv", "npz")
 SUFFIX = {"csv": ".csv", "npz": ".npz"}
@@ -103,16 +114,18 @@ class Results(np.ndarray):
         names = ["time"] + [k for k in columns if k != "time"]
         cols = [np.asarray(columns[n], dtype=np.float64).ravel() for n in names]
         if len({len(c) for c in cols}) > 1:
-            raise ValueError("Results.from_columns: columns of different lengths "
-                             + ", ".join(f"{n}: {len(c)}" for n, c in zip(names, cols)))
+            raise ValueError(
+                "Results.from_columns: columns of different lengths "
+                + ", ".join(f"{n}: {len(c)}" for n, c in zip(names, cols))
+            )
         return cls.from_matrix(names, np.column_stack(cols) if cols else np.zeros((0, 0)))
 
     def __getitem__(self, key):
         out = super().__getitem__(key)
         if isinstance(out, np.ndarray) and out.dtype.names is None:
-            return out.view(np.ndarray)          # one column: a plain float64 array
+            return out.view(np.ndarray)  # one column: a plain float64 array
         if isinstance(key, list) and isinstance(out, np.ndarray) and "time" not in (out.dtype.names or ()):
-            return out.view(np.ndarray)          # a column selection without time
+            return out.view(np.ndarray)  # a column selection without time
         return out
 
     def __repr__(self) -> str:
@@ -157,8 +170,10 @@ class Results(np.ndarray):
             cols = [n for n in self.names if n.startswith(prefix + ".") or n.startswith(prefix + "[")]
         missing = [c for c in cols if c not in self.names]
         if missing or not cols:
-            raise KeyError(f"no column {missing[0] if missing else prefix + '.*'!r} in the results "
-                           f"(columns: {', '.join(self.names[:8])}{', ...' if len(self.names) > 8 else ''})")
+            raise KeyError(
+                f"no column {missing[0] if missing else prefix + '.*'!r} in the results "
+                f"(columns: {', '.join(self.names[:8])}{', ...' if len(self.names) > 8 else ''})"
+            )
         return np.column_stack([self[c] for c in cols])
 
     def to_numpy(self) -> np.ndarray:
@@ -175,8 +190,7 @@ class Results(np.ndarray):
         df = pd.DataFrame(self.to_numpy(), columns=list(self.names))
         return df.set_index(index) if index else df
 
-    def save(self, path: Union[str, Path], fmt: Optional[str] = None,
-             precision: Union[int, str] = "full") -> Path:
+    def save(self, path: Union[str, Path], fmt: Optional[str] = None, precision: Union[int, str] = "full") -> Path:
         """Write as a result file (CSV or npz by the suffix, :func:`read_results` reads it back;
         the folder is created); CSV at ``precision`` significant digits (default 17, exact)."""
         path = Path(path)
@@ -218,8 +232,7 @@ def _digits(precision: Union[int, str]) -> int:
     if precision == "full":
         return 17
     if isinstance(precision, bool) or not isinstance(precision, int) or not 1 <= precision <= 17:
-        raise ValueError(f"precision {precision!r} must be 'full' or an integer 1..17 "
-                         "(significant digits)")
+        raise ValueError(f"precision {precision!r} must be 'full' or an integer 1..17 (significant digits)")
     return precision
 
 
@@ -235,8 +248,7 @@ def parse_csv_header(line: str) -> list[str]:
     return next(csv.reader([line.rstrip("\r\n")]))
 
 
-def estimate_bytes(rows: int, columns: int, fmt: str = "csv",
-                   precision: Union[int, str] = DEFAULT_PRECISION) -> int:
+def estimate_bytes(rows: int, columns: int, fmt: str = "csv", precision: Union[int, str] = DEFAULT_PRECISION) -> int:
     """Upper estimate of a result file's size in bytes: CSV ``digits + 8`` characters per
     value (sign, point, ``e-308``, separator), npz 8 bytes per value (plus 1 % overhead)."""
     if fmt == "csv":
@@ -247,8 +259,7 @@ def estimate_bytes(rows: int, columns: int, fmt: str = "csv",
 def partial_paths(path: Union[str, Path]) -> tuple[Path, Path]:
     """``(results.partial.<ext>, results.partial.json)`` of a target ``results.<ext>``."""
     path = Path(path)
-    return (path.with_name(f"{path.stem}.partial{path.suffix}"),
-            path.with_name(f"{path.stem}.partial.json"))
+    return (path.with_name(f"{path.stem}.partial{path.suffix}"), path.with_name(f"{path.stem}.partial.json"))
 
 
 class ResultWriter:
@@ -268,11 +279,17 @@ class ResultWriter:
     #: the last writer whose run ended as partial (the command line names its file)
     last_aborted: "Optional[ResultWriter]" = None
 
-
-    def __init__(self, path: Union[str, Path], fmt: str = "csv", *,
-                 precision: Union[int, str] = DEFAULT_PRECISION, stop_time: Optional[float] = None,
-                 summary: Optional[Sequence[str]] = None, preview_rows: int = PREVIEW_ROWS,
-                 stats: bool = True):
+    def __init__(
+        self,
+        path: Union[str, Path],
+        fmt: str = "csv",
+        *,
+        precision: Union[int, str] = DEFAULT_PRECISION,
+        stop_time: Optional[float] = None,
+        summary: Optional[Sequence[str]] = None,
+        preview_rows: int = PREVIEW_ROWS,
+        stats: bool = True,
+    ):
         if fmt not in FORMATS:
             raise ValueError(f"result format {fmt!r} is not one of {', '.join(FORMATS)}")
         self.path = Path(path)
@@ -288,7 +305,7 @@ class ResultWriter:
         self.rows = 0
         self.t_last: Optional[float] = None
         self.t_reached: Optional[float] = None
-        self.state = "new"           # new -> open -> complete | partial
+        self.state = "new"  # new -> open -> complete | partial
         self.final_path: Optional[Path] = None
         self._fh: Any = None
         self._zip: Optional[zipfile.ZipFile] = None
@@ -312,9 +329,11 @@ class ResultWriter:
                     f"{self.fmt}{f' at {self.digits} digits' if self.fmt == 'csv' else ''}) "
                     f"need up to {need / 2**30:.3g} GiB but {self.path.parent} has "
                     f"{free / 2**30:.3g} GiB free; record fewer variables (--record), fewer "
-                    "points (--record-every), or use --format npz")
-        self._sum_idx = np.array([self.names.index(c) for c in (self._summary or self.names)
-                                  if c in self.names], dtype=np.intp)
+                    "points (--record-every), or use --format npz"
+                )
+        self._sum_idx = np.array(
+            [self.names.index(c) for c in (self._summary or self.names) if c in self.names], dtype=np.intp
+        )
         self._min = np.full(len(self._sum_idx), np.inf)
         self._max = np.full(len(self._sum_idx), -np.inf)
         self._last = np.full(n, np.nan)
@@ -354,14 +373,14 @@ class ResultWriter:
         # rows whose global index is a multiple of the stride; halve when full (bounded)
         start = self.rows
         first = (-start) % self._stride
-        take = block[first::self._stride]
+        take = block[first :: self._stride]
         while self._prev_n + len(take) > self._preview_rows:
-            self._prev[: (self._prev_n + 1) // 2] = self._prev[: self._prev_n: 2]
+            self._prev[: (self._prev_n + 1) // 2] = self._prev[: self._prev_n : 2]
             self._prev_n = (self._prev_n + 1) // 2
             self._stride *= 2
             first = (-start) % self._stride
-            take = block[first::self._stride]
-        self._prev[self._prev_n: self._prev_n + len(take)] = take
+            take = block[first :: self._stride]
+        self._prev[self._prev_n : self._prev_n + len(take)] = take
         self._prev_n += len(take)
 
     def _close_file(self) -> None:
@@ -383,8 +402,14 @@ class ResultWriter:
             if p.exists():
                 p.unlink()
         if self._write_stats:
-            info = {"file": self.path.name, "format": self.fmt, "rows": self.rows,
-                    "t_last": self.t_last, "columns": self.names, "stats": self.stats}
+            info = {
+                "file": self.path.name,
+                "format": self.fmt,
+                "rows": self.rows,
+                "t_last": self.t_last,
+                "columns": self.names,
+                "stats": self.stats,
+            }
             tmp = sp.with_name(sp.name + f".{os.getpid()}.tmp")
             tmp.write_text(json.dumps(info) + "\n", encoding="utf-8")
             os.replace(tmp, sp)
@@ -404,9 +429,16 @@ class ResultWriter:
         os.replace(self.tmp, self.partial)
         t = self.t_last if t_reached is None else t_reached
         self.t_reached = t
-        info = {"complete": False, "t_reached": t, "t_last_row": self.t_last,
-                "stop_time": self.stop_time, "rows": self.rows, "reason": reason,
-                "file": self.partial.name, "format": self.fmt}
+        info = {
+            "complete": False,
+            "t_reached": t,
+            "t_last_row": self.t_last,
+            "stop_time": self.stop_time,
+            "rows": self.rows,
+            "reason": reason,
+            "file": self.partial.name,
+            "format": self.fmt,
+        }
         tmp = self.marker.with_name(self.marker.name + f".{os.getpid()}.tmp")
         tmp.write_text(json.dumps(info, indent=1) + "\n", encoding="utf-8")
         os.replace(tmp, self.marker)
@@ -428,8 +460,7 @@ class ResultWriter:
         """``{column: {'min', 'max', 'last'}}`` over every row written (summary columns)."""
         out = {}
         for j, i in enumerate(self._sum_idx.tolist()):
-            out[self.names[i]] = {"min": float(self._min[j]), "max": float(self._max[j]),
-                                  "last": float(self._last[i])}
+            out[self.names[i]] = {"min": float(self._min[j]), "max": float(self._max[j]), "last": float(self._last[i])}
         return out
 
     def preview(self) -> Results:
@@ -480,7 +511,6 @@ def read_results(path: Union[str, Path], *, frame: bool = False):
         try:
             import pandas as pd
         except ImportError:
-            raise UvmsFmuError(f"{path}: read_results(frame=True) needs pandas "
-                               "(pip install pandas)") from None
+            raise UvmsFmuError(f"{path}: read_results(frame=True) needs pandas (pip install pandas)") from None
         return pd.DataFrame(data, columns=names)
     return Results.from_matrix(names, data)

@@ -11,6 +11,7 @@ files are given), ``ssd:Units`` and ``ssd:ParameterBindings`` with an inline, **
 set). :func:`read_ssd` reads ``.ssd`` files, ``.ssp`` archives and folders; malformed or
 missing files raise :class:`~uvms_fmu.errors.SystemFileError` naming the file and the field.
 """
+
 from __future__ import annotations
 
 import math
@@ -24,8 +25,16 @@ from xml.etree import ElementTree as ET
 
 from uvms_fmu.errors import SystemFileError
 
-__all__ = ["SystemSpec", "ParamValue", "write_ssd", "write_ssp_archive", "write_ssp_folder",
-           "read_ssd", "SSD_NAME", "integer_aliases"]
+__all__ = [
+    "SystemSpec",
+    "ParamValue",
+    "write_ssd",
+    "write_ssp_archive",
+    "write_ssp_folder",
+    "read_ssd",
+    "SSD_NAME",
+    "integer_aliases",
+]
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -89,8 +98,7 @@ def _fmt_value(value: ParamValue) -> tuple[str, str]:
         return "Real", repr(float(value))
     if isinstance(value, str):
         return "String", value
-    raise TypeError(f"parameter value {value!r} has type {type(value).__name__}; expected "
-                    "float, int, bool or str")
+    raise TypeError(f"parameter value {value!r} has type {type(value).__name__}; expected float, int, bool or str")
 
 
 def _variable_info(fmu: Path) -> dict[str, tuple[str, str, Optional[str]]]:
@@ -114,8 +122,11 @@ def integer_aliases(fmu: Path) -> dict[str, str]:
 
     md = read_model_description(str(fmu), validate=False)
     ints = {v.valueReference: v.name for v in md.modelVariables if v.type == "Integer"}
-    return {v.name: ints[v.valueReference] for v in md.modelVariables
-            if v.type == "Enumeration" and v.valueReference in ints}
+    return {
+        v.name: ints[v.valueReference]
+        for v in md.modelVariables
+        if v.type == "Enumeration" and v.valueReference in ints
+    }
 
 
 def _unit_defs(fmus: Mapping[str, Path]) -> dict[str, dict[str, str]]:
@@ -151,17 +162,20 @@ def ssd_xml(spec: SystemSpec, fmu_paths: Optional[Mapping[str, Path]] = None) ->
             paths[comp] = p
             info[comp] = _variable_info(p)
 
-    root = ET.Element(_q("ssd", "SystemStructureDescription"),
-                      {"version": "1.0", "name": spec.name,
-                       "generationTool": "uvms_fmu.cosim.ssp"})
+    root = ET.Element(
+        _q("ssd", "SystemStructureDescription"),
+        {"version": "1.0", "name": spec.name, "generationTool": "uvms_fmu.cosim.ssp"},
+    )
     system = ET.SubElement(root, _q("ssd", "System"), name=spec.name)
     elements = ET.SubElement(system, _q("ssd", "Elements"))
     for comp, source in spec.components.items():
-        ce = ET.SubElement(elements, _q("ssd", "Component"),
-                           {"name": comp, "type": "application/x-fmu-sharedlibrary",
-                            "source": source})
+        ce = ET.SubElement(
+            elements,
+            _q("ssd", "Component"),
+            {"name": comp, "type": "application/x-fmu-sharedlibrary", "source": source},
+        )
         kinds: dict[str, str] = {}
-        for (fc, fv, tc, tv) in spec.connections:
+        for fc, fv, tc, tv in spec.connections:
             if fc == comp:
                 kinds.setdefault(fv, "output")
             if tc == comp:
@@ -174,8 +188,7 @@ def ssd_xml(spec: SystemSpec, fmu_paths: Optional[Mapping[str, Path]] = None) ->
             for var, kind in kinds.items():
                 ci = info.get(comp, {}).get(var)
                 if ci is not None:
-                    kind = {"input": "input", "output": "output",
-                            "parameter": "parameter"}.get(ci[0], kind)
+                    kind = {"input": "input", "output": "output", "parameter": "parameter"}.get(ci[0], kind)
                 c = ET.SubElement(conns, _q("ssd", "Connector"), name=var, kind=kind)
                 if ci is not None:
                     typ, unit = ci[1], ci[2]
@@ -196,8 +209,9 @@ def ssd_xml(spec: SystemSpec, fmu_paths: Optional[Mapping[str, Path]] = None) ->
             for var, value in params.items():
                 typ, text = _fmt_value(value)
                 if typ == "Real" and not math.isfinite(float(value)):
-                    raise SystemFileError(SSD_NAME, f"component {comp!r} parameter {var!r}",
-                                          f"value {value!r} is not finite")
+                    raise SystemFileError(
+                        SSD_NAME, f"component {comp!r} parameter {var!r}", f"value {value!r} is not finite"
+                    )
                 pe = ET.SubElement(plist, _q("ssv", "Parameter"), name=var)
                 ve = ET.SubElement(pe, _q("ssv", typ), value=text)
                 unit = info.get(comp, {}).get(var, (None, None, None))[2]
@@ -205,9 +219,10 @@ def ssd_xml(spec: SystemSpec, fmu_paths: Optional[Mapping[str, Path]] = None) ->
                     ve.set("unit", unit)
     if spec.connections:
         ce = ET.SubElement(system, _q("ssd", "Connections"))
-        for (fc, fv, tc, tv) in spec.connections:
-            ET.SubElement(ce, _q("ssd", "Connection"), startElement=fc, startConnector=fv,
-                          endElement=tc, endConnector=tv)
+        for fc, fv, tc, tv in spec.connections:
+            ET.SubElement(
+                ce, _q("ssd", "Connection"), startElement=fc, startConnector=fv, endElement=tc, endConnector=tv
+            )
     units = _unit_defs(paths) if paths else {}
     used = {u for comp in info.values() for (_, _, u) in comp.values() if u}
     units = {u: a for u, a in units.items() if u in used}
@@ -226,8 +241,7 @@ def ssd_xml(spec: SystemSpec, fmu_paths: Optional[Mapping[str, Path]] = None) ->
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def write_ssd(spec: SystemSpec, path: Path,
-              fmu_paths: Optional[Mapping[str, Path]] = None) -> Path:
+def write_ssd(spec: SystemSpec, path: Path, fmu_paths: Optional[Mapping[str, Path]] = None) -> Path:
     """Write ``spec`` as an SSD file at ``path`` (see :func:`ssd_xml`); return ``path``."""
     path = Path(path)
     path.write_bytes(ssd_xml(spec, fmu_paths))
@@ -240,20 +254,23 @@ def _packed(spec: SystemSpec, fmu_paths: Mapping[str, Path]) -> tuple[SystemSpec
     comps: dict[str, str] = {}
     for comp in spec.components:
         if comp not in fmu_paths:
-            raise SystemFileError(str(spec.components[comp]), f"component {comp!r}",
-                                  "no FMU file given in fmu_paths")
+            raise SystemFileError(str(spec.components[comp]), f"component {comp!r}", "no FMU file given in fmu_paths")
         p = Path(fmu_paths[comp])
         if not p.is_file():
             raise SystemFileError(str(p), f"component {comp!r}", "FMU file not found")
         arc = f"resources/{p.name}"
         if arc in files and files[arc].resolve() != p.resolve():
-            raise SystemFileError(str(p), f"component {comp!r}",
-                                  f"two different FMUs would both be stored as {arc}")
+            raise SystemFileError(str(p), f"component {comp!r}", f"two different FMUs would both be stored as {arc}")
         files[arc] = p
         comps[comp] = arc
-    packed = SystemSpec(comps, list(spec.connections),
-                        {c: dict(v) for c, v in spec.parameters.items()}, spec.name,
-                        spec.start_time, spec.stop_time)
+    packed = SystemSpec(
+        comps,
+        list(spec.connections),
+        {c: dict(v) for c, v in spec.parameters.items()},
+        spec.name,
+        spec.start_time,
+        spec.stop_time,
+    )
     return packed, files
 
 
@@ -333,21 +350,19 @@ def read_ssd(path: Union[str, Path], extract_dir: Optional[Path] = None) -> Syst
         try:
             with zipfile.ZipFile(path) as z:
                 if SSD_NAME not in z.namelist():
-                    raise SystemFileError(str(path), SSD_NAME,
-                                          "archive has no SystemStructure.ssd")
+                    raise SystemFileError(str(path), SSD_NAME, "archive has no SystemStructure.ssd")
                 data = z.read(SSD_NAME)
-                base = Path(extract_dir) if extract_dir else Path(
-                    tempfile.mkdtemp(prefix="uvms_ssp_"))
+                base = Path(extract_dir) if extract_dir else Path(tempfile.mkdtemp(prefix="uvms_ssp_"))
                 z.extractall(base)
         except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, OSError, ValueError) as e:
             if base is not None and not extract_dir:
                 shutil.rmtree(base, ignore_errors=True)
-            raise SystemFileError(str(path), "archive", f"corrupt or truncated zip: "
-                                  f"{' '.join(str(e).split()) or type(e).__name__}") from None
+            raise SystemFileError(
+                str(path), "archive", f"corrupt or truncated zip: {' '.join(str(e).split()) or type(e).__name__}"
+            ) from None
         file = f"{path}!{SSD_NAME}"
     elif path.suffix.lower() == ".ssp":
-        raise SystemFileError(str(path), "archive", "not a zip archive (corrupt or "
-                              "truncated .ssp)")
+        raise SystemFileError(str(path), "archive", "not a zip archive (corrupt or truncated .ssp)")
     else:
         try:
             data, file, base = path.read_bytes(), str(path), path.parent
@@ -358,8 +373,7 @@ def read_ssd(path: Union[str, Path], extract_dir: Optional[Path] = None) -> Syst
     except ET.ParseError as e:
         raise SystemFileError(file, "XML", f"not well-formed: {e}") from None
     if root.tag != _q("ssd", "SystemStructureDescription"):
-        raise SystemFileError(file, "root element",
-                              f"expected ssd:SystemStructureDescription, got {root.tag}")
+        raise SystemFileError(file, "root element", f"expected ssd:SystemStructureDescription, got {root.tag}")
     system = root.find("ssd:System", NS)
     if system is None:
         raise SystemFileError(file, "ssd:System", "element missing")
@@ -368,8 +382,7 @@ def read_ssd(path: Union[str, Path], extract_dir: Optional[Path] = None) -> Syst
     #: (component, connector) -> (kind, type or None, unit or None, where)
     connectors: dict[tuple[str, str], tuple[str, Optional[str], Optional[str], str]] = {}
     elements = system.find("ssd:Elements", NS)
-    for i, c in enumerate(elements.findall("ssd:Component", NS) if elements is not None
-                          else [], start=1):
+    for i, c in enumerate(elements.findall("ssd:Component", NS) if elements is not None else [], start=1):
         name = _require(file, c, "name", f"ssd:Component[{i}]")
         where = f"ssd:Component[{i}] (name={name!r})"
         if name in components:
@@ -380,8 +393,9 @@ def read_ssd(path: Union[str, Path], extract_dir: Optional[Path] = None) -> Syst
             cwhere = f"{where} ssd:Connector {cname!r}"
             kind = _require(file, cn, "kind", cwhere)
             if kind not in ("input", "output", "inout", "parameter", "calculatedParameter"):
-                raise SystemFileError(file, cwhere, f"kind {kind!r} is not one of input, "
-                                      "output, inout, parameter, calculatedParameter")
+                raise SystemFileError(
+                    file, cwhere, f"kind {kind!r} is not one of input, output, inout, parameter, calculatedParameter"
+                )
             typ = unit = None
             for t_ in ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary"):
                 te = cn.find(f"ssc:{t_}", NS)
@@ -391,8 +405,9 @@ def read_ssd(path: Union[str, Path], extract_dir: Optional[Path] = None) -> Syst
             connectors[(name, cname)] = (kind, typ, unit, cwhere)
         for pb in c.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
             if pb.get("source"):
-                raise SystemFileError(file, f"{where} ssd:ParameterBinding",
-                                      "external .ssv parameter files are not supported")
+                raise SystemFileError(
+                    file, f"{where} ssd:ParameterBinding", "external .ssv parameter files are not supported"
+                )
             for ps in pb.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
                 for j, p in enumerate(ps.findall("ssv:Parameters/ssv:Parameter", NS), 1):
                     pname = _require(file, p, "name", f"{where} ssv:Parameter[{j}]")
@@ -404,28 +419,34 @@ def read_ssd(path: Union[str, Path], extract_dir: Optional[Path] = None) -> Syst
                             value = _parse_value(file, pwhere, typ, e.get("value"))
                             break
                     if value is None:
-                        raise SystemFileError(file, pwhere, "no ssv:Real/Integer/Boolean/"
-                                              "String value element")
+                        raise SystemFileError(file, pwhere, "no ssv:Real/Integer/Boolean/String value element")
                     parameters.setdefault(name, {})[pname] = value
     connections: list[Connection] = []
     for i, c in enumerate(system.findall("ssd:Connections/ssd:Connection", NS), start=1):
         where = f"ssd:Connection[{i}]"
-        conn = tuple(_require(file, c, a, where) for a in
-                     ("startElement", "startConnector", "endElement", "endConnector"))
+        conn = tuple(
+            _require(file, c, a, where) for a in ("startElement", "startConnector", "endElement", "endConnector")
+        )
         for comp in (conn[0], conn[2]):
             if comp not in components:
                 raise SystemFileError(file, where, f"component {comp!r} is not declared")
-        for comp, var, want, end in ((conn[0], conn[1], ("output", "inout"), "start"),
-                                     (conn[2], conn[3], ("input", "inout"), "end")):
+        for comp, var, want, end in (
+            (conn[0], conn[1], ("output", "inout"), "start"),
+            (conn[2], conn[3], ("input", "inout"), "end"),
+        ):
             decl = connectors.get((comp, var))
             if decl is None:
-                raise SystemFileError(file, f"{where} ({conn[0]}.{conn[1]} -> {conn[2]}."
-                                      f"{conn[3]})", f"{end} connector {comp}.{var} is not "
-                                      f"declared in the ssd:Connectors of {comp!r}")
+                raise SystemFileError(
+                    file,
+                    f"{where} ({conn[0]}.{conn[1]} -> {conn[2]}.{conn[3]})",
+                    f"{end} connector {comp}.{var} is not declared in the ssd:Connectors of {comp!r}",
+                )
             if decl[0] not in want:
-                raise SystemFileError(file, decl[3], f"kind {decl[0]!r}, but "
-                                      f"{where} uses it as the {end} of a connection "
-                                      f"(needs {' or '.join(want)})")
+                raise SystemFileError(
+                    file,
+                    decl[3],
+                    f"kind {decl[0]!r}, but {where} uses it as the {end} of a connection (needs {' or '.join(want)})",
+                )
         connections.append(conn)  # type: ignore[arg-type]
     start = stop = None
     de = root.find("ssd:DefaultExperiment", NS)
@@ -434,11 +455,16 @@ def read_ssd(path: Union[str, Path], extract_dir: Optional[Path] = None) -> Syst
             start = float(de.get("startTime")) if de.get("startTime") else None
             stop = float(de.get("stopTime")) if de.get("stopTime") else None
         except ValueError:
-            raise SystemFileError(file, "ssd:DefaultExperiment", "startTime/stopTime not a "
-                                  "number") from None
-    spec = SystemSpec(components, connections, parameters,
-                      root.get("name") or system.get("name") or "system", start, stop,
-                      base_dir=base)
-    spec.connectors = connectors        # checked against the FMUs by uvms_fmu.app.scenario
+            raise SystemFileError(file, "ssd:DefaultExperiment", "startTime/stopTime not a number") from None
+    spec = SystemSpec(
+        components,
+        connections,
+        parameters,
+        root.get("name") or system.get("name") or "system",
+        start,
+        stop,
+        base_dir=base,
+    )
+    spec.connectors = connectors  # checked against the FMUs by uvms_fmu.app.scenario
     spec.source_file = file
     return spec

@@ -45,6 +45,7 @@ modelDescription.xml
 
 This module needs pythonfmu's builder and a C compiler and is not bundled into FMUs.
 """
+
 from __future__ import annotations
 
 import fnmatch
@@ -65,15 +66,23 @@ from xml.etree import ElementTree as ET
 from uvms_fmu.errors import FmuBuildError
 from uvms_fmu.fmi.interface import BASE_UNITS, DISPLAY_UNITS, ScalarInfo, Var, unit_exponents
 
-__all__ = ["build_fmu", "postprocess_model_description", "compile_guard", "GUARD_SOURCE", "ENUM_ALIAS_SUFFIX",
-           "PYTHONFMU_RUNTIME", "bundle_name", "compile_native", "native_library_name"]
+__all__ = [
+    "build_fmu",
+    "postprocess_model_description",
+    "compile_guard",
+    "GUARD_SOURCE",
+    "ENUM_ALIAS_SUFFIX",
+    "PYTHONFMU_RUNTIME",
+    "bundle_name",
+    "compile_native",
+    "native_library_name",
+]
 
 GUARD_SOURCE = Path(__file__).with_name("guard.c")
 #: name suffix of the Integer alias written for every Enumeration variable (``mode_code``)
 ENUM_ALIAS_SUFFIX = "_code"
 #: pythonfmu's modules an FMU needs at run time (its builder, deploy and CLI stay out)
-PYTHONFMU_RUNTIME = ("_version.py", "default_experiment.py", "enums.py", "fmi2slave.py",
-                     "logmsg.py", "variables.py")
+PYTHONFMU_RUNTIME = ("_version.py", "default_experiment.py", "enums.py", "fmi2slave.py", "logmsg.py", "variables.py")
 _VENDOR_INIT = '''"""pythonfmu's run-time modules, vendored into this FMU by uvms_fmu.fmi.build."""
 from ._version import __version__
 from .enums import Fmi2Causality, Fmi2Initial, Fmi2Variability
@@ -114,16 +123,16 @@ def _rewrite_imports(text: str, pkg: str, where: str) -> str:
     def sub(m: re.Match) -> str:
         indent, kw, name = m.groups()
         if kw == "import":
-            raise FmuBuildError(f"{where}: 'import {name}...' cannot be bundled; use "
-                                f"'from {name}... import ...'")
+            raise FmuBuildError(f"{where}: 'import {name}...' cannot be bundled; use 'from {name}... import ...'")
         target = pkg if name == "uvms_fmu" else f"{pkg}._vendor.pythonfmu"
         return f"{indent}{kw} {target}"
 
     return _IMPORT_RE.sub(sub, text)
 
 
-def _stage(slave_script: Path, package: Path, include: Sequence[str], model_identifier: str,
-           root: Path) -> tuple[Path, str]:
+def _stage(
+    slave_script: Path, package: Path, include: Sequence[str], model_identifier: str, root: Path
+) -> tuple[Path, str]:
     """Write the entry module and the bundle into ``root``; return the entry and the bundle
     name."""
     import pythonfmu
@@ -152,8 +161,7 @@ def _stage(slave_script: Path, package: Path, include: Sequence[str], model_iden
         if f.suffix == ".c":  # native kernels of the bundle (uvms_fmu/physics/kernels.c)
             compile_native(f, (dst / f.relative_to(package)).with_name(native_library_name(f)))
     adapter = f"_adapter_{slave_script.stem.lower()}"
-    (dst / f"{adapter}.py").write_text(
-        _rewrite_imports(slave_script.read_text(), pkg, str(slave_script)))
+    (dst / f"{adapter}.py").write_text(_rewrite_imports(slave_script.read_text(), pkg, str(slave_script)))
     vend = dst / "_vendor" / "pythonfmu"
     vend.mkdir(parents=True)
     (dst / "_vendor" / "__init__.py").write_text('"""Vendored dependencies of this FMU."""\n')
@@ -178,14 +186,24 @@ def compile_guard(out: Path, cc: Optional[str] = None) -> Path:
     """
     cc = cc or os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not cc:
-        raise FmuBuildError("no C compiler found (set CC) to compile the FMI guard "
-                            f"{GUARD_SOURCE}")
-    cmd = [cc, "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-o", str(out),
-           str(GUARD_SOURCE), "-ldl", "-lpthread", "-lm"]
+        raise FmuBuildError(f"no C compiler found (set CC) to compile the FMI guard {GUARD_SOURCE}")
+    cmd = [
+        cc,
+        "-std=c99",
+        "-O2",
+        "-fPIC",
+        "-shared",
+        "-fvisibility=hidden",
+        "-o",
+        str(out),
+        str(GUARD_SOURCE),
+        "-ldl",
+        "-lpthread",
+        "-lm",
+    ]
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
-        raise FmuBuildError(f"compiling {GUARD_SOURCE.name} failed: {' '.join(cmd)}: "
-                            f"{r.stderr.strip()}")
+        raise FmuBuildError(f"compiling {GUARD_SOURCE.name} failed: {' '.join(cmd)}: {r.stderr.strip()}")
     return out
 
 
@@ -266,8 +284,7 @@ def build_fmu(
         entry, pkg = _stage(slave_script, package, include, model_identifier, root)
         # an FMU of this very build may have been loaded in this process (tests do): its
         # bundle modules would shadow the staged copy
-        for name in [m for m in sys.modules if m == pkg or m.startswith(pkg + ".")
-                     or m == entry.stem]:
+        for name in [m for m in sys.modules if m == pkg or m.startswith(pkg + ".") or m == entry.stem]:
             del sys.modules[name]
         sys.path.insert(0, str(root / "bundle"))
         # pythonfmu's builder looks for subclasses of *its* Fmi2Slave: at build time the
@@ -285,22 +302,24 @@ def build_fmu(
         staging = root / "out"
         staging.mkdir()
         try:
-            fmu = Path(FmuBuilder.build_FMU(
-                entry, dest=staging, project_files=[root / "bundle" / pkg],
-                canGetAndSetFMUstate=can_get_and_set_state,
-                canSerializeFMUstate=can_get_and_set_state,
-            ))
+            fmu = Path(
+                FmuBuilder.build_FMU(
+                    entry,
+                    dest=staging,
+                    project_files=[root / "bundle" / pkg],
+                    canGetAndSetFMUstate=can_get_and_set_state,
+                    canSerializeFMUstate=can_get_and_set_state,
+                )
+            )
         except Exception as e:
-            raise FmuBuildError(f"pythonfmu failed to build {slave_script}: "
-                                f"{type(e).__name__}: {e}") from e
+            raise FmuBuildError(f"pythonfmu failed to build {slave_script}: {type(e).__name__}: {e}") from e
         finally:
             sys.path.remove(str(root / "bundle"))
             if str(entry.parent) in sys.path:
                 sys.path.remove(str(entry.parent))
             # the build imported the bundle from this temporary folder: forget it, so that an
             # FMU of this build loaded later in this process imports its own copy
-            for name in [m for m in sys.modules if m == pkg or m.startswith(pkg + ".")
-                         or m == entry.stem]:
+            for name in [m for m in sys.modules if m == pkg or m.startswith(pkg + ".") or m == entry.stem]:
                 del sys.modules[name]
         guard_lib = None
         plat = _guard_platform()
@@ -311,7 +330,7 @@ def build_fmu(
         final = dest_dir / fmu.name
         tmp_final = dest_dir / f".{fmu.name}.{os.getpid()}.tmp"
         shutil.copyfile(fmu, tmp_final)
-        os.replace(tmp_final, final)   # atomic: a concurrent reader sees the old or the new FMU
+        os.replace(tmp_final, final)  # atomic: a concurrent reader sees the old or the new FMU
     return final
 
 
@@ -328,18 +347,19 @@ def _adapter_class(slave_script: Path) -> type:
         raise FmuBuildError(f"{slave_script}: cannot import: {type(e).__name__}: {e}") from e
     from uvms_fmu.fmi.slave import TableSlave
 
-    classes = [c for c in vars(mod).values() if isinstance(c, type) and issubclass(c, TableSlave)
-               and c is not TableSlave and c.__module__ == name]
+    classes = [
+        c
+        for c in vars(mod).values()
+        if isinstance(c, type) and issubclass(c, TableSlave) and c is not TableSlave and c.__module__ == name
+    ]
     if len(classes) != 1:
-        raise FmuBuildError(f"{slave_script}: defines {len(classes)} TableSlave classes; "
-                            "need exactly one")
+        raise FmuBuildError(f"{slave_script}: defines {len(classes)} TableSlave classes; need exactly one")
     if not classes[0].VARIABLES:
         raise FmuBuildError(f"{slave_script}: class {classes[0].__name__} has no VARIABLES table")
     return classes[0]
 
 
-def _repack(fmu: Path, model_identifier: str, guard_lib: Optional[Path],
-            plat: Optional[str]) -> None:
+def _repack(fmu: Path, model_identifier: str, guard_lib: Optional[Path], plat: Optional[str]) -> None:
     """Drop pythonfmu's own copy of itself from ``resources/`` (the bundle vendors it) and put
     the guard in front of pythonfmu's wrapper for ``plat``."""
     with zipfile.ZipFile(fmu) as z:
@@ -413,8 +433,7 @@ def postprocess_model_description(
             typ.tag = "Enumeration"
             typ.set("declaredType", s.var.enum_type)
             if enums.setdefault(s.var.enum_type, s.var).enum != s.var.enum:
-                raise FmuBuildError(f"{fmu_path}: two Enumeration types named "
-                                    f"{s.var.enum_type!r} with different items")
+                raise FmuBuildError(f"{fmu_path}: two Enumeration types named {s.var.enum_type!r} with different items")
         if s.min is not None:
             typ.set("min", _fmt(s.min) if s.var.type == "Real" else str(int(s.min)))
         if s.max is not None:
@@ -435,14 +454,22 @@ def postprocess_model_description(
             continue
         alias_name = f"{s.name}{ENUM_ALIAS_SUFFIX}"
         if alias_name in info:
-            raise FmuBuildError(f"{fmu_path}: {alias_name!r} is a table variable and the Integer "
-                                f"alias of the Enumeration {s.name!r}")
+            raise FmuBuildError(
+                f"{fmu_path}: {alias_name!r} is a table variable and the Integer alias of the Enumeration {s.name!r}"
+            )
         items = ", ".join(f"{k} {n}" for k, (n, _) in enumerate(s.var.enum))
-        alias = ET.SubElement(mv, "ScalarVariable", {
-            "name": alias_name, "valueReference": sv.get("valueReference"),
-            "description": f"{s.name} as its integer code ({items}); alias of {s.name}",
-            "causality": sv.get("causality"), "variability": sv.get("variability"),
-            **({"initial": sv.get("initial")} if sv.get("initial") else {})})
+        alias = ET.SubElement(
+            mv,
+            "ScalarVariable",
+            {
+                "name": alias_name,
+                "valueReference": sv.get("valueReference"),
+                "description": f"{s.name} as its integer code ({items}); alias of {s.name}",
+                "causality": sv.get("causality"),
+                "variability": sv.get("variability"),
+                **({"initial": sv.get("initial")} if sv.get("initial") else {}),
+            },
+        )
         src = sv.find("Enumeration")
         ET.SubElement(alias, "Integer", {k: v for k, v in src.attrib.items() if k != "declaredType"})
 
@@ -456,11 +483,9 @@ def postprocess_model_description(
         exps = unit_exponents(u)
         ET.SubElement(ue, "BaseUnit", {b: str(exps[b]) for b in BASE_UNITS if b in exps})
         if u in DISPLAY_UNITS:
-            ET.SubElement(ue, "DisplayUnit", name=DISPLAY_UNITS[u][0],
-                          factor=_fmt(DISPLAY_UNITS[u][1]))
+            ET.SubElement(ue, "DisplayUnit", name=DISPLAY_UNITS[u][0], factor=_fmt(DISPLAY_UNITS[u][1]))
     children = list(root)
-    pos = max((i + 1 for i, c in enumerate(children)
-               if c.tag in ("CoSimulation", "ModelExchange")), default=0)
+    pos = max((i + 1 for i, c in enumerate(children) if c.tag in ("CoSimulation", "ModelExchange")), default=0)
     if units:
         root.insert(pos, ud)
         pos += 1
@@ -484,8 +509,7 @@ def postprocess_model_description(
         for old in root.findall("DefaultExperiment"):
             root.remove(old)
         start, stop, step = default_experiment
-        de = ET.Element("DefaultExperiment", startTime=_fmt(start), stopTime=_fmt(stop),
-                        stepSize=_fmt(step))
+        de = ET.Element("DefaultExperiment", startTime=_fmt(start), stopTime=_fmt(stop), stepSize=_fmt(step))
         children = list(root)
         pos = next(i for i, c in enumerate(children) if c.tag == "ModelVariables")
         root.insert(pos, de)
@@ -501,8 +525,7 @@ def postprocess_model_description(
         oe = ET.SubElement(ms, "Outputs")
         for i, s in outputs:
             deps = sorted(index[n] for d in s.var.depends_on for n in by_var[d])
-            ET.SubElement(oe, "Unknown", index=str(i),
-                          dependencies=" ".join(map(str, deps)))
+            ET.SubElement(oe, "Unknown", index=str(i), dependencies=" ".join(map(str, deps)))
     calculated = [(i, s) for i, s in outputs if initial_of(s.var) == "calculated"]
     if calculated:
         ie = ET.SubElement(ms, "InitialUnknowns")
@@ -515,8 +538,7 @@ def postprocess_model_description(
             deps = sorted({index[n] for d in tuple(init) + s.var.depends_on for n in by_var[d]})
             ET.SubElement(ie, "Unknown", index=str(i), dependencies=" ".join(map(str, deps)))
 
-    xml = minidom.parseString(ET.tostring(root, encoding="utf-8")).toprettyxml(
-        indent="  ", encoding="UTF-8")
+    xml = minidom.parseString(ET.tostring(root, encoding="utf-8")).toprettyxml(indent="  ", encoding="UTF-8")
     xml = b"\n".join(line for line in xml.splitlines() if line.strip()) + b"\n"
     entries["modelDescription.xml"] = xml
     buf = io.BytesIO()

@@ -19,6 +19,7 @@ base-unit exponents written into ``<UnitDefinitions>`` by :mod:`uvms_fmu.fmi.bui
 
 This module only needs the standard library (it is bundled into the FMUs).
 """
+
 from __future__ import annotations
 
 import math
@@ -89,8 +90,7 @@ def unit_exponents(unit: str) -> dict[str, int]:
             m = _FACTOR_RE.match(factor)
             if not m or m.group(1) not in _NAMED_UNITS:
                 raise InterfaceError(
-                    f"unit {unit!r}: factor {factor!r} is not an SI unit "
-                    f"(known: {', '.join(_NAMED_UNITS)})"
+                    f"unit {unit!r}: factor {factor!r} is not an SI unit (known: {', '.join(_NAMED_UNITS)})"
                 )
             power = int(m.group(2) or 1) * sign
             for base, e in _NAMED_UNITS[m.group(1)].items():
@@ -193,20 +193,21 @@ class Var:
     def __post_init__(self) -> None:
         where = f"variable {self.name!r}"
         if not self.name.isidentifier() or self.name.startswith("_"):
-            raise InterfaceError(f"{where}: name must be a Python identifier not starting "
-                                 "with '_'")
+            raise InterfaceError(f"{where}: name must be a Python identifier not starting with '_'")
         if self.causality not in _ALLOWED_VARIABILITY:
-            raise InterfaceError(f"{where}: causality {self.causality!r} not one of "
-                                 f"{tuple(_ALLOWED_VARIABILITY)}")
+            raise InterfaceError(f"{where}: causality {self.causality!r} not one of {tuple(_ALLOWED_VARIABILITY)}")
         if self.variability not in _ALLOWED_VARIABILITY[self.causality]:
-            raise InterfaceError(f"{where}: variability {self.variability!r} not allowed for "
-                                 f"causality {self.causality!r} (allowed: "
-                                 f"{_ALLOWED_VARIABILITY[self.causality]})")
+            raise InterfaceError(
+                f"{where}: variability {self.variability!r} not allowed for "
+                f"causality {self.causality!r} (allowed: "
+                f"{_ALLOWED_VARIABILITY[self.causality]})"
+            )
         if self.type not in ("Real", "Integer", "Boolean", "String"):
             raise InterfaceError(f"{where}: type {self.type!r} unknown")
         if self.type != "Real" and self.variability == "continuous":
-            raise InterfaceError(f"{where}: {self.type} variables cannot be continuous "
-                                 "(FMI 2.0); use 'discrete' or 'fixed'")
+            raise InterfaceError(
+                f"{where}: {self.type} variables cannot be continuous (FMI 2.0); use 'discrete' or 'fixed'"
+            )
         if not self.description:
             raise InterfaceError(f"{where}: description is empty (state unit and frame)")
         if self.depends_on and self.causality != "output":
@@ -219,30 +220,28 @@ class Var:
         if self.enum is not None:
             if self.type != "Integer":
                 raise InterfaceError(f"{where}: enum items are only allowed on Integer variables")
-            items = tuple((it, "") if isinstance(it, str) else (str(it[0]), str(it[1]))
-                          for it in self.enum)
-            if not items or len({n for n, _ in items}) != len(items) \
-                    or not all(n.isidentifier() for n, _ in items):
-                raise InterfaceError(f"{where}: enum items {self.enum!r} must be distinct "
-                                     "identifiers")
+            items = tuple((it, "") if isinstance(it, str) else (str(it[0]), str(it[1])) for it in self.enum)
+            if not items or len({n for n, _ in items}) != len(items) or not all(n.isidentifier() for n, _ in items):
+                raise InterfaceError(f"{where}: enum items {self.enum!r} must be distinct identifiers")
             object.__setattr__(self, "enum", items)
             if self.min is None:
                 object.__setattr__(self, "min", 0)
             if self.max is None:
                 object.__setattr__(self, "max", len(items) - 1)
             if not (0 <= self.min <= self.max <= len(items) - 1):
-                raise InterfaceError(f"{where}: min/max {self.min}/{self.max} outside the enum "
-                                     f"values 0..{len(items) - 1}")
+                raise InterfaceError(
+                    f"{where}: min/max {self.min}/{self.max} outside the enum values 0..{len(items) - 1}"
+                )
             if self.enum_type is None:
-                object.__setattr__(self, "enum_type",
-                                   "".join(w.capitalize() for w in self.name.split("_")))
+                object.__setattr__(self, "enum_type", "".join(w.capitalize() for w in self.name.split("_")))
             if not self.enum_type.isidentifier():
                 raise InterfaceError(f"{where}: enum_type {self.enum_type!r} is not an identifier")
         elif self.enum_type is not None:
             raise InterfaceError(f"{where}: enum_type without enum items")
 
         is_vector = isinstance(self.start, (list, tuple)) or (
-            hasattr(self.start, "__len__") and not isinstance(self.start, str))
+            hasattr(self.start, "__len__") and not isinstance(self.start, str)
+        )
         if is_vector:
             if self.type != "Real":
                 raise InterfaceError(f"{where}: only Real variables can be vectors")
@@ -254,25 +253,21 @@ class Var:
             object.__setattr__(self, "is_vector", True)
         else:
             conv = {"Real": float, "Integer": int, "Boolean": bool, "String": str}[self.type]
-            if self.type == "Integer" and isinstance(self.start, float) \
-                    and not float(self.start).is_integer():
+            if self.type == "Integer" and isinstance(self.start, float) and not float(self.start).is_integer():
                 raise InterfaceError(f"{where}: Integer start {self.start!r} not an integer")
             object.__setattr__(self, "start", conv(self.start))
         n = self.size
         if self.components is not None:
             comps = tuple(self.components)
             if len(comps) != n or not is_vector:
-                raise InterfaceError(f"{where}: {len(comps)} component names for a start "
-                                     f"value of length {n}")
+                raise InterfaceError(f"{where}: {len(comps)} component names for a start value of length {n}")
             if len(set(comps)) != n or not all(c.isidentifier() for c in comps):
-                raise InterfaceError(f"{where}: component names {comps} must be distinct "
-                                     "identifiers")
+                raise InterfaceError(f"{where}: component names {comps} must be distinct identifiers")
             object.__setattr__(self, "components", comps)
         if self.shape is not None:
             shape = tuple(int(x) for x in self.shape)
             if len(shape) != 2 or min(shape) < 1 or shape[0] * shape[1] != n or not is_vector:
-                raise InterfaceError(f"{where}: shape {self.shape} does not fit a start value "
-                                     f"of length {n}")
+                raise InterfaceError(f"{where}: shape {self.shape} does not fit a start value of length {n}")
             if self.components is not None:
                 raise InterfaceError(f"{where}: a matrix (shape) takes no component names")
             object.__setattr__(self, "shape", shape)
@@ -294,8 +289,7 @@ class Var:
             if b is not None:
                 if isinstance(b, (list, tuple)):
                     if len(b) != n:
-                        raise InterfaceError(f"{where}: {bound} has {len(b)} entries for {n} "
-                                             "components")
+                        raise InterfaceError(f"{where}: {bound} has {len(b)} entries for {n} components")
                     object.__setattr__(self, bound, tuple(float(x) for x in b))
                 elif self.type in ("Real", "Integer"):
                     object.__setattr__(self, bound, float(b) if self.type == "Real" else int(b))
@@ -306,8 +300,7 @@ class Var:
                 if not math.isfinite(s.start):
                     raise InterfaceError(f"{s.name}: start value {s.start!r} is not finite")
                 if s.min is not None and s.start < s.min or s.max is not None and s.start > s.max:
-                    raise InterfaceError(f"{s.name}: start value {s.start} {s.unit} outside "
-                                         f"[{s.min}, {s.max}]")
+                    raise InterfaceError(f"{s.name}: start value {s.start} {s.unit} outside [{s.min}, {s.max}]")
 
     # --- expansion ------------------------------------------------------------------------
     def units(self) -> tuple[str, ...]:
@@ -321,8 +314,7 @@ class Var:
         if self.components is not None:
             return tuple(f"{self.name}.{c}" for c in self.components)
         if self.shape is not None:
-            return tuple(f"{self.name}[{i + 1},{j + 1}]" for i in range(self.shape[0])
-                         for j in range(self.shape[1]))
+            return tuple(f"{self.name}[{i + 1},{j + 1}]" for i in range(self.shape[0]) for j in range(self.shape[1]))
         return tuple(f"{self.name}[{i + 1}]" for i in range(self.size))
 
     def display_name(self) -> str:
@@ -355,7 +347,7 @@ class Var:
         head = parts[0].split("; ")[0]
         if self.components is not None:
             elem = self.components[i]
-            if head.endswith(" " + self.components[0]):     # 'Euler angles roll, pitch, yaw'
+            if head.endswith(" " + self.components[0]):  # 'Euler angles roll, pitch, yaw'
                 head = head[: -len(self.components[0]) - 1]
         elif self.shape is not None:
             elem = f"row {i // self.shape[1] + 1}, column {i % self.shape[1] + 1}"
@@ -376,9 +368,19 @@ class Var:
                 return None
             return b[i] if isinstance(b, tuple) else b
 
-        return [ScalarInfo(names[i], self, i, units[i], starts[i], bound(self.min, i),
-                           bound(self.max, i), self.element_description(i))
-                for i in range(self.size)]
+        return [
+            ScalarInfo(
+                names[i],
+                self,
+                i,
+                units[i],
+                starts[i],
+                bound(self.min, i),
+                bound(self.max, i),
+                self.element_description(i),
+            )
+            for i in range(self.size)
+        ]
 
 
 def check_table(variables: Sequence[Var], owner: str = "FMU") -> None:
@@ -403,12 +405,14 @@ def check_table(variables: Sequence[Var], owner: str = "FMU") -> None:
     for v in variables:
         for d in v.depends_on:
             if d not in names or names[d].causality != "input":
-                raise InterfaceError(f"{owner}: output {v.name!r} depends_on {d!r}, which is "
-                                     "not an input variable of the table")
+                raise InterfaceError(
+                    f"{owner}: output {v.name!r} depends_on {d!r}, which is not an input variable of the table"
+                )
         for d in v.init_depends or ():
             if d != "*" and (d not in names or names[d].causality not in ("input", "parameter")):
-                raise InterfaceError(f"{owner}: output {v.name!r} init_depends {d!r}, which is "
-                                     "not an input or parameter of the table")
+                raise InterfaceError(
+                    f"{owner}: output {v.name!r} init_depends {d!r}, which is not an input or parameter of the table"
+                )
 
 
 def markdown_table(variables: Sequence[Var], *, expand: bool = False) -> str:
@@ -418,8 +422,10 @@ def markdown_table(variables: Sequence[Var], *, expand: bool = False) -> str:
     FMI scalar (``expand=True``). Columns: name, causality, variability, type, unit, start,
     feedthrough (``depends_on``), description.
     """
-    rows = ["| name | causality | variability | type | unit | start | depends on | description |",
-            "|---|---|---|---|---|---|---|---|"]
+    rows = [
+        "| name | causality | variability | type | unit | start | depends on | description |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
 
     def fmt(x: Any) -> str:
         if isinstance(x, float):
@@ -438,20 +444,26 @@ def markdown_table(variables: Sequence[Var], *, expand: bool = False) -> str:
         typ = f"Enumeration {v.enum_type}" if v.enum else v.type
         if expand:
             for s in v.scalars():
-                rows.append(f"| `{s.name}` | {v.causality} | {v.variability} | {typ} | "
-                            f"{s.unit} | {fmt(s.start)} | {deps} | {esc(s.description)} |")
+                rows.append(
+                    f"| `{s.name}` | {v.causality} | {v.variability} | {typ} | "
+                    f"{s.unit} | {fmt(s.start)} | {deps} | {esc(s.description)} |"
+                )
         else:
             name = f"`{v.display_name()}`"
             units = v.units()
             unit = ", ".join(dict.fromkeys(units))
-            rows.append(f"| {name} | {v.causality} | {v.variability} | {typ} | {unit} | "
-                        f"{fmt(v.start)} | {deps} | {esc(v.description)} |")
+            rows.append(
+                f"| {name} | {v.causality} | {v.variability} | {typ} | {unit} | "
+                f"{fmt(v.start)} | {deps} | {esc(v.description)} |"
+            )
     enums = [v for v in variables if v.enum]
     if enums:
         rows.append("")
         for v in enums:
             items = ", ".join(f"{k} `{n}`" for k, (n, _) in enumerate(v.enum))
-            rows.append(f"`{v.name}` is the Enumeration `{v.enum_type}` ({items}); the Integer alias "
-                        f"`{v.name}_code` (same value reference) carries the same value for hosts that cannot "
-                        "set Enumerations (libcosim, ecos).  ")
+            rows.append(
+                f"`{v.name}` is the Enumeration `{v.enum_type}` ({items}); the Integer alias "
+                f"`{v.name}_code` (same value reference) carries the same value for hosts that cannot "
+                "set Enumerations (libcosim, ecos).  "
+            )
     return "\n".join(rows) + "\n"

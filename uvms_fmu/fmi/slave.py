@@ -85,6 +85,7 @@ The serialised FMU state (``fmi2SerializeFMUstate``) is a versioned binary recor
 hidden state (a mapping of names to float arrays). Only the standard library, numpy and pythonfmu
 are imported here (the module is bundled in FMUs).
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -169,7 +170,7 @@ def _guard_channel(resources: Optional[str], model_identifier: str) -> Optional[
         if not hasattr(dll, "uvms_fmi_guard_version") or dll.uvms_fmi_guard_version() < 1:
             return None
         if not hasattr(dll, "uvms_fmi_guard_serving") or not dll.uvms_fmi_guard_serving():
-            return None   # not the copy the host loaded (e.g. the file was replaced)
+            return None  # not the copy the host loaded (e.g. the file was replaced)
         report = dll.uvms_fmi_report
         report.argtypes = (ctypes.c_int, ctypes.c_char_p)
         report.restype = None
@@ -199,8 +200,7 @@ def _fmi_call(default: Any = None) -> Callable:
                     msg = str(e)
                 else:
                     tb = traceback.extract_tb(e.__traceback__)[-1]
-                    msg = (f"{f.__name__}: internal error {type(e).__name__}: {e} "
-                           f"({Path(tb.filename).name}:{tb.lineno})")
+                    msg = f"{f.__name__}: internal error {type(e).__name__}: {e} ({Path(tb.filename).name}:{tb.lineno})"
                 self._fail(msg)
                 return default(self, *args) if callable(default) else default
 
@@ -272,8 +272,7 @@ class _Layout:
         reals = [v for v in cls.VARIABLES if v.type == "Real"]
         others = [v for v in cls.VARIABLES if v.type != "Real"]
         self.reals, self.others = reals, others
-        self.scalars: list[ScalarInfo] = [s for v in reals for s in v.scalars()] + \
-            [v.scalars()[0] for v in others]
+        self.scalars: list[ScalarInfo] = [s for v in reals for s in v.scalars()] + [v.scalars()[0] for v in others]
         self.n_real = sum(v.size for v in reals)
         n = len(self.scalars)
         real_sc = self.scalars[: self.n_real]
@@ -285,14 +284,12 @@ class _Layout:
         #: settable before the end of initialisation: inputs and parameters
         self.settable_init = np.array([c in ("input", "parameter") for c in caus], dtype=bool)
         #: settable afterwards: inputs and tunable parameters
-        self.settable_run = np.array([c == "input" or (c == "parameter" and w == "tunable")
-                                      for c, w in zip(caus, varia)], dtype=bool)
-        self.input_idx = np.array([i for i in range(self.n_real) if caus[i] == "input"],
-                                  dtype=np.intp)
-        self.output_idx = np.array([i for i in range(self.n_real) if caus[i] == "output"],
-                                   dtype=np.intp)
-        self.param_idx = np.array([i for i in range(self.n_real) if caus[i] == "parameter"],
-                                  dtype=np.intp)
+        self.settable_run = np.array(
+            [c == "input" or (c == "parameter" and w == "tunable") for c, w in zip(caus, varia)], dtype=bool
+        )
+        self.input_idx = np.array([i for i in range(self.n_real) if caus[i] == "input"], dtype=np.intp)
+        self.output_idx = np.array([i for i in range(self.n_real) if caus[i] == "output"], dtype=np.intp)
+        self.param_idx = np.array([i for i in range(self.n_real) if caus[i] == "parameter"], dtype=np.intp)
         self.output_mask = np.zeros(n, dtype=bool)
         self.output_mask[self.output_idx] = True
         self.is_real = np.zeros(n, dtype=bool)
@@ -315,15 +312,13 @@ class TableSlave(Fmi2Slave):
 
     def __init__(self, **kwargs: Any):
         # the channel first: everything after it reports rather than raises
-        self._report: Optional[Callable] = _guard_channel(kwargs.get("resources"),
-                                                          type(self).__name__)
+        self._report: Optional[Callable] = _guard_channel(kwargs.get("resources"), type(self).__name__)
         super().__init__(**kwargs)
         cls = type(self)
         check_table(cls.VARIABLES, cls.__name__)
         if cls.DEFAULT_EXPERIMENT is not None:
             start, stop, step = cls.DEFAULT_EXPERIMENT
-            self.default_experiment = DefaultExperiment(start_time=start, stop_time=stop,
-                                                        step_size=step)
+            self.default_experiment = DefaultExperiment(start_time=start, stop_time=stop, step_size=step)
         lay = cls._layout()
         self._lay = lay
         #: flat float64 array of every Real variable; index == value reference
@@ -335,9 +330,9 @@ class TableSlave(Fmi2Slave):
         self.v = cls._values_class()(self._real, other)
         self.time = 0.0
         self._has_compute = type(self).compute_outputs is not TableSlave.compute_outputs
-        self._dirty = False          # outputs must be recomputed before the next get
-        self._set_up = False         # setup() has run on the current parameters
-        self._initialized = False    # exit_initialization_mode has completed
+        self._dirty = False  # outputs must be recomputed before the next get
+        self._set_up = False  # setup() has run on the current parameters
+        self._initialized = False  # exit_initialization_mode has completed
         self._vr_cache: dict[tuple, np.ndarray] = {}
         self._register_all(lay.reals, lay.others)
 
@@ -360,8 +355,7 @@ class TableSlave(Fmi2Slave):
         for v in cls.VARIABLES:
             if v.type != "Real":
                 continue
-            props[v.name] = _vector_property(k, k + v.size) if v.is_vector \
-                else _scalar_property(k)
+            props[v.name] = _vector_property(k, k + v.size) if v.is_vector else _scalar_property(k)
             k += v.size
         for v in cls.VARIABLES:
             if v.type != "Real":
@@ -438,8 +432,9 @@ class TableSlave(Fmi2Slave):
 
     # --- FMI life cycle --------------------------------------------------------------------
     @_fmi_call()
-    def setup_experiment(self, start_time: float, stop_time: Optional[float] = None,
-                         tolerance: Optional[float] = None) -> None:
+    def setup_experiment(
+        self, start_time: float, stop_time: Optional[float] = None, tolerance: Optional[float] = None
+    ) -> None:
         self.time = float(start_time)
 
     @_fmi_call()
@@ -457,7 +452,7 @@ class TableSlave(Fmi2Slave):
 
     @_fmi_call()
     def exit_initialization_mode(self) -> None:
-        self._run_setup()   # with the final parameters and inputs (a get in initialisation
+        self._run_setup()  # with the final parameters and inputs (a get in initialisation
         # mode may have built the model from earlier values)
         self._check_outputs("fmi2ExitInitializationMode")
         self._initialized = True
@@ -498,8 +493,9 @@ class TableSlave(Fmi2Slave):
             return
         k = int(np.flatnonzero(~np.isfinite(vals))[0])
         vr = int(idx[k])
-        raise FmiError(f"{where}: {self._describe(vr, float(vals[k]))} is not finite at "
-                       f"t = {self.time:.9g} s{self._suspect()}")
+        raise FmiError(
+            f"{where}: {self._describe(vr, float(vals[k]))} is not finite at t = {self.time:.9g} s{self._suspect()}"
+        )
 
     def _suspect(self) -> str:
         """The input largest relative to its bound (for a non-finite result)."""
@@ -508,13 +504,15 @@ class TableSlave(Fmi2Slave):
             return ""
         b = np.maximum(np.abs(lay.lo[lay.input_idx]), np.abs(lay.hi[lay.input_idx]))
         if not (b < 1e300).any():
-            return ""                     # no declared bounds: nothing to compare with
+            return ""  # no declared bounds: nothing to compare with
         x = np.abs(self._real[lay.input_idx])
         rel = np.where(b < 1e300, x / b, 0.0)
         k = int(np.argmax(rel))
         vr = int(lay.input_idx[k])
-        return (f"; all inputs were finite and within bounds; the largest relative to its bound "
-                f"was {self._describe(vr, float(self._real[vr]))} ({rel[k]:.2g} of its bound)")
+        return (
+            f"; all inputs were finite and within bounds; the largest relative to its bound "
+            f"was {self._describe(vr, float(self._real[vr]))} ({rel[k]:.2g} of its bound)"
+        )
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
@@ -523,8 +521,7 @@ class TableSlave(Fmi2Slave):
             try:
                 self.step(current_time, step_size)
             except (FmiError, ValueError, ArithmeticError) as e:
-                raise FmiError(f"step from t = {current_time:.9g} s (h = {step_size:.9g} s) "
-                               f"failed: {e}") from None
+                raise FmiError(f"step from t = {current_time:.9g} s (h = {step_size:.9g} s) failed: {e}") from None
             self.time = current_time + step_size
             self._dirty = self._has_compute
             if self._dirty:
@@ -539,8 +536,10 @@ class TableSlave(Fmi2Slave):
                 self._fail(str(e))
             else:
                 tb = traceback.extract_tb(e.__traceback__)[-1]
-                self._fail(f"step from t = {current_time:.9g} s failed: internal error "
-                           f"{type(e).__name__}: {e} ({Path(tb.filename).name}:{tb.lineno})")
+                self._fail(
+                    f"step from t = {current_time:.9g} s failed: internal error "
+                    f"{type(e).__name__}: {e} ({Path(tb.filename).name}:{tb.lineno})"
+                )
             return False
 
     # --- value references ------------------------------------------------------------------
@@ -556,8 +555,7 @@ class TableSlave(Fmi2Slave):
             v = bad[0]
             kind = "Real" if real else "non-Real"
             if 0 <= v < lay.n:
-                raise FmiError(f"{what}: value reference {v} ('{self._scalars[v].name}') is "
-                               f"not a {kind} variable")
+                raise FmiError(f"{what}: value reference {v} ('{self._scalars[v].name}') is not a {kind} variable")
             raise FmiError(f"{what}: unknown value reference {v} (this FMU has 0..{lay.n - 1})")
         idx = idx.astype(np.intp)
         if len(self._vr_cache) < 256:
@@ -574,8 +572,9 @@ class TableSlave(Fmi2Slave):
         if s.var.causality == "output":
             raise FmiError(f"{what}: '{s.name}' is an output and cannot be set")
         if s.var.causality == "parameter":
-            raise FmiError(f"{what}: parameter '{s.name}' is {s.var.variability} and cannot "
-                           "change after initialisation")
+            raise FmiError(
+                f"{what}: parameter '{s.name}' is {s.var.variability} and cannot change after initialisation"
+            )
         raise FmiError(f"{what}: '{s.name}' ({s.var.causality}) cannot be set")
 
     # --- fast Real access (value reference == index in self._real) -------------------------
@@ -601,8 +600,7 @@ class TableSlave(Fmi2Slave):
         except Exception as e:  # noqa: BLE001 - the FMI boundary
             if self._report is None:
                 raise
-            self._fail(str(e) if isinstance(e, FmiError) else
-                       f"fmi2GetReal: internal error {type(e).__name__}: {e}")
+            self._fail(str(e) if isinstance(e, FmiError) else f"fmi2GetReal: internal error {type(e).__name__}: {e}")
             return [0.0] * len(vrs)
 
     @_fmi_call()
@@ -611,11 +609,13 @@ class TableSlave(Fmi2Slave):
         self._check_settable(idx, "fmi2SetReal")
         a = np.asarray(values, dtype=float)
         lay = self._lay
-        inside = (a >= lay.lo[idx]) & (a <= lay.hi[idx])   # False for NaN
+        inside = (a >= lay.lo[idx]) & (a <= lay.hi[idx])  # False for NaN
         if not inside.all():
             k = int(np.flatnonzero(~inside)[0])
-            raise FmiError(f"fmi2SetReal at t = {self.time:.9g} s: "
-                           f"{self._bound_message(int(idx[k]), float(a[k]))}; value not applied")
+            raise FmiError(
+                f"fmi2SetReal at t = {self.time:.9g} s: "
+                f"{self._bound_message(int(idx[k]), float(a[k]))}; value not applied"
+            )
         self._real[idx] = a
         if not self._initialized:
             # initialisation mode: the calculated outputs follow the parameters and inputs set
@@ -669,13 +669,18 @@ class TableSlave(Fmi2Slave):
     def _hidden_copy(self) -> dict[str, Optional[np.ndarray]]:
         if not self._set_up:
             return {}
-        return {k: (None if v is None else np.array(v, dtype=float, copy=True))
-                for k, v in self.hidden_state().items()}
+        return {k: (None if v is None else np.array(v, dtype=float, copy=True)) for k, v in self.hidden_state().items()}
 
     @_fmi_call()
     def _get_fmu_state(self) -> tuple:
-        return ("uvms", self._real.copy(), dict(self.v._other), self.time,
-                (self._set_up, self._initialized), self._hidden_copy())
+        return (
+            "uvms",
+            self._real.copy(),
+            dict(self.v._other),
+            self.time,
+            (self._set_up, self._initialized),
+            self._hidden_copy(),
+        )
 
     @_fmi_call()
     def _set_fmu_state(self, state: Any) -> None:
@@ -692,12 +697,11 @@ class TableSlave(Fmi2Slave):
         self.time = float(t)
         set_up, self._initialized = flags
         if set_up and not was_set_up:
-            self._run_setup()      # build the model objects, then overwrite their state
+            self._run_setup()  # build the model objects, then overwrite their state
             self._real[:] = real
         self._set_up = set_up
         if set_up:
-            self.restore_hidden_state({k: (None if v is None else v.copy())
-                                       for k, v in hidden.items()})
+            self.restore_hidden_state({k: (None if v is None else v.copy()) for k, v in hidden.items()})
         self._dirty = self._has_compute
 
     @staticmethod
@@ -708,11 +712,22 @@ class TableSlave(Fmi2Slave):
             other_names = sorted(other)
             hid_names = sorted(hidden)
             names = "\n".join(other_names + hid_names).encode()
-            parts = [STATE_MAGIC, struct.pack("<IIIId??", 1, real.size, len(other_names),
-                                              len(hid_names), float(t), bool(set_up),
-                                              bool(initialized)),
-                     struct.pack("<I", len(names)), names,
-                     np.asarray(real, "<f8").tobytes()]
+            parts = [
+                STATE_MAGIC,
+                struct.pack(
+                    "<IIIId??",
+                    1,
+                    real.size,
+                    len(other_names),
+                    len(hid_names),
+                    float(t),
+                    bool(set_up),
+                    bool(initialized),
+                ),
+                struct.pack("<I", len(names)),
+                names,
+                np.asarray(real, "<f8").tobytes(),
+            ]
             for k in other_names:
                 parts.append(struct.pack("<d", float(other[k])))
             for k in hid_names:
@@ -736,14 +751,13 @@ class TableSlave(Fmi2Slave):
                 return _BadState("the bytes were not written by this FMU (no state header)")
             p = len(STATE_MAGIC)
             fmt = "<IIIId??"
-            version, n_real, n_other, n_hid, t, set_up, initialized = \
-                struct.unpack_from(fmt, data, p)
+            version, n_real, n_other, n_hid, t, set_up, initialized = struct.unpack_from(fmt, data, p)
             if version != 1:
                 return _BadState(f"state format version {version}, this FMU reads version 1")
             p += struct.calcsize(fmt)
             (n_names,) = struct.unpack_from("<I", data, p)
             p += 4
-            names = data[p:p + n_names].decode().split("\n") if n_names else []
+            names = data[p : p + n_names].decode().split("\n") if n_names else []
             p += n_names
             if len(names) != n_other + n_hid:
                 return _BadState("corrupted state (name table)")

@@ -4,6 +4,7 @@ Written out rather than taken from scipy: ``solve_ivp`` costs about 0.3 ms per c
 alone, more than a whole FMU macro step may cost, and the FMUs integrate one macro step (or a few
 sub-steps) at a time with their inputs held or extrapolated over it.
 """
+
 from __future__ import annotations
 
 from typing import Callable

@@ -29,6 +29,7 @@ The library is loaded with ``ctypes.PyDLL`` (the GIL stays held during a call: e
 few microseconds, and the per-model work buffers below are then never shared by two threads
 in the middle of a call).
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -116,7 +117,10 @@ def _find():
             compile_library(SOURCE, cached)
         except (OSError, subprocess.SubprocessError) as e:
             err = getattr(e, "stderr", b"") or b""
-            return None, f"no prebuilt library and compiling {SOURCE.name} failed: {e} {err.decode(errors='replace')[:300]}"
+            return (
+                None,
+                f"no prebuilt library and compiling {SOURCE.name} failed: {e} {err.decode(errors='replace')[:300]}",
+            )
         return _bind(cached), f"compiled into {cached}"
     return _bind(cached), f"cached {cached}"
 
@@ -150,10 +154,20 @@ def _arm_pack(model):
     p = model._kernel
     if "arm" not in p:
         n = model.points.shape[2] - 2
-        blob = np.concatenate([
-            [float(n), 1.0 if model.drag_enabled else 0.0], model.K.ravel(), model.offset, model.mass,
-            model.inertia.ravel(), model.wet_mass, model.displaced_mass, model.drag_axis.ravel(),
-            model.points.ravel(), model.drag_coef.ravel()]).astype(float)
+        blob = np.concatenate(
+            [
+                [float(n), 1.0 if model.drag_enabled else 0.0],
+                model.K.ravel(),
+                model.offset,
+                model.mass,
+                model.inertia.ravel(),
+                model.wet_mass,
+                model.displaced_mass,
+                model.drag_axis.ravel(),
+                model.points.ravel(),
+                model.drag_coef.ravel(),
+            ]
+        ).astype(float)
         inp, out = np.zeros(42), np.zeros(172)
         p["arm"] = (blob, inp, out, _addr(blob), _addr(inp), _addr(out))
     return p["arm"]
@@ -210,12 +224,30 @@ def _arm_call(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, flags):
 def _veh_pack(model):
     p = model._kernel
     if "veh" not in p:
-        blob = np.concatenate([model.M_stack.ravel(), model.M_A.ravel(), [model.W - model.B],
-                               np.asarray(model.r_g_W) - np.asarray(model.r_b_B), model.D_L, model.D_Q]).astype(float)
+        blob = np.concatenate(
+            [
+                model.M_stack.ravel(),
+                model.M_A.ravel(),
+                [model.W - model.B],
+                np.asarray(model.r_g_W) - np.asarray(model.r_b_B),
+                model.D_L,
+                model.D_Q,
+            ]
+        ).astype(float)
         x, mm, tau, rate, vc, tend, nd = (np.zeros(k) for k in (13, 36, 6, 6, 3, 6, 6))
         minv = np.ascontiguousarray(model.M_inv, dtype=float)
-        p["veh"] = (blob, x, mm, tau, rate, vc, tend, nd, minv,
-                    *(_addr(a) for a in (blob, x, mm, tau, rate, vc, tend, nd, minv)))
+        p["veh"] = (
+            blob,
+            x,
+            mm,
+            tau,
+            rate,
+            vc,
+            tend,
+            nd,
+            minv,
+            *(_addr(a) for a in (blob, x, mm, tau, rate, vc, tend, nd, minv)),
+        )
     return p["veh"]
 
 
@@ -239,8 +271,19 @@ def vehicle_integrate(model, x, h, n_sub, tau, v_c_n, tau_rate, M_inv, M, tau_en
         rb[:] = tau_rate
     if tau_end is not None:
         teb[:] = tau_end
-    LIB.uvms_vehicle_integrate(ab, amm, mode, ax, h, n_sub, at, ar if tau_rate is not None else None, av,
-                               ate if tau_end is not None else None, an if tau_end is not None else None)
+    LIB.uvms_vehicle_integrate(
+        ab,
+        amm,
+        mode,
+        ax,
+        h,
+        n_sub,
+        at,
+        ar if tau_rate is not None else None,
+        av,
+        ate if tau_end is not None else None,
+        an if tau_end is not None else None,
+    )
     return xb.copy(), (nd.copy() if tau_end is not None else None)
 
 
@@ -266,8 +309,9 @@ def mount_model_blob(mount, g_n: np.ndarray) -> np.ndarray:
     return np.concatenate([mount.X.ravel(), mount.R_b0.ravel(), mount.r, g_n]).astype(float)
 
 
-def mount_outputs(blob_addr: int, in_motion: int, in_wrench: int, out_motion: int, out_wrench: int,
-                  power: int, which: int) -> None:
+def mount_outputs(
+    blob_addr: int, in_motion: int, in_wrench: int, out_motion: int, out_wrench: int, power: int, which: int
+) -> None:
     """Every output of the coupling FMU in one call, on addresses (see kernels.c)."""
     LIB.uvms_mount_outputs(blob_addr, in_motion, in_wrench, out_motion, out_wrench, power, which)
 

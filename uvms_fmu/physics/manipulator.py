@@ -19,6 +19,7 @@ minus gripper are shared in proportion to cylinder length, the common diameter i
 which the cylinders displace Table 1.1's volume; centre of mass and of buoyancy at the
 cylinder's centre.
 """
+
 from __future__ import annotations
 
 import math
@@ -87,9 +88,17 @@ class ArmModel:
         housing = ps["orion7r.housing_length"]
         m_air, m_water, m_grip = ps["orion7r.mass_air"], ps["orion7r.mass_water"], ps["orion7r.gripper_mass"]
         if m_grip >= m_air:
-            raise ParameterError("orion7r.gripper_mass", "parameter set", f"{m_grip} kg must be smaller than orion7r.mass_air = {m_air} kg")
+            raise ParameterError(
+                "orion7r.gripper_mass",
+                "parameter set",
+                f"{m_grip} kg must be smaller than orion7r.mass_air = {m_air} kg",
+            )
         if not m_water < m_air:
-            raise ParameterError("orion7r.mass_water", "parameter set", f"{m_water} kg must be smaller than orion7r.mass_air = {m_air} kg (the difference is the displaced water, Table 1.1)")
+            raise ParameterError(
+                "orion7r.mass_water",
+                "parameter set",
+                f"{m_water} kg must be smaller than orion7r.mass_air = {m_air} kg (the difference is the displaced water, Table 1.1)",
+            )
         V_tot = (m_air - m_water) / rho
         V_grip = m_grip * V_tot / m_air
         # cylinder of every link in its own frame i
@@ -104,7 +113,11 @@ class ArmModel:
                 s, e = o_prev, np.zeros(3)
             L = float(np.linalg.norm(e - s))
             if L <= 0:
-                raise ParameterError("orion7r.housing_length", "parameter set", f"link {i + 1} has zero DH length: give housing_length[{i}] > 0 m")
+                raise ParameterError(
+                    "orion7r.housing_length",
+                    "parameter set",
+                    f"link {i + 1} has zero DH length: give housing_length[{i}] > 0 m",
+                )
             starts.append(s), ends.append(e), lengths.append(L), axes.append((e - s) / L)
         lengths = np.array(lengths)
         share = lengths / lengths.sum()
@@ -137,12 +150,26 @@ class ArmModel:
         points[:, :3, 0], points[:, :3, 1] = com, cob
         points[:, :3, 2:] = pts.transpose(0, 2, 1)
         return cls(
-            K=K, points=points,
-            alpha=np.array(alpha), a=np.array(a), d=np.array(d), offset=np.array(ps["orion7r.dh_theta_offset"]),
-            lower=np.radians(ps["orion7r.joint_lower_deg"]), upper=np.radians(ps["orion7r.joint_upper_deg"]),
-            mass=mass, com=com, inertia=inertia, volume=volume, cob=cob,
-            drag_points=pts, drag_axis=np.array(axes), drag_coef=coef,
-            drag_enabled=bool(ps["orion7r.drag_enabled"]), rho=rho, diameter=diameter, lengths=lengths,
+            K=K,
+            points=points,
+            alpha=np.array(alpha),
+            a=np.array(a),
+            d=np.array(d),
+            offset=np.array(ps["orion7r.dh_theta_offset"]),
+            lower=np.radians(ps["orion7r.joint_lower_deg"]),
+            upper=np.radians(ps["orion7r.joint_upper_deg"]),
+            mass=mass,
+            com=com,
+            inertia=inertia,
+            volume=volume,
+            cob=cob,
+            drag_points=pts,
+            drag_axis=np.array(axes),
+            drag_coef=coef,
+            drag_enabled=bool(ps["orion7r.drag_enabled"]),
+            rho=rho,
+            diameter=diameter,
+            lengths=lengths,
         )
 
 
@@ -352,7 +379,9 @@ def inverse_dynamics(
     return tau, F0
 
 
-def inverse_dynamics_and_locked_inertia(model: ArmModel, q, qd, qdd, V0=None, A0=None, g0=None, v_w0=None, F_ee=None, kin=None):
+def inverse_dynamics_and_locked_inertia(
+    model: ArmModel, q, qd, qdd, V0=None, A0=None, g0=None, v_w0=None, F_ee=None, kin=None
+):
     """:func:`inverse_dynamics` and :func:`locked_inertia` of the same configuration in one call
     (they share the link poses): returns ``(tau, F0, M0)``."""
     if kernels.LIB is not None:
@@ -393,7 +422,9 @@ def _rnea(model, q, qd, qdd, V0, A0, g0, v_w0, F_ee, kin):
     wa[:, :, 0] = w
     wa[:, :, 1] = al
     Ih = Iw @ wa  # (6, 3, 2): I w, I alpha
-    Y = vcross(np.concatenate((w, w, w)), np.concatenate((w_d, w_rc, Ih[:, :, 0])))  # w x (w x d), w x (w x rc), w x I w
+    Y = vcross(
+        np.concatenate((w, w, w)), np.concatenate((w_d, w_rc, Ih[:, :, 0]))
+    )  # w x (w x d), w x (w x rc), w x I w
     a_o = a0 + acc(al_d + Y[0:6], axis=0)  # absolute acceleration of origins 1..6
     a_c = a_o + al_rc + Y[6:12]
     Fin = model.mass[:, None] * a_c
@@ -623,8 +654,9 @@ def crossed_breakpoint(t_prev: float | None, t: float, breakpoints) -> bool:
     return t_prev is None or any(t_prev < b <= t + 1e-12 for b in breakpoints)
 
 
-def trajectory_wrench_rate(model: ArmModel, traj, t: float, F_free: np.ndarray, V0, A0_free, g0,
-                           v_w0, F_ee, eps: float = 1e-6) -> np.ndarray:
+def trajectory_wrench_rate(
+    model: ArmModel, traj, t: float, F_free: np.ndarray, V0, A0_free, g0, v_w0, F_ee, eps: float = 1e-6
+) -> np.ndarray:
     """Forward difference of the free wrench along a prescribed trajectory ``traj(t) -> (q, qd,
     qdd)`` over ``eps`` s, the base held: the wrench rate right after a kink of the trajectory."""
     q, qd, qdd = traj(t + eps)
@@ -632,10 +664,12 @@ def trajectory_wrench_rate(model: ArmModel, traj, t: float, F_free: np.ndarray, 
     return (F1 - F_free) / eps
 
 
-def integrate_torque_mode(model: ArmModel, y: np.ndarray, h: float, n_sub: int, tau: np.ndarray,
-                          V0, A0, g0, v_w0, F_ee) -> np.ndarray:
+def integrate_torque_mode(
+    model: ArmModel, y: np.ndarray, h: float, n_sub: int, tau: np.ndarray, V0, A0, g0, v_w0, F_ee
+) -> np.ndarray:
     """Advance the joint state ``y = [q, qd]`` (12,) over ``h`` s with the joint torques ``tau``
     and the base motion held, ``n_sub`` RK4 sub-steps of the forward dynamics (eq. 5.4)."""
+
     def f(s, yy):
         return np.concatenate([yy[6:], forward_dynamics(model, yy[:6], yy[6:], tau, V0, A0, g0, v_w0, F_ee)])
 

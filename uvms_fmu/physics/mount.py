@@ -10,6 +10,7 @@ arm applies at CO is ``tau = X^T F0`` (eq. 4.41: force rotated, moment rotated p
 
 Pure functions of numpy arrays; :class:`MountModel` holds ``r``, ``R_b0`` and ``X``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -68,7 +69,9 @@ def base_acceleration(mount: MountModel, nu: np.ndarray, nu_dot: np.ndarray) -> 
         ud + (q * w - r * v) + (qd * rz - rd * ry) + (q * cz - r * cy),
         vd + (r * u - p * w) + (rd * rx - pd * rz) + (r * cx - p * cz),
         wd + (p * v - q * u) + (pd * ry - qd * rx) + (p * cy - q * cx),
-        pd, qd, rd,
+        pd,
+        qd,
+        rd,
     )
     return mount.R_0b6 @ np.array(a)
 
@@ -108,8 +111,17 @@ class MountOutputs:
     recomputed whenever either did.
     """
 
-    def __init__(self, mount: MountModel, g_n: np.ndarray, real: np.ndarray, in_motion: slice, in_wrench: slice,
-                 out_motion: slice, out_wrench: slice, power: int):
+    def __init__(
+        self,
+        mount: MountModel,
+        g_n: np.ndarray,
+        real: np.ndarray,
+        in_motion: slice,
+        in_wrench: slice,
+        out_motion: slice,
+        out_wrench: slice,
+        power: int,
+    ):
         self.mount, self.g_n, self.real = mount, np.asarray(g_n, float), real
         self.sl = (in_motion, in_wrench, out_motion, out_wrench)
         if not (real.dtype == np.float64 and real.flags.c_contiguous):

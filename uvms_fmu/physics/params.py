@@ -6,6 +6,7 @@ A *parameter set* is the default files plus an optional overlay file whose keys 
 shapes, finiteness, symmetry and positive definiteness of mass matrices and positivity of
 masses and volumes; a broken entry raises :class:`ParameterError` naming the key and the file.
 """
+
 from __future__ import annotations
 
 import copy
@@ -239,7 +240,9 @@ def load_parameters(
     """Load a named parameter set (``"default"`` or ``"thesis"``) with optional overrides."""
     data_dir = Path(data_dir) if data_dir else DATA_DIR
     if parameter_set not in PARAMETER_SETS:
-        raise ParameterError("parameter_set", "<argument>", f"unknown set {parameter_set!r}; known: {', '.join(PARAMETER_SETS)}")
+        raise ParameterError(
+            "parameter_set", "<argument>", f"unknown set {parameter_set!r}; known: {', '.join(PARAMETER_SETS)}"
+        )
     entries: dict[str, Entry] = {}
     for file in FILES:
         entries.update(load_file(file, data_dir / f"{file}.toml"))
@@ -277,4 +280,3 @@ def check_joint_range(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, where
 
 #: validation rules for data-file schemas (``{name: (shape, rule)}``), shared by every loader
 positive, nonnegative, any_value, boolean = _positive, _nonnegative, _any, _bool
-

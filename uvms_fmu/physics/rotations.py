@@ -8,6 +8,7 @@ These are hand-written rather than taken from ``scipy.spatial.transform.Rotation
 they sit in the FMUs' inner loop: a scipy ``Rotation`` construction costs about 10 us per call,
 these cost about 1-2 us. The tests check them against scipy.
 """
+
 from __future__ import annotations
 
 import math
@@ -113,9 +114,7 @@ def euler_rate_matrix(phi: float, theta: float) -> np.ndarray:
     """``T_Theta`` of eq. 2.21: ``Theta_dot = T_Theta omega``. Singular at theta = +-pi/2."""
     cphi, sphi = math.cos(phi), math.sin(phi)
     cth, tth = math.cos(theta), math.tan(theta)
-    return np.array(
-        [[1.0, sphi * tth, cphi * tth], [0.0, cphi, -sphi], [0.0, sphi / cth, cphi / cth]]
-    )
+    return np.array([[1.0, sphi * tth, cphi * tth], [0.0, cphi, -sphi], [0.0, sphi / cth, cphi / cth]])
 
 
 def normalize_quat(quat: np.ndarray) -> np.ndarray:

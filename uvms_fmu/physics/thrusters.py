@@ -16,6 +16,7 @@ Reading of the tables (docs/parameters.md, "Thrusters"):
 
 Positive force ``f_i`` (N) pushes the vehicle along ``d_i``.
 """
+
 from __future__ import annotations
 
 import math

@@ -10,6 +10,7 @@
   passed to the base and momentum is conserved. docs/trajectories.md compares the two.
 * ``hold``: ``q_start`` for all time (the still scenarios).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -34,9 +35,13 @@ class JointTrajectory:
 
     def __post_init__(self):
         if self.profile not in PROFILES:
-            raise ParameterError("trajectory.profile", "trajectory", f"{self.profile!r} is not one of {', '.join(PROFILES)}")
+            raise ParameterError(
+                "trajectory.profile", "trajectory", f"{self.profile!r} is not one of {', '.join(PROFILES)}"
+            )
         if self.profile != "hold" and not self.duration > 0:
-            raise ParameterError("trajectory.duration", "trajectory", f"{self.duration} s must be > 0 for profile {self.profile!r}")
+            raise ParameterError(
+                "trajectory.duration", "trajectory", f"{self.duration} s must be > 0 for profile {self.profile!r}"
+            )
         object.__setattr__(self, "q_start", np.asarray(self.q_start, float))
         object.__setattr__(self, "q_end", np.asarray(self.q_end if self.profile != "hold" else self.q_start, float))
 
@@ -78,4 +83,3 @@ def snap_to_breakpoint(t: float, breakpoints, rtol: float = 1e-9) -> float:
         if abs(t - b) <= rtol * max(1.0, abs(b)):
             t = b
     return t
-

@@ -32,6 +32,7 @@ angles) and the restoring stiffness ``z_b B`` (3.8 kN m/rad at rest) dominates t
 (below 1.2 kN m in the thesis configurations), so the iteration converges from level in a few
 steps.
 """
+
 from __future__ import annotations
 
 import math
@@ -66,8 +67,18 @@ def static_residual(vehicle, arm_model, mount, q, g: float, euler) -> np.ndarray
     return tau_arm - restoring_force(vehicle.W, vehicle.B, vehicle.r_g, vehicle.r_b, euler_to_rot(phi, theta, psi))
 
 
-def solve_trim(vehicle, arm_model, mount, q, g: float, yaw: float = 0.0, tol: float = 1e-9,
-               max_iterations: int = 50, delta: float = 1e-6, max_step: float = 0.2) -> Trim:
+def solve_trim(
+    vehicle,
+    arm_model,
+    mount,
+    q,
+    g: float,
+    yaw: float = 0.0,
+    tol: float = 1e-9,
+    max_iterations: int = 50,
+    delta: float = 1e-6,
+    max_step: float = 0.2,
+) -> Trim:
     """Roll and pitch (rad) where the static moment at CO vanishes (module docstring), by Newton's
     method from level, each step at most ``max_step`` rad; ``tol`` N m on ``max(|K|, |M|)``.
     Raises ValueError (naming the moment left, N m) if it does not converge or an angle passes
@@ -88,15 +99,17 @@ def solve_trim(vehicle, arm_model, mount, q, g: float, yaw: float = 0.0, tol: fl
             J[:, j] = (res(x + d)[3:5] - res(x - d)[3:5]) / (2.0 * delta)
         step = np.linalg.solve(J, -w[3:5])
         n = float(np.abs(step).max())
-        x = x + (step if n <= max_step else step * (max_step / n))   # damped: at most max_step rad per step
+        x = x + (step if n <= max_step else step * (max_step / n))  # damped: at most max_step rad per step
         if np.abs(x).max() > math.radians(80.0):
             break
         w = res(x)
     hold = float(np.linalg.norm(vehicle.W * np.asarray(vehicle.r_g) - vehicle.B * np.asarray(vehicle.r_b)))
-    raise ValueError(f"trim not found: static moment at CO [K, M] = {np.round(w[3:5], 3).tolist()} N m left after {k} Newton steps "
-                     f"at roll, pitch = {np.round(np.degrees(x), 3).tolist()} deg (the restoring moment holds at most "
-                     f"|W r_g - B r_b| = {hold:.0f} N m; the arm's static moment at level is "
-                     f"{np.round(static_residual(vehicle, arm_model, mount, q, g, (0.0, 0.0, yaw))[3:5], 1).tolist()} N m)")
+    raise ValueError(
+        f"trim not found: static moment at CO [K, M] = {np.round(w[3:5], 3).tolist()} N m left after {k} Newton steps "
+        f"at roll, pitch = {np.round(np.degrees(x), 3).tolist()} deg (the restoring moment holds at most "
+        f"|W r_g - B r_b| = {hold:.0f} N m; the arm's static moment at level is "
+        f"{np.round(static_residual(vehicle, arm_model, mount, q, g, (0.0, 0.0, yaw))[3:5], 1).tolist()} N m)"
+    )
 
 
 __all__ = ["Trim", "static_residual", "solve_trim"]

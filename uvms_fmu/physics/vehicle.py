@@ -14,6 +14,7 @@ Euler angles (eq. 2.6) are derived outputs only.
 All functions take and return numpy arrays in SI units; ``VehicleModel`` holds the constant
 matrices (precomputed inverse of ``M_RB + M_A``), built from a parameter set.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -291,11 +292,14 @@ def integrate(
         M_inv = np.linalg.inv(M)
     dt = h / n_sub
     if tau_rate is None:
+
         def f(s, xx, t0):
             return state_derivative(model, xx, tau, v_c_n, M_inv)
     else:
+
         def f(s, xx, t0):
             return state_derivative(model, xx, tau + (t0 + s) * tau_rate, v_c_n, M_inv)
+
     for k in range(n_sub):
         x = rk4_step(f, x, dt, k * dt)
     return x

@@ -22,20 +22,38 @@ project's master gets as ``parameter_overrides``; :func:`run_scenario` runs it i
 Tested 2026-12-13 with libcosimpy 0.0.6 (libcosim 0.11.2), ecospy 0.7.2 (ecos v0.7.2),
 tbb 2023.2 (pip), pythonfmu 0.7.0, CPython 3.11.7 (pyenv, --enable-shared), Debian 12.
 """
+
 from __future__ import annotations
 
-from uvms_fmu.cosim.engines.common import (HostEnvironmentError, _n_steps, _split, read_ssd_text,
-                                           ssp_parameter_sets, write_csv)
-from uvms_fmu.cosim.engines.ecos import (ecos_binary, ecos_cli_command, read_ecos_csv, run_ecos,
-                                         run_ecos_cli)
-from uvms_fmu.cosim.engines.hostenv import (_preload_tbb, find_libpython, find_tbb_dir,
-                                            host_environ, python_host_env)
+from uvms_fmu.cosim.engines.common import (
+    HostEnvironmentError,
+    _n_steps,
+    _split,
+    read_ssd_text,
+    ssp_parameter_sets,
+    write_csv,
+)
+from uvms_fmu.cosim.engines.ecos import ecos_binary, ecos_cli_command, read_ecos_csv, run_ecos, run_ecos_cli
+from uvms_fmu.cosim.engines.hostenv import _preload_tbb, find_libpython, find_tbb_dir, host_environ, python_host_env
 from uvms_fmu.cosim.engines.libcosim import _libcosim_inprocess, run_libcosim
 
-__all__ = ["ENGINES", "python_host_env", "host_environ", "find_libpython", "find_tbb_dir",
-           "run_libcosim", "run_ecos", "run_ecos_cli", "ecos_binary", "read_ecos_csv",
-           "ecos_cli_command", "ssp_parameter_sets", "read_ssd_text", "write_csv",
-           "HostEnvironmentError"]
+__all__ = [
+    "ENGINES",
+    "python_host_env",
+    "host_environ",
+    "find_libpython",
+    "find_tbb_dir",
+    "run_libcosim",
+    "run_ecos",
+    "run_ecos_cli",
+    "ecos_binary",
+    "read_ecos_csv",
+    "ecos_cli_command",
+    "ssp_parameter_sets",
+    "read_ssd_text",
+    "write_csv",
+    "HostEnvironmentError",
+]
 
 #: the engines, by the name the command line and the docs use -> the runner
 #: ``runner(ssp_path, stop, step, variables) -> Results``

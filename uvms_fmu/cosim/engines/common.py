@@ -1,5 +1,6 @@
 """Helpers shared by the engine runners: SSP reading, step counts, CSV output, the error of a
 missing host library."""
+
 from __future__ import annotations
 
 import os
@@ -15,6 +16,7 @@ from uvms_fmu.errors import UvmsFmuError
 
 _SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
 _SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
+
 
 class HostEnvironmentError(UvmsFmuError, RuntimeError):
     """A shared library a non-Python host needs (libpython, libtbb) is missing."""
@@ -63,7 +65,8 @@ def ssp_parameter_sets(ssp_path) -> dict[str, dict[str, float]]:
                     v = child.get("value")
                     if v is not None:
                         d[f"{comp.get('name')}.{par.get('name')}"] = (
-                            float(v == "true") if v in ("true", "false") else float(v))
+                            float(v == "true") if v in ("true", "false") else float(v)
+                        )
     return out
 
 
@@ -72,8 +75,12 @@ def write_csv(res: Mapping[str, np.ndarray], path) -> Path:
     ``time`` first) as CSV with 17 significant digits."""
     path = Path(path)
     names = ["time"] + [k for k in res.keys() if k != "time"]
-    np.savetxt(path, np.column_stack([res[n] for n in names]), delimiter=",",
-               header=csv_header(names), comments="", fmt="%.17g")
+    np.savetxt(
+        path,
+        np.column_stack([res[n] for n in names]),
+        delimiter=",",
+        header=csv_header(names),
+        comments="",
+        fmt="%.17g",
+    )
     return path
-
-

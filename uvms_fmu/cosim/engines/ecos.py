@@ -1,4 +1,5 @@
 """Ecos: through ecospy in this process, and its command-line tool (a non-Python host)."""
+
 from __future__ import annotations
 
 import csv
@@ -18,11 +19,18 @@ from uvms_fmu.cosim.engines.common import _n_steps, _split, ssp_parameter_sets, 
 from uvms_fmu.cosim.engines.hostenv import _preload_tbb, host_environ
 from uvms_fmu.cosim.results import Results
 
+
 # ------------------------------------------------------------------------------------------
 # ecos (in-process)
 # ------------------------------------------------------------------------------------------
-def run_ecos(ssp_path, stop: float, step: float, variables: Sequence[str],
-             parameter_set: Optional[str] = "default", log_level: str = "warn") -> Results:
+def run_ecos(
+    ssp_path,
+    stop: float,
+    step: float,
+    variables: Sequence[str],
+    parameter_set: Optional[str] = "default",
+    log_level: str = "warn",
+) -> Results:
     """Simulate an SSP (archive or folder) in ecos through ecospy, in this process.
 
     ecos applies SSP parameters ONLY from the set named in ``init(0, parameter_set)``; with
@@ -32,8 +40,9 @@ def run_ecos(ssp_path, stop: float, step: float, variables: Sequence[str],
     if parameter_set is not None:
         sets = ssp_parameter_sets(ssp_path)
         if parameter_set not in sets:
-            raise ValueError(f"parameter set {parameter_set!r} not in {ssp_path} (has "
-                             f"{sorted(sets)}); ecos would silently ignore it")
+            raise ValueError(
+                f"parameter set {parameter_set!r} not in {ssp_path} (has {sorted(sets)}); ecos would silently ignore it"
+            )
     _preload_tbb()
     from ecospy import EcosLib, EcosSimulation
 
@@ -85,7 +94,7 @@ def ecos_binary() -> str:
                 os.chmod(tmp / name, 0o755)
         try:
             tmp.rename(cache)
-        except OSError:                      # a concurrent caller won
+        except OSError:  # a concurrent caller won
             shutil.rmtree(tmp, ignore_errors=True)
     return str(cache / "ecos")
 
@@ -122,21 +131,38 @@ def read_ecos_csv(path, variables: Optional[Sequence[str]] = None) -> Results:
     return Results.from_columns({"time": cols["time"], **{k: cols[k] for k in keys}})
 
 
-def ecos_cli_command(ssp_path, stop: float, step: float, parameter_set: Optional[str] = "default",
-                     binary: Optional[str] = None) -> list[str]:
+def ecos_cli_command(
+    ssp_path, stop: float, step: float, parameter_set: Optional[str] = "default", binary: Optional[str] = None
+) -> list[str]:
     """The ``ecos simulate`` command line for ``stop`` s at ``step`` s (see run_ecos_cli)."""
     n = max(_n_steps(stop, step), 10)
-    cmd = [binary or ecos_binary(), "simulate", "--path", str(ssp_path), "--stepSize", repr(step),
-           "--stopTime", repr(n * step + step / 2), "-l", "warn"]
+    cmd = [
+        binary or ecos_binary(),
+        "simulate",
+        "--path",
+        str(ssp_path),
+        "--stepSize",
+        repr(step),
+        "--stopTime",
+        repr(n * step + step / 2),
+        "-l",
+        "warn",
+    ]
     if parameter_set is not None:
         cmd += ["--parameterSet", parameter_set]
     return cmd
 
 
-def run_ecos_cli(ssp_path, stop: float, step: float, out_csv=None,
-                 variables: Optional[Sequence[str]] = None,
-                 parameter_set: Optional[str] = "default", env: Optional[Mapping[str, str]] = None,
-                 timeout: float = 1200) -> Results:
+def run_ecos_cli(
+    ssp_path,
+    stop: float,
+    step: float,
+    out_csv=None,
+    variables: Optional[Sequence[str]] = None,
+    parameter_set: Optional[str] = "default",
+    env: Optional[Mapping[str, str]] = None,
+    timeout: float = 1200,
+) -> Results:
     """Run ``ecos simulate`` (a non-Python host) in a subprocess with :func:`host_environ`
     and return its CSV (6 decimals) as arrays; ``out_csv`` keeps a copy of the CSV, with the
     co-simulation's column names (``time, arm.rho, ...``, as :func:`write_csv` writes the other
@@ -154,12 +180,17 @@ def run_ecos_cli(ssp_path, stop: float, step: float, out_csv=None,
     n_run = max(n, 10)
     cmd = ecos_cli_command(ssp_path, stop, step, parameter_set)
     with tempfile.TemporaryDirectory(prefix="uvms_ecos_cli_") as cwd:
-        r = subprocess.run(cmd, cwd=cwd, env=dict(env) if env is not None else host_environ(),
-                           capture_output=True, text=True, timeout=timeout)
+        r = subprocess.run(
+            cmd,
+            cwd=cwd,
+            env=dict(env) if env is not None else host_environ(),
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
         produced = Path(cwd) / f"{ssp_path.stem}.csv"
         if r.returncode != 0 or not produced.exists():
-            raise RuntimeError(f"ecos CLI exit {r.returncode}: {' '.join(cmd)}\n"
-                               f"{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
+            raise RuntimeError(f"ecos CLI exit {r.returncode}: {' '.join(cmd)}\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
         rows = produced.read_text().splitlines()
         if len(rows) != n_run + 2:
             raise RuntimeError(f"ecos CSV has {len(rows) - 1} rows, expected {n_run + 1}")
@@ -171,5 +202,3 @@ def run_ecos_cli(ssp_path, stop: float, step: float, out_csv=None,
         # not ecos's own ('arm::rho[REAL]'); the values keep ecos's 6 decimals
         write_csv(res, out_csv)
     return res
-
-

@@ -1,5 +1,6 @@
 """The environment a non-Python FMI host needs to load pythonfmu FMUs (libpython, numpy on
 PYTHONPATH, libtbb for ecos)."""
+
 from __future__ import annotations
 
 import ctypes
@@ -13,6 +14,7 @@ from typing import Mapping, Optional
 
 
 from uvms_fmu.cosim.engines.common import HostEnvironmentError
+
 
 # ------------------------------------------------------------------------------------------
 # environment of a non-Python host
@@ -41,14 +43,21 @@ def _numpy_site_packages() -> list[str]:
 def find_tbb_dir() -> str:
     """Folder holding ``libtbb.so.12`` (pip's ``tbb`` wheel puts it into ``<prefix>/lib``;
     Debian's ``libtbb12`` into /usr/lib/x86_64-linux-gnu)."""
-    cands = [Path(sys.prefix) / "lib", Path(sys.base_prefix) / "lib",
-             Path(sysconfig.get_config_var("LIBDIR") or "/nonexistent"),
-             Path("/usr/lib/x86_64-linux-gnu"), Path("/usr/lib64"), Path("/usr/lib")]
+    cands = [
+        Path(sys.prefix) / "lib",
+        Path(sys.base_prefix) / "lib",
+        Path(sysconfig.get_config_var("LIBDIR") or "/nonexistent"),
+        Path("/usr/lib/x86_64-linux-gnu"),
+        Path("/usr/lib64"),
+        Path("/usr/lib"),
+    ]
     for d in cands:
         if (d / "libtbb.so.12").exists():
             return str(d)
-    raise HostEnvironmentError("libtbb.so.12 not found (ecos needs it): `pip install tbb` "
-                               "(installs it into <venv>/lib) or `apt-get install libtbb12`")
+    raise HostEnvironmentError(
+        "libtbb.so.12 not found (ecos needs it): `pip install tbb` "
+        "(installs it into <venv>/lib) or `apt-get install libtbb12`"
+    )
 
 
 def find_libpython() -> tuple[str, bool]:
@@ -78,7 +87,8 @@ def find_libpython() -> tuple[str, bool]:
         f"--enable-shared) and none is installed: a non-Python FMI host cannot load pythonfmu "
         f"FMUs without one. Install it: `apt-get install libpython{ver}` (Debian/Ubuntu; the "
         f"same {ver} ABI works with this interpreter's packages), or rebuild Python with "
-        f"--enable-shared (pyenv: PYTHON_CONFIGURE_OPTS=--enable-shared pyenv install {ver})")
+        f"--enable-shared (pyenv: PYTHON_CONFIGURE_OPTS=--enable-shared pyenv install {ver})"
+    )
 
 
 def python_host_env() -> dict[str, str]:
@@ -97,8 +107,7 @@ def python_host_env() -> dict[str, str]:
     Returns only these variables, with exact values (merge with :func:`host_environ`).
     """
     libpython, own = find_libpython()
-    env = {"LD_PRELOAD": libpython,
-           "PYTHONPATH": os.pathsep.join(_numpy_site_packages())}
+    env = {"LD_PRELOAD": libpython, "PYTHONPATH": os.pathsep.join(_numpy_site_packages())}
     if own:
         env["PYTHONHOME"] = sys.base_prefix
     env["LD_LIBRARY_PATH"] = find_tbb_dir()
@@ -128,5 +137,3 @@ def _preload_tbb() -> None:
         ctypes.CDLL(str(Path(find_tbb_dir()) / "libtbb.so.12"), mode=ctypes.RTLD_GLOBAL)
     except (HostEnvironmentError, OSError):
         pass  # let the import fail with its own message
-
-

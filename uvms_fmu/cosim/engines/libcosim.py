@@ -1,4 +1,5 @@
 """OSP libcosim through libcosimpy: one run per subprocess."""
+
 from __future__ import annotations
 
 import ctypes
@@ -14,11 +15,13 @@ import numpy as np
 from uvms_fmu.cosim.engines.common import _n_steps, _split
 from uvms_fmu.cosim.results import Results
 
+
 # ------------------------------------------------------------------------------------------
 # libcosim
 # ------------------------------------------------------------------------------------------
-def _libcosim_inprocess(ssp_path: str, stop: float, step: float, names: Sequence[str],
-                        log_level: str = "WARNING") -> dict[str, np.ndarray]:
+def _libcosim_inprocess(
+    ssp_path: str, stop: float, step: float, names: Sequence[str], log_level: str = "WARNING"
+) -> dict[str, np.ndarray]:
     """One libcosim run in this process (use :func:`run_libcosim`, which isolates it)."""
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
@@ -29,7 +32,7 @@ def _libcosim_inprocess(ssp_path: str, stop: float, step: float, names: Sequence
     log_output_level(CosimLogLevel[log_level])
     n = _n_steps(stop, step)
     read = _split(names)
-    if str(ssp_path).endswith(".xml"):         # an OspSystemStructure.xml: its BaseStepSize is the step
+    if str(ssp_path).endswith(".xml"):  # an OspSystemStructure.xml: its BaseStepSize is the step
         osp_step = _osp_base_step(ssp_path)
         if abs(osp_step - step) > 1e-12 * max(1.0, step):
             raise ValueError(f"{ssp_path}: BaseStepSize {osp_step} s, but the run asks for {step} s")
@@ -49,15 +52,25 @@ def _libcosim_inprocess(ssp_path: str, stop: float, step: float, names: Sequence
     ex.add_observer(ts)
     for si, vr in refs:
         ts.start_time_series(si, vr, CosimVariableType.REAL)
-    if not ex.step(n):                       # the first step() also initialises
+    if not ex.step(n):  # the first step() also initialises
         raise RuntimeError("libcosim step failed")
     # CosimObserver.time_series_real_samples drops one sample: call the C function directly
     count = n + 1
-    get = wrap_function(lib=libcosimc(), funcname="cosim_observer_slave_get_real_samples",
-                        argtypes=[ctypes.c_void_p, ctypes.c_int, ctypes.c_uint32, ctypes.c_int64,
-                                  ctypes.c_size_t, ctypes.c_double * count,
-                                  ctypes.c_int64 * count, ctypes.c_int64 * count],
-                        restype=ctypes.c_int64)
+    get = wrap_function(
+        lib=libcosimc(),
+        funcname="cosim_observer_slave_get_real_samples",
+        argtypes=[
+            ctypes.c_void_p,
+            ctypes.c_int,
+            ctypes.c_uint32,
+            ctypes.c_int64,
+            ctypes.c_size_t,
+            ctypes.c_double * count,
+            ctypes.c_int64 * count,
+            ctypes.c_int64 * count,
+        ],
+        restype=ctypes.c_int64,
+    )
     out: dict[str, np.ndarray] = {}
     for q, (si, vr) in zip(names, refs):
         vals = (ctypes.c_double * count)()
@@ -79,8 +92,7 @@ def _osp_base_step(path) -> float:
     return float(e.text)
 
 
-def run_libcosim(ssp_path, stop: float, step: float, variables: Sequence[str],
-                 timeout: float = 1200) -> Results:
+def run_libcosim(ssp_path, stop: float, step: float, variables: Sequence[str], timeout: float = 1200) -> Results:
     """Simulate an SSP (archive, folder or .ssd) or an ``OspSystemStructure.xml`` (its
     ``BaseStepSize`` must equal ``step``) in libcosim, in a fresh subprocess.
 
@@ -91,19 +103,27 @@ def run_libcosim(ssp_path, stop: float, step: float, variables: Sequence[str],
     variables = list(variables)
     with tempfile.TemporaryDirectory(prefix="uvms_libcosim_") as d:
         out = Path(d) / "out.npz"
-        job = json.dumps({"ssp": str(Path(ssp_path).resolve()), "stop": stop, "step": step,
-                          "names": variables, "out": str(out)})
-        r = subprocess.run([sys.executable, "-c",
-                            "import json,sys,numpy as np; from uvms_fmu.cosim.engines.libcosim import "
-                            "_libcosim_inprocess as f; j=json.loads(sys.argv[1]); "
-                            "r=f(j['ssp'],j['stop'],j['step'],j['names']); "
-                            "np.savez(j['out'],**r)", job],
-                           capture_output=True, text=True, timeout=timeout)
+        job = json.dumps(
+            {"ssp": str(Path(ssp_path).resolve()), "stop": stop, "step": step, "names": variables, "out": str(out)}
+        )
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-c",
+                "import json,sys,numpy as np; from uvms_fmu.cosim.engines.libcosim import "
+                "_libcosim_inprocess as f; j=json.loads(sys.argv[1]); "
+                "r=f(j['ssp'],j['stop'],j['step'],j['names']); "
+                "np.savez(j['out'],**r)",
+                job,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
         # the results are saved before teardown: a glibc abort at exit does not lose them
         if not out.exists():
-            raise RuntimeError(f"libcosim subprocess failed (exit {r.returncode}):\n"
-                               f"{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
+            raise RuntimeError(
+                f"libcosim subprocess failed (exit {r.returncode}):\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
+            )
         with np.load(out) as z:
             return Results.from_columns({"time": z["time"], **{q: z[q] for q in variables}})
-
-

@@ -38,6 +38,7 @@ KKT point up to rounding, costs one 13 x k least-squares solve per iteration, an
 tolerance to tune. ``tests/test_control.py`` checks it against ``scipy.optimize.lsq_linear``
 and against brute-force enumeration of all 3^7 active sets.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass

@@ -1,6 +1,7 @@
 """``control/data/dp.toml``: loading and validation (same table format as ``uvms_fmu/data``:
 every entry ``value``, ``unit``, ``source``; a broken entry raises
 :class:`uvms_fmu.errors.ParameterError` naming the key and the file)."""
+
 from __future__ import annotations
 
 from pathlib import Path

@@ -45,6 +45,7 @@ if the caller's step is longer than ``T_s`` the controller runs once per call, i
 caller's rate, and its integral uses ``T_s``: the adapter must call at least every ``T_s``).
 State is an immutable :class:`DPState`: keeping the previous object is a rollback.
 """
+
 from __future__ import annotations
 
 import math
@@ -57,7 +58,13 @@ from uvms_fmu.physics.rotations import cross3, euler_rate_matrix, euler_to_rot
 from uvms_fmu.physics.vehicle import VehicleModel
 from uvms_fmu.physics.control.allocation import AllocationResult, allocate, single_dof_capacity, weighted_pseudo_inverse
 from uvms_fmu.physics.control.config import load_dp_parameters
-from uvms_fmu.physics.control.reference_model import ReferenceModelConfig, ReferenceState, reference_init, reference_step, wrap_angle
+from uvms_fmu.physics.control.reference_model import (
+    ReferenceModelConfig,
+    ReferenceState,
+    reference_init,
+    reference_step,
+    wrap_angle,
+)
 from uvms_fmu.physics.control.tuning import PIDGains, tune_vehicle
 
 
@@ -221,8 +228,16 @@ def dp_init(cfg: DPConfig, eta: np.ndarray, t0: float = 0.0, z0: np.ndarray | No
     """State at ``t0`` with the reference at rest at the measured ``eta`` (bumpless start) and
     the integral ``z0`` (default 0; see :func:`preload_integral`). First sample at ``t0``."""
     z = np.zeros(6) if z0 is None else np.asarray(z0, float).copy()
-    return DPState(float(t0), z, reference_init(eta), np.zeros(6), np.zeros(cfg.T_thr.shape[1]), np.zeros(6),
-                   np.zeros(cfg.T_thr.shape[1], bool), np.zeros(6))
+    return DPState(
+        float(t0),
+        z,
+        reference_init(eta),
+        np.zeros(6),
+        np.zeros(cfg.T_thr.shape[1]),
+        np.zeros(6),
+        np.zeros(cfg.T_thr.shape[1], bool),
+        np.zeros(6),
+    )
 
 
 def preload_integral(cfg: DPConfig, eta: np.ndarray, tau_hold: np.ndarray) -> np.ndarray:
@@ -238,8 +253,17 @@ def preload_integral(cfg: DPConfig, eta: np.ndarray, tau_hold: np.ndarray) -> np
 
 def allocate_wrench(cfg: DPConfig, tau: np.ndarray) -> AllocationResult:
     """:func:`allocation.allocate` with the configuration's matrix, bounds and weights."""
-    return allocate(cfg.T_thr, tau, cfg.f_max, cfg.thrust_weight, cfg.wrench_weight, cfg.regularisation,
-                    cfg.saturation_tolerance, cfg.max_iterations, T_pinv=cfg.T_pinv)
+    return allocate(
+        cfg.T_thr,
+        tau,
+        cfg.f_max,
+        cfg.thrust_weight,
+        cfg.wrench_weight,
+        cfg.regularisation,
+        cfg.saturation_tolerance,
+        cfg.max_iterations,
+        T_pinv=cfg.T_pinv,
+    )
 
 
 def dp_sample(
@@ -296,5 +320,15 @@ def dp_update(
     return new
 
 
-__all__ = ["DPConfig", "DPState", "build_config", "pid_wrench", "dp_init", "dp_sample", "dp_update",
-           "preload_integral", "allocate_wrench", "restoring"]
+__all__ = [
+    "DPConfig",
+    "DPState",
+    "build_config",
+    "pid_wrench",
+    "dp_init",
+    "dp_sample",
+    "dp_update",
+    "preload_integral",
+    "allocate_wrench",
+    "restoring",
+]

@@ -16,6 +16,7 @@ mapped to CO in b by the mount (eq. 4.41-4.43)::
 All vectors SI: q (6,) rad, qd rad/s, qdd rad/s2; nu (6,) m/s, rad/s; quat (4,) body to NED;
 current (3,) m/s NED; returns (6,) N, N m in b at CO.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -31,7 +32,9 @@ def model_wrench(arm_model, mount, q, qd, qdd, quat, nu, g: float, current_ned=n
     A0 = mnt.base_acceleration(mount, nu, np.zeros(6))
     g0 = mnt.ned_vector_in_base(mount, np.asarray(quat, float), np.array([0.0, 0.0, float(g)]))
     v_w0 = mnt.ned_vector_in_base(mount, np.asarray(quat, float), np.asarray(current_ned, float))
-    _, F0 = arm.inverse_dynamics(arm_model, np.asarray(q, float), np.asarray(qd, float), np.asarray(qdd, float), V0, A0, g0, v_w0)
+    _, F0 = arm.inverse_dynamics(
+        arm_model, np.asarray(q, float), np.asarray(qd, float), np.asarray(qdd, float), V0, A0, g0, v_w0
+    )
     return mnt.wrench_to_body(mount, F0)
 
 

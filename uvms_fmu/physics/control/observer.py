@@ -25,6 +25,7 @@ diagonal) ::
 All vectors (6,) in b at CO, N and N m. ``tau_thr`` is held between samples (its value at
 sample k+1 is used for the interval), the quadrature error is O(h^2) in the estimate.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -46,10 +47,14 @@ class ObserverState:
 def _rho(model, quat, nu, v_c_n):
     from uvms_fmu.physics.vehicle import accelerations
 
-    return (model.M_RB + model.M_A) @ accelerations(model, np.asarray(quat, float), np.asarray(nu, float), np.zeros(6), np.asarray(v_c_n, float))
+    return (model.M_RB + model.M_A) @ accelerations(
+        model, np.asarray(quat, float), np.asarray(nu, float), np.zeros(6), np.asarray(v_c_n, float)
+    )
 
 
-def observer_init(model, quat: np.ndarray, nu: np.ndarray, tau_thr: np.ndarray, gain: np.ndarray, v_c_n=np.zeros(3), d_hat0=None) -> ObserverState:
+def observer_init(
+    model, quat: np.ndarray, nu: np.ndarray, tau_thr: np.ndarray, gain: np.ndarray, v_c_n=np.zeros(3), d_hat0=None
+) -> ObserverState:
     """Observer at the first sample. ``d_hat0`` (6,) preloads the estimate (e.g. the arm's
     static wrench at a trim start), default zero: ``I_0 = -d_hat0 / K_O`` so that
     ``d_hat_0 = K_O (p_0 - p_0 - I_0) = d_hat0``."""

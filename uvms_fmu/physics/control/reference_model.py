@@ -26,6 +26,7 @@ period) in ``ceil(h / h_sub)`` equal sub-steps of semi-implicit Euler (accelerat
 velocity, then position, each with the new value of the one before), ``h_sub = ratio /
 max(omega)`` (``reference_substep_ratio``). The setpoint ``r`` is held over ``h``.
 """
+
 from __future__ import annotations
 
 import math
@@ -127,7 +128,7 @@ def step_from_poly(num: np.ndarray, den: np.ndarray, t: np.ndarray) -> np.ndarra
     den = den / float(den[0])
     n = len(den) - 1
     b = np.zeros(n)
-    b[n - len(num):] = num
+    b[n - len(num) :] = num
     A = np.zeros((n, n))
     A[:-1, 1:] = np.eye(n - 1)
     A[-1, :] = -den[1:][::-1]
@@ -152,4 +153,11 @@ def step_from_poly(num: np.ndarray, den: np.ndarray, t: np.ndarray) -> np.ndarra
     return out.reshape(t.shape)
 
 
-__all__ = ["ReferenceModelConfig", "ReferenceState", "reference_init", "reference_step", "wrap_angle", "linear_step_response"]
+__all__ = [
+    "ReferenceModelConfig",
+    "ReferenceState",
+    "reference_init",
+    "reference_step",
+    "wrap_angle",
+    "linear_step_response",
+]

@@ -9,6 +9,7 @@ integers, NumPy's documented way to derive independent streams), so re-running a
 (``n = round(delay / T_s)``, the delay rounded to whole sampling periods): the value used at
 sample k is the one read at sample k - n (the first reading until n samples have passed).
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -11,6 +11,7 @@ a constant command: while ``|f_cmd - f| > r_max T_f`` the force ramps at ``r_max
 decays exponentially, ``e(t) = e_1 exp(-(t - t_1) / T_f)``. ``T_f = 0`` gives a pure rate
 limiter, ``r_max = inf`` a pure lag. The lag never overshoots the command.
 """
+
 from __future__ import annotations
 
 import numpy as np

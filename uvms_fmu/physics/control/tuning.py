@@ -36,6 +36,7 @@ omega_n`` nearly cancels. :func:`step_metrics` gives settling time and overshoot
 Control bandwidth (Fossen 2011, section 12.2): ``omega_b = omega_n sqrt(1 - 2 zeta^2 +
 sqrt(4 zeta^4 - 4 zeta^2 + 2))`` (:func:`bandwidth`).
 """
+
 from __future__ import annotations
 
 import math
@@ -175,6 +176,7 @@ def loop_margins(m: float, d: float, k: float, Kp: float, Kd: float, Ki: float, 
     stable). A sampled controller with zero-order hold delays by ``T_s / 2``, one more macro step
     ``h`` in a Jacobi master, so the loop stays stable while ``T_s / 2 (+ h) < delay_margin``
     (docs/station_keeping.md)."""
+
     def L(w):
         s = 1j * w
         return (Kp + Kd * s + Ki / s) / ((m * s + d) * s + k) / (lag * s + 1.0)
@@ -204,5 +206,15 @@ def bandwidth(omega_n: float, zeta: float) -> float:
     return omega_n * math.sqrt(1.0 - 2.0 * zeta**2 + math.sqrt(4.0 * zeta**4 - 4.0 * zeta**2 + 2.0))
 
 
-__all__ = ["PIDGains", "tune", "tune_vehicle", "linearised_plant", "restoring_stiffness", "closed_loop", "step_response", "step_metrics",
-           "loop_margins", "bandwidth"]
+__all__ = [
+    "PIDGains",
+    "tune",
+    "tune_vehicle",
+    "linearised_plant",
+    "restoring_stiffness",
+    "closed_loop",
+    "step_response",
+    "step_metrics",
+    "loop_margins",
+    "bandwidth",
+]

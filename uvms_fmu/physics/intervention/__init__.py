@@ -10,6 +10,7 @@
   seabed and a vertical panel, returning the Orion FMU's ``wrench_ee``;
 * :mod:`.config` -- ``data/intervention.toml`` (every number with unit and source).
 """
+
 from uvms_fmu.physics.intervention.config import INTERVENTION_FILE, InterventionParameters, load_intervention
 
 __all__ = ["INTERVENTION_FILE", "InterventionParameters", "load_intervention"]

@@ -22,6 +22,7 @@ damping ratio ``zeta``; computed torque ``K_p = omega_n^2``, ``K_d = 2 zeta omeg
 (N m/rad, N m s/rad) with ``M(q_t)`` the inertia matrix (eq. 5.4) at the tuning configuration.
 All vectors (6,), joint order of Table 1.2; base quantities in frame 0 (docs/glossary.md).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -55,15 +56,23 @@ class ArmGains:
             object.__setattr__(self, name, a)
 
 
-def tune_gains(model: ArmModel, kind: str, omega_n: np.ndarray, zeta: np.ndarray, tau_max: np.ndarray,
-               q_tune: np.ndarray | None = None) -> ArmGains:
+def tune_gains(
+    model: ArmModel,
+    kind: str,
+    omega_n: np.ndarray,
+    zeta: np.ndarray,
+    tau_max: np.ndarray,
+    q_tune: np.ndarray | None = None,
+) -> ArmGains:
     """Gains from the tuning rule of the module docstring: ``omega_n`` (6,) rad/s, ``zeta`` (6,),
     ``q_tune`` (6,) rad the configuration whose inertia diagonal scales the PD gains."""
     w, z = np.asarray(omega_n, float), np.asarray(zeta, float)
     if kind == "computed-torque":
         return ArmGains(kind, w**2, 2 * z * w, tau_max)
     if q_tune is None:
-        raise ParameterError("q_tune", "tune_gains", "the PD tuning needs a configuration (control_tuning_configuration_deg)")
+        raise ParameterError(
+            "q_tune", "tune_gains", "the PD tuning needs a configuration (control_tuning_configuration_deg)"
+        )
     Mjj = np.diag(mass_matrix(model, np.asarray(q_tune, float)))
     return ArmGains(kind, Mjj * w**2, 2 * z * w * Mjj, tau_max)
 
@@ -71,8 +80,14 @@ def tune_gains(model: ArmModel, kind: str, omega_n: np.ndarray, zeta: np.ndarray
 def gains_from_parameters(model: ArmModel, ip, kind: str) -> ArmGains:
     """:func:`tune_gains` with ``control_omega_n``, ``control_zeta``,
     ``control_tuning_configuration_deg`` and ``torque_max`` of ``intervention.toml``."""
-    return tune_gains(model, kind, ip["control_omega_n"], ip["control_zeta"], ip["torque_max"],
-                      np.radians(ip["control_tuning_configuration_deg"]))
+    return tune_gains(
+        model,
+        kind,
+        ip["control_omega_n"],
+        ip["control_zeta"],
+        ip["torque_max"],
+        np.radians(ip["control_tuning_configuration_deg"]),
+    )
 
 
 def damping_eigenvalue(model: ArmModel, kd: np.ndarray, q: np.ndarray) -> float:

@@ -4,6 +4,7 @@ Same table format as ``uvms_fmu/data``: every entry has ``value``, ``unit`` and 
 broken or missing entry raises :class:`uvms_fmu.errors.ParameterError` naming the key and the
 file. Only the standard library (``tomllib``) and numpy are used, so this runs inside an FMU.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -85,7 +86,9 @@ class InterventionParameters:
         entries = dict(self.entries)
         for key, value in overrides.items():
             if key not in SCHEMA:
-                raise ParameterError(f"intervention.{key}", origin, f"unknown parameter; known: {', '.join(sorted(SCHEMA))}")
+                raise ParameterError(
+                    f"intervention.{key}", origin, f"unknown parameter; known: {', '.join(sorted(SCHEMA))}"
+                )
             old = entries[key]
             entries[key] = Entry(_check(key, value, origin), old.unit, f"{origin} (was: {old.source})", origin)
         return InterventionParameters(entries)
@@ -95,7 +98,9 @@ def _check(key: str, raw: Any, origin: str) -> Any:
     return check_value(f"intervention.{key}", raw, origin, *SCHEMA[key])
 
 
-def load_intervention(path: Path | str | None = None, overrides: Mapping[str, Any] | None = None) -> InterventionParameters:
+def load_intervention(
+    path: Path | str | None = None, overrides: Mapping[str, Any] | None = None
+) -> InterventionParameters:
     """Read and validate ``intervention.toml`` (default: the package's data file)."""
     path = Path(path) if path else INTERVENTION_FILE
     ps = InterventionParameters(load_table(path, "intervention", SCHEMA))

@@ -18,6 +18,7 @@ moment being ``r x f`` with ``r`` the tool offset vector. With the world frame =
 ``R_w0 = R_n0`` (frame 0 to NED, the vehicle attitude times the mount rotation); for a fixed
 arm studied in its own base frame, ``w = 0`` and ``R_w0 = I``.
 """
+
 from __future__ import annotations
 
 import math
@@ -60,7 +61,9 @@ def panel(point: np.ndarray, normal: np.ndarray) -> Plane:
     """Vertical panel through ``point`` (3,) m NED with horizontal outward ``normal`` (3,)."""
     n = np.asarray(normal, float)
     if abs(n[2]) > 1e-9 * np.linalg.norm(n):
-        raise ParameterError("panel.normal", "panel", f"a vertical panel needs a horizontal normal (z_n = 0), got {n.tolist()}")
+        raise ParameterError(
+            "panel.normal", "panel", f"a vertical panel needs a horizontal normal (z_n = 0), got {n.tolist()}"
+        )
     return Plane(point, n, "panel")
 
 
@@ -80,15 +83,34 @@ class ContactParameters:
 
     def __post_init__(self):
         if self.model not in MODELS:
-            raise ParameterError("contact.model", "ContactParameters", f"{self.model!r} is not one of {', '.join(MODELS)}")
-        if not (self.stiffness > 0 and self.exponent > 0 and self.v_slip > 0 and self.damping >= 0 and self.mu >= 0 and self.viscous >= 0):
-            raise ParameterError("contact", "ContactParameters", f"stiffness, exponent, v_slip must be > 0 and damping, mu, viscous >= 0: {self}")
+            raise ParameterError(
+                "contact.model", "ContactParameters", f"{self.model!r} is not one of {', '.join(MODELS)}"
+            )
+        if not (
+            self.stiffness > 0
+            and self.exponent > 0
+            and self.v_slip > 0
+            and self.damping >= 0
+            and self.mu >= 0
+            and self.viscous >= 0
+        ):
+            raise ParameterError(
+                "contact",
+                "ContactParameters",
+                f"stiffness, exponent, v_slip must be > 0 and damping, mu, viscous >= 0: {self}",
+            )
 
 
 def contact_parameters(ip) -> ContactParameters:
     """Hunt-Crossley :class:`ContactParameters` of ``intervention.toml`` (``contact_*``)."""
-    return ContactParameters(ip["contact_stiffness"], ip["contact_exponent"], ip["contact_damping_ratio"],
-                             ip["contact_friction_coefficient"], ip["contact_friction_velocity"], ip["contact_viscous_friction"])
+    return ContactParameters(
+        ip["contact_stiffness"],
+        ip["contact_exponent"],
+        ip["contact_damping_ratio"],
+        ip["contact_friction_coefficient"],
+        ip["contact_friction_velocity"],
+        ip["contact_viscous_friction"],
+    )
 
 
 def default_surfaces(ip) -> tuple[Plane, Plane]:
@@ -96,7 +118,9 @@ def default_surfaces(ip) -> tuple[Plane, Plane]:
     return seabed(ip["seabed_depth"]), panel(ip["panel_point"], ip["panel_normal"])
 
 
-def plane_contact_force(plane: Plane, cp: ContactParameters, p: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, float, float]:
+def plane_contact_force(
+    plane: Plane, cp: ContactParameters, p: np.ndarray, v: np.ndarray
+) -> tuple[np.ndarray, float, float]:
     """Force (3,) N on a contact point at ``p`` (3,) m moving with ``v`` (3,) m/s, frame w, from
     ``plane`` (module docstring). Returns ``(force, d, F_n)``: also the penetration d (m, > 0 in
     contact) and the normal force F_n >= 0 (N)."""
@@ -203,7 +227,9 @@ def end_effector_twist(model: ArmModel, q: np.ndarray, qd: np.ndarray, V0: np.nd
     return np.concatenate([V0[:3] + cross3(V0[3:], kin.o[6]) + J[:3] @ qd, V0[3:] + J[3:] @ qd])
 
 
-def base_pose_ned(p_nb: np.ndarray, R_nb: np.ndarray, mount_r: np.ndarray, R_b0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def base_pose_ned(
+    p_nb: np.ndarray, R_nb: np.ndarray, mount_r: np.ndarray, R_b0: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Frame 0 in NED: origin ``p_nb + R_nb r`` (3,) m and rotation ``R_n0 = R_nb R_b0`` (3,3),
     from the vehicle's CO position ``p_nb`` and attitude ``R_nb`` and the mount (``r``, ``R_b0``)."""
     return np.asarray(p_nb, float) + R_nb @ mount_r, R_nb @ R_b0
@@ -227,7 +253,10 @@ def unpack_surfaces(arr: np.ndarray) -> list[Plane]:
 
 def pack_law(cp: ContactParameters, tool_offset: float) -> np.ndarray:
     """The contact law as the (LAW_FIELDS,) array of the arm FMU's ``contact_law`` input."""
-    return np.array([cp.stiffness, cp.exponent, cp.damping, cp.mu, cp.v_slip, cp.viscous, tool_offset, MODELS.index(cp.model)], float)
+    return np.array(
+        [cp.stiffness, cp.exponent, cp.damping, cp.mu, cp.v_slip, cp.viscous, tool_offset, MODELS.index(cp.model)],
+        float,
+    )
 
 
 def unpack_law(arr: np.ndarray) -> tuple[ContactParameters, float]:
@@ -278,7 +307,11 @@ def valve_in_base(axis_w, key_w, stiffness: float, damping: float, active: bool,
     k = np.asarray(key_w, float) - (np.asarray(key_w, float) @ a) * a
     nk = float(np.linalg.norm(k))
     if not nk > 1e-9:
-        raise ParameterError("valve_key_direction", "valve_in_base", f"{np.asarray(key_w).tolist()} must not be parallel to the valve axis {a.tolist()}")
+        raise ParameterError(
+            "valve_key_direction",
+            "valve_in_base",
+            f"{np.asarray(key_w).tolist()} must not be parallel to the valve axis {a.tolist()}",
+        )
     return np.concatenate([R_w0.T @ a, R_w0.T @ (k / nk), [stiffness, damping, 1.0 if active else 0.0]])
 
 
@@ -290,8 +323,9 @@ def unpack_valve(arr) -> Valve | None:
     return Valve(a[:3], a[3:6], float(a[6]), float(a[7]))
 
 
-def contact_wrench_at(model: ArmModel, q, qd, V0, planes, cp: ContactParameters, tool_offset: float, valve: Valve | None = None,
-                      kin=None) -> np.ndarray:
+def contact_wrench_at(
+    model: ArmModel, q, qd, V0, planes, cp: ContactParameters, tool_offset: float, valve: Valve | None = None, kin=None
+) -> np.ndarray:
     """Contact wrench (6,) on the end effector, frame 0 (:func:`end_effector_contact_wrench` with
     ``w`` = frame 0, the planes in frame 0 and the absolute ee twist of :func:`end_effector_twist`),
     plus the ``valve``'s moment (:func:`valve_moment`) while the tool touches a surface (F_n > 0)."""
@@ -305,13 +339,27 @@ def contact_wrench_at(model: ArmModel, q, qd, V0, planes, cp: ContactParameters,
     return w
 
 
-def integrate_torque_mode_contact(model: ArmModel, y: np.ndarray, h: float, n_sub: int, tau: np.ndarray,
-                                  V0, A0, g0, v_w0, F_ext, planes, cp: ContactParameters, tool_offset: float,
-                                  valve: Valve | None = None) -> np.ndarray:
+def integrate_torque_mode_contact(
+    model: ArmModel,
+    y: np.ndarray,
+    h: float,
+    n_sub: int,
+    tau: np.ndarray,
+    V0,
+    A0,
+    g0,
+    v_w0,
+    F_ext,
+    planes,
+    cp: ContactParameters,
+    tool_offset: float,
+    valve: Valve | None = None,
+) -> np.ndarray:
     """:func:`uvms_fmu.physics.manipulator.integrate_torque_mode` with the contact evaluated at
     every RK4 stage: the end-effector wrench is ``F_ext + contact_wrench_at(q, qd)`` (the planes
     in frame 0 and the base motion held over ``h``). The contact then shares the arm's sub-step
     (``h / n_sub``) instead of being held over the macro step (docs/interventions.md)."""
+
     def f(s, yy):
         q, qd = yy[:6], yy[6:]
         F = F_ext + contact_wrench_at(model, q, qd, V0, planes, cp, tool_offset, valve)

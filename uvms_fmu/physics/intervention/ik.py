@@ -17,6 +17,7 @@ is returned (the admissible solution nearest the current configuration, Fig. 4.5
 Frames: every position, rotation and error is in the arm base frame 0 (docs/glossary.md); the
 end effector is the frame-6 origin with frame-6 axes.
 """
+
 from __future__ import annotations
 
 import math
@@ -62,12 +63,18 @@ def zyz_matrix(euler: np.ndarray) -> np.ndarray:
     (rad): the inverse of :func:`uvms_fmu.physics.manipulator.zyz_euler` (thesis eq. 4.8-4.10)."""
     a, b, g = (float(x) for x in euler)
     ca, sa, cb, sb, cg, sg = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(g), math.sin(g)
-    return np.array([[ca * cb * cg - sa * sg, -ca * cb * sg - sa * cg, ca * sb],
-                     [sa * cb * cg + ca * sg, -sa * cb * sg + ca * cg, sa * sb],
-                     [-sb * cg, sb * sg, cb]])
+    return np.array(
+        [
+            [ca * cb * cg - sa * sg, -ca * cb * sg - sa * cg, ca * sb],
+            [sa * cb * cg + ca * sg, -sa * cb * sg + ca * cg, sa * sb],
+            [-sb * cg, sb * sg, cb],
+        ]
+    )
 
 
-def task_waypoints_to_joints(model: ArmModel, poses: np.ndarray, q0: np.ndarray, **ik_kwargs) -> tuple[np.ndarray, list]:
+def task_waypoints_to_joints(
+    model: ArmModel, poses: np.ndarray, q0: np.ndarray, **ik_kwargs
+) -> tuple[np.ndarray, list]:
     """Joint waypoints (n, 6) rad for task-space waypoints ``poses`` (n, 6): end-effector position
     x y z (m) and Z-Y-Z Euler angles (rad) of ``R_06``, frame 0; each solved by :func:`solve_ik`
     from the previous solution (the first from ``q0``), so consecutive solutions stay on one
@@ -232,7 +239,18 @@ def solve_ik(
     best = None
     total = 0
     for k, qs in enumerate(starts):
-        q, ep, eo, it = _descend(model, qs, target_pos, target_R, tol, int(max_iter), sigma_threshold, damping_max, damping_error_scale, step_max)
+        q, ep, eo, it = _descend(
+            model,
+            qs,
+            target_pos,
+            target_R,
+            tol,
+            int(max_iter),
+            sigma_threshold,
+            damping_max,
+            damping_error_scale,
+            step_max,
+        )
         total += it
         if best is None or max(ep, eo) < max(best[1], best[2]):
             best = (q, ep, eo)
@@ -245,11 +263,15 @@ def solve_ik(
     if converged:
         msg = f"reached to {max(ep, eo):.2e} (m, rad) from start {k + 1} of {len(starts)}"
     elif beyond:
-        msg = (f"IK target {np.round(target_pos, 4).tolist()} m (frame 0) is {dist:.3f} m from the base, beyond the arm's "
-               f"reach of {reach:.3f} m (Table 4.1): residual {ep:.3g} m, {eo:.3g} rad")
+        msg = (
+            f"IK target {np.round(target_pos, 4).tolist()} m (frame 0) is {dist:.3f} m from the base, beyond the arm's "
+            f"reach of {reach:.3f} m (Table 4.1): residual {ep:.3g} m, {eo:.3g} rad"
+        )
     else:
-        msg = (f"IK target {np.round(target_pos, 4).tolist()} m (frame 0) not reached within the joint ranges of Table 1.2 "
-               f"from {len(starts)} starts: residual {ep:.3g} m, {eo:.3g} rad")
+        msg = (
+            f"IK target {np.round(target_pos, 4).tolist()} m (frame 0) not reached within the joint ranges of Table 1.2 "
+            f"from {len(starts)} starts: residual {ep:.3g} m, {eo:.3g} rad"
+        )
     info = IKInfo(converged, ep, eo, total, len(starts) if not converged else k + 1, smin, mu, msg)
     if not converged and raise_unreachable:
         raise ReachError(msg)
@@ -259,7 +281,11 @@ def solve_ik(
 def ik_options(ip) -> dict:
     """Keyword arguments of :func:`solve_ik` from an :class:`InterventionParameters`."""
     return dict(
-        tol=ip["ik_tolerance"], max_iter=int(ip["ik_max_iterations"]), restarts=int(ip["ik_restarts"]),
-        sigma_threshold=ip["ik_sigma_threshold"], damping_max=ip["ik_damping_max"],
-        damping_error_scale=ip["ik_damping_error_scale"], step_max=ip["ik_step_max"],
+        tol=ip["ik_tolerance"],
+        max_iter=int(ip["ik_max_iterations"]),
+        restarts=int(ip["ik_restarts"]),
+        sigma_threshold=ip["ik_sigma_threshold"],
+        damping_max=ip["ik_damping_max"],
+        damping_error_scale=ip["ik_damping_error_scale"],
+        step_max=ip["ik_step_max"],
     )

@@ -22,6 +22,7 @@ Neglected: the payload's added mass and drag (it is small and compact: added mas
 Statically (``qd = qdd = 0``, fixed base) both give a base wrench larger by the wet weight
 ``(m_p - rho V_p) g_0`` at ``o_6 + r`` (tests/test_intervention.py).
 """
+
 from __future__ import annotations
 
 import math
@@ -48,18 +49,24 @@ class Payload:
 
     def __post_init__(self):
         if not (self.mass >= 0 and self.volume >= 0 and math.isfinite(self.mass) and math.isfinite(self.volume)):
-            raise ParameterError("payload", "Payload", f"mass {self.mass} kg and volume {self.volume} m3 must be finite and >= 0")
+            raise ParameterError(
+                "payload", "Payload", f"mass {self.mass} kg and volume {self.volume} m3 must be finite and >= 0"
+            )
         object.__setattr__(self, "com_6", np.asarray(self.com_6, float).reshape(3))
         object.__setattr__(self, "inertia_6", np.asarray(self.inertia_6, float).reshape(3, 3))
         if not self.t_release > self.t_grasp:
-            raise ParameterError("payload.t_release", "Payload", f"{self.t_release} s must be after t_grasp = {self.t_grasp} s")
+            raise ParameterError(
+                "payload.t_release", "Payload", f"{self.t_release} s must be after t_grasp = {self.t_grasp} s"
+            )
 
     def wet_mass(self, rho: float) -> float:
         """``m_p - rho V_p`` kg (negative: the object floats)."""
         return self.mass - rho * self.volume
 
 
-def payload_from_parameters(ip, which: str = "scenario", t_grasp: float = -math.inf, t_release: float = math.inf) -> Payload:
+def payload_from_parameters(
+    ip, which: str = "scenario", t_grasp: float = -math.inf, t_release: float = math.inf
+) -> Payload:
     """The ``'scenario'`` payload (20 kg, issue 11) or the ``'rated'`` one (68 kg at full
     extension, Table 1.1, solid steel) of ``intervention.toml``, inertia ``m r_g^2 I``."""
     if which == "scenario":
@@ -89,8 +96,12 @@ def attach_payload(model: ArmModel, payload: Payload) -> ArmModel:
     m_new = m6 + mp
     c_new = (m6 * c6 + mp * cp) / m_new
     r1, r2 = c6 - c_new, cp - c_new
-    I = (inertia[5] + m6 * (r1 @ r1 * np.eye(3) - np.outer(r1, r1))
-         + payload.inertia_6 + mp * (r2 @ r2 * np.eye(3) - np.outer(r2, r2)))
+    I = (
+        inertia[5]
+        + m6 * (r1 @ r1 * np.eye(3) - np.outer(r1, r1))
+        + payload.inertia_6
+        + mp * (r2 @ r2 * np.eye(3) - np.outer(r2, r2))
+    )
     V_new = volume[5] + payload.volume
     b_new = (volume[5] * cob[5] + payload.volume * cp) / V_new
     mass[5], com[5], inertia[5], volume[5], cob[5] = m_new, c_new, I, V_new, b_new
@@ -164,8 +175,17 @@ def payload_wrench(
 PAYLOAD_KINDS = ("none", "scenario", "rated", "custom")
 
 
-def payload_from_selector(ip, kind: int, mass: float, volume: float, com_6, inertia_diag, t_grasp: float,
-                          t_release: float, origin: str = "payload") -> Payload | None:
+def payload_from_selector(
+    ip,
+    kind: int,
+    mass: float,
+    volume: float,
+    com_6,
+    inertia_diag,
+    t_grasp: float,
+    t_release: float,
+    origin: str = "payload",
+) -> Payload | None:
     """The :class:`Payload` an FMU's parameters select (``kind`` an index of :data:`PAYLOAD_KINDS`):
     None for 'none'; 'scenario' / 'rated' from ``intervention.toml`` (:func:`payload_from_parameters`)
     at ``com_6`` (3,) m; 'custom' from ``mass`` kg, ``volume`` m^3, ``com_6`` and the principal
@@ -182,7 +202,9 @@ def payload_from_selector(ip, kind: int, mass: float, volume: float, com_6, iner
     else:
         p = replace(payload_from_parameters(ip, name, float(t_grasp), float(t_release)), com_6=np.asarray(com_6, float))
     if not p.t_release > p.t_grasp:
-        raise ParameterError(f"{origin}.payload_t_release", origin, f"{p.t_release} s must be after payload_t_grasp = {p.t_grasp} s")
+        raise ParameterError(
+            f"{origin}.payload_t_release", origin, f"{p.t_release} s must be after payload_t_grasp = {p.t_grasp} s"
+        )
     return p
 
 

@@ -24,6 +24,7 @@ inverse of eq. 3.59, variable damping of section 3.7.1); manipulability ``sqrt(d
 
 Units: rad, rad/s, rad/s^2, s, m; task-space quantities in frame 0.
 """
+
 from __future__ import annotations
 
 import math
@@ -34,7 +35,13 @@ import numpy as np
 from uvms_fmu.physics.manipulator import ArmModel, forward_kinematics, jacobian
 from uvms_fmu.errors import ParameterError
 from uvms_fmu.physics.intervention.ik import (
-    dls_solve, pose_error, rotation_matrix, rotation_vector, solve_ik, variable_damping, wrap_joints,
+    dls_solve,
+    pose_error,
+    rotation_matrix,
+    rotation_vector,
+    solve_ik,
+    variable_damping,
+    wrap_joints,
 )
 
 _QUINTIC_V = 15.0 / 8.0  # peak rate of a rest-to-rest quintic per unit dq/T
@@ -273,7 +280,21 @@ def task_space_move(
         q_next = q + dt * qd
         q_next[~full] = np.clip(q_next[~full], model.lower[~full], model.upper[~full])
         qd = (q_next - q) / dt  # the rate actually applied
-        for k, v in zip(out, (t, q.copy(), qd, p_ref, R_ref, np.linalg.norm(e[:3]), np.linalg.norm(e[3:]), float(np.prod(sv)), float(sv.min()), lam2)):
+        for k, v in zip(
+            out,
+            (
+                t,
+                q.copy(),
+                qd,
+                p_ref,
+                R_ref,
+                np.linalg.norm(e[:3]),
+                np.linalg.norm(e[3:]),
+                float(np.prod(sv)),
+                float(sv.min()),
+                lam2,
+            ),
+        ):
             out[k].append(v)
         q = wrap_joints(model, q_next)
     a = {k: np.array(v) for k, v in out.items()}
