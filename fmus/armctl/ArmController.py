@@ -144,21 +144,9 @@ class ArmController(TableSlave):
         v = self.v
         self.model = ArmModel.from_parameters(parameter_set(self, PARAMS))
         try:
-            self.payload = pl.payload_from_selector(
-                IP,
-                v.payload,
-                v.payload_mass,
-                v.payload_volume,
-                v.payload_com,
-                v.payload_inertia,
-                v.payload_t_grasp,
-                v.payload_t_release,
-                self.instance_name,
-            )
+            self.payload, self.models, self.payload_times = pl.held_models(IP, self.model, v, self.instance_name)
         except ParameterError as exc:
             raise ValueError(f"payload parameters: {exc.reason}") from None
-        self.models = (self.model, None if self.payload is None else pl.attach_payload(self.model, self.payload))
-        self.payload_times = () if self.payload is None else (self.payload.t_grasp, self.payload.t_release)
         kind = ac.KINDS[int(v.controller)]
         try:
             rule = ac.tune_gains(self.model, kind, v.omega_n, v.zeta, v.torque_max, v.tuning_configuration)

@@ -112,21 +112,11 @@ class Orion7RDynamics(TableSlave):
             np.array(v.q_start), np.array(v.q_end), float(v.t_start), float(v.duration), PROFILES[int(v.profile)]
         )
         try:
-            self.payload = pl.payload_from_selector(
-                load_intervention(),
-                v.payload,
-                v.payload_mass,
-                v.payload_volume,
-                v.payload_com,
-                v.payload_inertia,
-                v.payload_t_grasp,
-                v.payload_t_release,
-                self.instance_name,
+            self.payload, self.models, self.payload_times = pl.held_models(
+                load_intervention(), self.model, v, self.instance_name
             )
         except ParameterError as exc:
             raise ValueError(f"payload parameters: {exc.reason}") from None
-        self.models = (self.model, None if self.payload is None else pl.attach_payload(self.model, self.payload))
-        self.payload_times = () if self.payload is None else (self.payload.t_grasp, self.payload.t_release)
         self.breakpoints = tuple(self.traj.breakpoints) + self.payload_times
         self.y = np.concatenate([v.q_start, v.qd_0])  # joint state of mode 2
         self.prev = None  # (t, wrench_base_free) of the last output
@@ -216,34 +206,21 @@ class Orion7RDynamics(TableSlave):
         if self.mode == "torque":
             v = self.v
             self.model = self._model_at(t)
-            c = self._contact()
-            if c is None:
-                self.y = arm.integrate_torque_mode(
-                    self.model,
-                    self.y,
-                    h,
-                    int(v.n_substeps),
-                    v.tau_in,
-                    v.base_twist,
-                    v.base_acceleration,
-                    v.gravity_base,
-                    v.water_velocity_base,
-                    v.wrench_ee,
-                )
-            else:
-                self.y = ct.integrate_torque_mode_contact(
-                    self.model,
-                    self.y,
-                    h,
-                    int(v.n_substeps),
-                    v.tau_in,
-                    v.base_twist,
-                    v.base_acceleration,
-                    v.gravity_base,
-                    v.water_velocity_base,
-                    v.wrench_ee,
-                    *c,
-                )
+            c = self._contact()  # None: free; else the contact evaluated at every RK4 stage
+            integrate = arm.integrate_torque_mode if c is None else ct.integrate_torque_mode_contact
+            self.y = integrate(
+                self.model,
+                self.y,
+                h,
+                int(v.n_substeps),
+                v.tau_in,
+                v.base_twist,
+                v.base_acceleration,
+                v.gravity_base,
+                v.water_velocity_base,
+                v.wrench_ee,
+                *(c or ()),
+            )
         self._outputs(t + h)
 
     def hidden_state(self):

@@ -152,19 +152,13 @@ def response_axes(res, title: str, ref=None):
                 ax.plot(t, res[EULER[a]] - _on(ref, EULER[a], t), lw=1, color=f"C{k}", label=a)
             ax.set_ylabel("difference [rad]")
             ax.legend(loc="best", fontsize=7, ncol=3)
-        elif kind == "force":
-            ax = panel(1, i, "arm's wrench on the vehicle at CO, body frame: forces")
-            for k, c in enumerate(TAU_MANIPULATOR.components[:3]):
+        elif kind in ("force", "moment"):
+            ax = panel(1, i, f"arm's wrench on the vehicle at CO, body frame: {kind}s")
+            comps = TAU_MANIPULATOR.components[:3] if kind == "force" else TAU_MANIPULATOR.components[3:]
+            for k, c in enumerate(comps):
                 ax.plot(t, res[TAU_MANIPULATOR[c]], lw=1, color=f"C{k}", label=c)
                 with_ref(ax, TAU_MANIPULATOR[c])
-            ax.set_ylabel("force [N]")
-            legend(ax, ncol=4)
-        elif kind == "moment":
-            ax = panel(1, i, "arm's wrench on the vehicle at CO, body frame: moments")
-            for k, c in enumerate(TAU_MANIPULATOR.components[3:]):
-                ax.plot(t, res[TAU_MANIPULATOR[c]], lw=1, color=f"C{k}", label=c)
-                with_ref(ax, TAU_MANIPULATOR[c])
-            ax.set_ylabel("moment [N m]")
+            ax.set_ylabel("force [N]" if kind == "force" else "moment [N m]")
             legend(ax, ncol=4)
         elif kind == "thrust":
             ax = panel(1, i, "thruster forces (DP allocation; dots: saturated)")

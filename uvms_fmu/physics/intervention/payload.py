@@ -208,6 +208,28 @@ def payload_from_selector(
     return p
 
 
+def held_models(ip, model: ArmModel, v, origin: str = "payload"):
+    """What an FMU holding a payload needs, from its payload parameters ``v.payload``,
+    ``payload_mass``, ``payload_volume``, ``payload_com``, ``payload_inertia``, ``payload_t_grasp``,
+    ``payload_t_release`` (the arm and the arm controller carry the same ones):
+    ``(payload or None, (model, model with the payload or None), (t_grasp, t_release) or ())``.
+    Raises :class:`ParameterError` naming ``origin`` (:func:`payload_from_selector`)."""
+    p = payload_from_selector(
+        ip,
+        v.payload,
+        v.payload_mass,
+        v.payload_volume,
+        v.payload_com,
+        v.payload_inertia,
+        v.payload_t_grasp,
+        v.payload_t_release,
+        origin,
+    )
+    if p is None:
+        return None, (model, None), ()
+    return p, (model, attach_payload(model, p)), (p.t_grasp, p.t_release)
+
+
 def holding_torque(model: ArmModel, payload: Payload, q: np.ndarray, g0: np.ndarray) -> np.ndarray:
     """Joint torques (6,) N m that hold ``payload``'s wet weight statically at ``q``:
     ``-J_c^T (m_p - rho V_p) g0`` with ``J_c = J_v - S(r) J_w`` the position Jacobian of the point
