@@ -226,3 +226,44 @@ def test_numpy_forced_by_environment():
         check=True,
     ).stdout
     assert json.loads(out.strip().lower()) is True
+
+
+def test_fmu_built_without_a_compiler_runs_the_numpy_fallback(uvms_fmus, tmp_path, monkeypatch):
+    """The arm FMU built where the kernels cannot be compiled (issue 13: the FMUs must work in a
+    host with only numpy) carries no kernel library; in a host with no compiler and an empty
+    cache it runs the numpy code, and its outputs after 20 steps of thesis 8.3.2's motion equal
+    the compiled FMU's to 1e-12 relative (the tolerance of the path comparisons above)."""
+    from test_robustness import result, run_clean
+
+    from uvms_fmu.app.system import FMU_BUNDLE, REPO, ALL_FMUS
+    from uvms_fmu.fmi import build
+
+    monkeypatch.setattr(build, "compile_native", lambda *a, **k: None)  # as if no compiler were found
+    src, _ = ALL_FMUS["arm"]
+    bare = build.build_fmu(REPO / "fmus" / src, tmp_path, REPO / "uvms_fmu", FMU_BUNDLE)
+    with zipfile.ZipFile(bare) as z:
+        assert not any(n.endswith(kernels.library_filename()) for n in z.namelist())
+    code = """
+        import math
+        i = Inst(sys.argv[1], "arm")
+        i.fmu.setupExperiment(startTime=0.0)
+        i.fmu.enterInitializationMode()
+        i.fmu.setReal([i.vr["q_start.shoulder_pitch"], i.vr["q_start.elbow_pitch"], i.vr["duration"]], [-math.pi / 3, math.pi / 3, 10.0])
+        i.fmu.setInteger([i.vr["profile"]], [1])
+        i.fmu.exitInitializationMode()
+        for k in range(20):
+            i.fmu.doStep(currentCommunicationPoint=0.01 * k, communicationStepSize=0.01)
+        names = [f"wrench_base.{c}" for c in ("fx", "fy", "fz", "mx", "my", "mz")] + [f"tau.{j}" for j in ("shoulder_pitch", "elbow_pitch", "wrist_pitch")]
+        k = [m for n, m in sys.modules.items() if n.endswith(".physics.kernels")]
+        out.update(y=i.get(*names), lib=k[0].LIB is not None, n=len(k))
+        print(json.dumps(out))
+    """
+    from uvms_fmu.app.system import fmu_paths
+
+    # one fresh process per FMU: the two builds of the same sources share a bundle name
+    env = {"UVMS_KERNELS_CACHE": str(tmp_path / "empty_cache"), "CC": "false", "PATH": "/usr/bin/nonexistent"}
+    fallback, compiled = (result(run_clean(code, str(p), env_extra=env)) for p in (bare, fmu_paths(uvms_fmus)["arm"]))
+    assert not fallback["lib"] and compiled["lib"], (fallback["lib"], compiled["lib"])
+    y0, y1 = np.array(fallback["y"]), np.array(compiled["y"])
+    assert np.abs(y1).max() > 100.0  # the arm's weight and moments, N and N m: not a trivial output
+    assert np.abs(y0 - y1).max() <= 1e-12 * np.abs(y1).max(), np.abs(y0 - y1).max()
