@@ -140,74 +140,35 @@ def test_vehicle_mid_step_inertia_follows_a_varying_step(model):
     w, tau = np.zeros(6), np.zeros(6)
     h_prev, h = 0.02, 0.05
     M_prev, M_now = M0, M0 + h_prev * dM
-    out = veh.manipulator_coupled_step(
-        model.vehicle,
-        x,
-        h,
-        1,
-        tau,
-        w,
-        np.zeros(3),
-        interface=True,
-        extrapolation=2,
-        w_prev=None,
-        M_b=M_now,
-        M_prev=M_prev,
-        w_rate=np.zeros(6),
-        h_prev=h_prev,
-    )
+
+    def step(M_b, M_prev, h_prev=None):
+        """One vehicle step with interface inertia and the arm-provided rate (extrapolation 2)."""
+        return veh.manipulator_coupled_step(
+            model.vehicle,
+            x,
+            h,
+            1,
+            tau,
+            w,
+            np.zeros(3),
+            interface=True,
+            extrapolation=2,
+            w_prev=None,
+            M_b=M_b,
+            M_prev=M_prev,
+            w_rate=np.zeros(6),
+            h_prev=h_prev,
+        )
+
+    out = step(M_now, M_prev, h_prev)
     M_mid = M_now + 0.5 * h * dM
     # the same step with the exact mid-step inertia given directly (no previous value: M_b is used as it is)
-    exact = veh.manipulator_coupled_step(
-        model.vehicle,
-        x,
-        h,
-        1,
-        tau,
-        w,
-        np.zeros(3),
-        interface=True,
-        extrapolation=2,
-        w_prev=None,
-        M_b=M_mid,
-        M_prev=None,
-        w_rate=np.zeros(6),
-    )
+    exact = step(M_mid, None)
     for got, want in ((out[0], exact[0]), (out[2], exact[2])):  # state and end-of-step acceleration
         assert np.allclose(got, want, rtol=1e-12, atol=1e-15)
     assert np.abs(out[2]).max() > 1e-3  # the step does accelerate (restoring and damping)
     # the equal-step formula (1.5 M_b - 0.5 M_prev) is what the same call gives with h_prev = h
-    out_eq = veh.manipulator_coupled_step(
-        model.vehicle,
-        x,
-        h,
-        1,
-        tau,
-        w,
-        np.zeros(3),
-        interface=True,
-        extrapolation=2,
-        w_prev=None,
-        M_b=M_now,
-        M_prev=M_prev,
-        w_rate=np.zeros(6),
-        h_prev=h,
-    )
-    eq = veh.manipulator_coupled_step(
-        model.vehicle,
-        x,
-        h,
-        1,
-        tau,
-        w,
-        np.zeros(3),
-        interface=True,
-        extrapolation=2,
-        w_prev=None,
-        M_b=1.5 * M_now - 0.5 * M_prev,
-        M_prev=None,
-        w_rate=np.zeros(6),
-    )
+    out_eq, eq = step(M_now, M_prev, h), step(1.5 * M_now - 0.5 * M_prev, None)
     assert np.array_equal(out_eq[0], eq[0]) and np.array_equal(out_eq[2], eq[2])
 
 

@@ -621,8 +621,10 @@ class TestEngines:
         assert ok1 and ok2 and z1 == z2 and z1 != 0.0  # same run twice, bit for bit
 
     def test_two_ecos_simulations_in_one_process(self, uvms_fmus):
+        from uvms_fmu.cosim.engines import _preload_tbb, find_tbb_dir
+
+        _preload_tbb()  # import ecospy needs libtbb.so.12 loaded first (order-independent: not left to earlier tests)
         pytest.importorskip("ecospy", reason="ecospy is a test dependency (pyproject [test])")
-        from uvms_fmu.cosim.engines import find_tbb_dir
 
         ssp = uvms_fmus / "uvms.ssp"
         r = run_clean(

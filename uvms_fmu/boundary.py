@@ -85,6 +85,22 @@ U_KI = ("N/m.s",) * 3 + ("N.m/rad.s",) * 3
 U_POSE = ("m",) * 3 + ("rad",) * 3
 
 
+#: the payload parameters the arm FMU (fmus/orion7r) and the arm controller FMU (fmus/armctl)
+#: both carry, same names and meaning (``uvms_fmu.physics.intervention.payload.held_models`` reads
+#: them; defaults and sources of the kinds 1, 2 in physics/intervention/data/intervention.toml):
+#: (name, unit, description, start, components, bounds and type) of each FMU parameter
+# fmt: off
+PAYLOAD_PARAMETERS = (
+    ("payload", "1", "payload held (the arm) or in the model (the arm controller) from payload_t_grasp to payload_t_release: 0 none, 1 the 20 kg object of intervention.toml, 2 the rated 68 kg (Table 1.1, steel), 3 payload_mass/volume/inertia", 0, (), dict(type="Integer", min=0, max=3)),
+    ("payload_mass", "kg", "payload mass (payload = 3), kg", 0.0, (), dict(min=0.0)),
+    ("payload_volume", "m3", "payload displaced volume (payload = 3), m3", 0.0, (), dict(min=0.0)),
+    ("payload_com", "m", "payload centre of mass and of buoyancy, frame 6, m (payload 1-3)", [0.0] * 3, (XYZ,), {}),
+    ("payload_inertia", "kg.m2", "payload principal inertia about its centre, frame-6 axes (payload = 3), kg.m2", [0.0] * 3, (XYZ,), dict(min=0.0)),
+    ("payload_t_grasp", "s", "time the payload is grasped, s", 0.0, (), {}),
+    ("payload_t_release", "s", "time the payload is released, s (held for t_grasp <= t < t_release)", 1e9, (), {}),
+)
+# fmt: on
+
 #: physics keys applied to the co-simulation as constant FMU inputs (not parameters):
 #: key -> the (instance, input variable) pairs that receive its value
 CONSTANT_INPUTS = {

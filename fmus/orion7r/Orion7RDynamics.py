@@ -8,6 +8,7 @@ from uvms_fmu.errors import ParameterError
 from uvms_fmu.fmi.interface import Var
 from uvms_fmu.fmi.slave import TableSlave
 from uvms_fmu.boundary import (
+    PAYLOAD_PARAMETERS,
     JOINTS,
     TW,
     U_ACC,
@@ -87,14 +88,8 @@ class Orion7RDynamics(TableSlave):
         Var("drag_coefficient", "parameter", "fixed", "1", "cross-flow drag coefficient of the link cylinders", D["drag_coefficient"], min=0.0),
         Var("rho", "parameter", "fixed", "kg/m3", "water density, kg/m3", D["rho"], min=0.0),
         Var("n_substeps", "parameter", "fixed", "1", "RK4 sub-steps per communication step (mode 2)", 4, type="Integer", min=1),
-        # payload grasped at the end effector (issue 11 item 3, physics/intervention/payload.py): merged into link 6 while held
-        Var("payload", "parameter", "fixed", "1", "payload held from payload_t_grasp to payload_t_release: 0 none, 1 the 20 kg object of intervention.toml, 2 the rated 68 kg (Table 1.1, steel), 3 payload_mass/volume/inertia", 0, type="Integer", min=0, max=3),
-        Var("payload_mass", "parameter", "fixed", "kg", "payload mass (payload = 3), kg", 0.0, min=0.0),
-        Var("payload_volume", "parameter", "fixed", "m3", "payload displaced volume (payload = 3), m3", 0.0, min=0.0),
-        Var("payload_com", "parameter", "fixed", "m", "payload centre of mass and of buoyancy, frame 6, m (payload 1-3)", [0.0] * 3, XYZ),
-        Var("payload_inertia", "parameter", "fixed", "kg.m2", "payload principal inertia about its centre, frame-6 axes (payload = 3), kg.m2", [0.0] * 3, XYZ, min=0.0),
-        Var("payload_t_grasp", "parameter", "fixed", "s", "time the payload is grasped, s", 0.0),
-        Var("payload_t_release", "parameter", "fixed", "s", "time the payload is released, s (held for t_grasp <= t < t_release)", 1e9),
+        # the payload (uvms_fmu.boundary.PAYLOAD_PARAMETERS; physics/intervention/payload.py), merged into link 6 while held
+        *(Var(n, "parameter", "fixed", u, d, s, *c, **kw) for n, u, d, s, c, kw in PAYLOAD_PARAMETERS),
     )
     # fmt: on
 
