@@ -74,7 +74,7 @@ def _sha256(data: bytes) -> str:
 
 
 @functools.lru_cache(maxsize=32)
-def _shipment(path: str, mtime_ns: int, size: int) -> Shipment:
+def _shipment(path: str, mtime_ns: int, size: int, fmus: tuple = ()) -> Shipment:
     system = Path(path)
     if system.is_file() and zipfile.is_zipfile(system):  # an .ssp archive: its FMUs are inside it
         d = idn.fmu_digest(system)
@@ -108,12 +108,13 @@ def _shipment(path: str, mtime_ns: int, size: int) -> Shipment:
     return Shipment(_sha256(data), data, files)
 
 
-def shipment(system: str | Path) -> Shipment:
+def shipment(system: str | Path, fmus: dict[str, str] | None = None) -> Shipment:
     """The shipment of a system file (SSD, SSP folder, system TOML or ``.ssp`` archive), made
-    once per file version (cached by path, modification time and size)."""
+    once per version of the file and of its FMUs (cached by path, modification time and size,
+    and ``fmus``, the FMU digests of the cases: a rebuilt FMU makes a new shipment)."""
     p = Path(system).resolve()
     st = p.stat()
-    return _shipment(str(p), st.st_mtime_ns, st.st_size)
+    return _shipment(str(p), st.st_mtime_ns, st.st_size, tuple(sorted((fmus or {}).items())))
 
 
 def publish(client, cases: list[dict]) -> tuple[list[dict], list]:
@@ -126,7 +127,12 @@ def publish(client, cases: list[dict]) -> tuple[list[dict], list]:
     by_system: dict[str, str] = {}
     for c in cases:
         if c["system"] not in by_system:
-            s = shipment(c["system"])
+            s = shipment(c["system"], c.get("fmus"))
+            want = {f"{d}.fmu" for d in (c.get("fmus") or {}).values()}
+            if not want <= set(s.files):  # an FMU changed between building the cases and now
+                raise UvmsFmuError(
+                    f"{c['system']}: its FMUs changed since the sweep's cases were made; run the sweep again"
+                )
             by_system[c["system"]] = s.digest
             blobs[f"{s.digest}.system"] = s.descriptor
             blobs.update(s.files)
@@ -143,7 +149,7 @@ def shipped_bytes(client_cases: list[dict]) -> int:
     """The bytes the blobs of ``client_cases`` put on the scheduler (each once per sweep)."""
     seen: dict[str, int] = {}
     for c in client_cases:
-        s = shipment(c["system"])
+        s = shipment(c["system"], c.get("fmus"))
         seen[f"{s.digest}.system"] = len(s.descriptor)
         seen.update({n: p.stat().st_size for n, p in s.files.items()})
     return sum(seen.values())
