@@ -78,7 +78,14 @@ def write_spec(
 def timed_sweep(spec, out, workers, task=sweep.run_case, scheduler=None):
     t = time.perf_counter()
     r = sweep.run_sweep(
-        spec, out=out, workers=workers, scheduler=scheduler, progress=False, task=task, maps=False, log=lambda *a: None
+        spec,
+        out=out,
+        workers=workers,
+        scheduler=scheduler,
+        progress=False,
+        task=task,
+        maps=False,
+        log=lambda *a: print(*a) if str(a[0]).startswith("note:") else None,
     )
     return time.perf_counter() - t, r
 

@@ -242,6 +242,23 @@ def check_sweep(spec: Spec | str | Path, write_cases: str | Path | None = None, 
     return cases
 
 
+#: how long the local cluster may take to close after the sweep, s (its results are stored by then)
+CLOSE_TIMEOUT = 60
+
+
+def _close_cluster(cluster, log) -> None:
+    """Close the local cluster; one that does not close in :data:`CLOSE_TIMEOUT` does not fail
+    the sweep (every result is stored): a note, and its processes end with this one."""
+    t = time.perf_counter()
+    try:
+        cluster.close(timeout=CLOSE_TIMEOUT)
+    except (TimeoutError, OSError) as e:
+        log(
+            f"note: the local Dask cluster did not close in {time.perf_counter() - t:.0f} s ({type(e).__name__}); "
+            "the results are stored, its worker processes end with this process"
+        )
+
+
 def _delete(variables) -> None:
     for v in variables:
         try:
@@ -288,15 +305,14 @@ def _run_on_dask(todo, store, scheduler, workers, progress, task, log):
             log(f"scheduler {scheduler}: {len(client.scheduler_info()['workers'])} workers")
         else:
             n = workers or os.cpu_count() or 1
-            cluster = stack.enter_context(
-                LocalCluster(
-                    n_workers=n,
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=":0",
-                    silence_logs=logging.CRITICAL,
-                )
+            cluster = LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",
+                silence_logs=logging.CRITICAL,
             )
+            stack.callback(_close_cluster, cluster, log)
             client = stack.enter_context(Client(cluster))
             log(f"local Dask cluster: {n} worker processes, 1 thread each")
         dashboard = client.dashboard_link
