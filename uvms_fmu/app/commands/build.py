@@ -8,7 +8,7 @@ from pathlib import Path
 def _cmd_build(args) -> int:
     from uvms_fmu.app.system import FMU_DIR, build_all
 
-    build_all(Path(args.out) if args.out else FMU_DIR, verbose=True)
+    build_all(Path(args.out) if args.out else FMU_DIR, verbose=True, fmi3=args.fmi == "3")
     return 0
 
 
@@ -22,5 +22,11 @@ def add_parser(sub) -> None:
     b.add_argument(
         "--out",
         help="output folder (default: the repository's fmus/; installed: the user cache, uvms_fmu/app/paths.py)",
+    )
+    b.add_argument(
+        "--fmi",
+        choices=("2", "3"),
+        default="2",
+        help="3: also the FMI 3.0 variant of each FMU into <out>/fmi3/ (docs/other_tools.md)",
     )
     b.set_defaults(fn=_cmd_build)
