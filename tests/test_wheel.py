@@ -21,11 +21,13 @@ folders (as root: the interpreter, pyenv's under /root, is not readable by anoth
 floats: the workers run the client's FMU bytes), and the store after a worker was killed and a
 second one joined mid-sweep (every case once, none failed).
 
-Slow (a venv with the dependencies, two FMU builds: about 8-10 minutes on the loaded 2-core
-sandbox, 2026-12-21): ``.ci/run`` runs this file as its own step with ``UVMS_WHEEL_TEST=1``; the
-default ``python -m pytest`` skips it with that reason. ``UVMS_WHEEL_VENV=DIR`` reuses a venv
+Slow (a venv with the dependencies, two FMU builds): 2 min 55 s on the quiet 2-core sandbox
+(2026-12-21 20:03 UTC, load average 0.1: 64 s for the venv, the build and the install, 24 s and
+15 s for the two FMU builds), about 10 minutes there under other sessions' load (load average
+5-9: the install alone 2-4 min); ``.ci/run`` runs this file as its own step with
+``UVMS_WHEEL_TEST=1`` and ``--durations=0`` (each phase's cost printed); the default ``python -m
+pytest`` skips it with that reason. ``UVMS_WHEEL_VENV=DIR`` reuses a venv
 that already has the dependencies (the new wheel is still installed into it), for development.
-Each phase's wall time is printed at the end of the session.
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ REPO = Path(__file__).resolve().parents[1]
 ENABLED = os.environ.get("UVMS_WHEEL_TEST") == "1"
 pytestmark = pytest.mark.skipif(
     not ENABLED,
-    reason="slow (builds the wheel and a venv, ~8-10 min): .ci/run runs it as its own step, "
+    reason="slow (builds the wheel and a venv, 3-10 min): .ci/run runs it as its own step, "
     "UVMS_WHEEL_TEST=1 python -m pytest tests/test_wheel.py",
 )
 SPEC = """
