@@ -19,7 +19,10 @@ def add_parser(sub) -> None:
         "build",
         help="build the six FMUs and the SSP and OSP files of every system (fmus/*.fmu, fmus/*.ssd, fmus/*.ssp, fmus/ssp*/)",
     )
-    b.add_argument("--out", help="output folder (default: the repository's fmus/)")
+    b.add_argument(
+        "--out",
+        help="output folder (default: the repository's fmus/; installed: the user cache, uvms_fmu/app/paths.py)",
+    )
     b.add_argument(
         "--fmi",
         choices=("2", "3"),

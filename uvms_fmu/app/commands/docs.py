@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from uvms_fmu.app import paths
+
 
 from uvms_fmu.app.commands.common import (
     positive_float,
@@ -67,7 +69,7 @@ def add_parser(sub) -> None:
     )
     rp.add_argument(
         "--docs",
-        default=str(Path(__file__).resolve().parents[3] / "docs"),
+        default=str((paths.REPO or Path.cwd()) / "docs"),
         help="docs folder (default: the repository's docs/)",
     )
     rp.set_defaults(fn=_cmd_report)
