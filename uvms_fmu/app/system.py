@@ -305,7 +305,9 @@ def system_spec(
         conns += [(a, x, b, y) for x, y in zip(sa, sb)]
     fmu_dir = Path(fmu_dir)
     spec = SystemSpec(
-        components={inst: (p.name if p.parent.resolve() == fmu_dir.resolve() else str(p)) for inst, p in fmu_files.items()},
+        components={
+            inst: (p.name if p.parent.resolve() == fmu_dir.resolve() else str(p)) for inst, p in fmu_files.items()
+        },
         connections=conns,
         parameters=parameters or {},
         name=sd.name,
