@@ -121,6 +121,7 @@ state = rec('get state', 'getFMUstate')
 rec('step after state', 'doStep', t, h)
 rec('get outputs after step', 'getReal', outs)
 if state is not None:
+    rec('serialize state', 'serializeFMUstate', state)
     rec('set state', 'setFMUstate', state)
     rec('get outputs restored', 'getReal', outs)
     rec('step again', 'doStep', t, h)
@@ -210,7 +211,13 @@ for k in range(N):
     s3 = i.fmu.dll.fmi2GetReal(i.fmu.component, vo, len(outs), bo)
     assert s1 == s2 == s3 == 0, (s1, s2, s3)
     t += 0.01
+st = ctypes.c_void_p()
+for k in range(10):  # save (overwriting the state given back) and restore, as the master's step='auto'
+    s1 = i.fmu.dll.fmi2GetFMUstate(i.fmu.component, ctypes.byref(st))
+    s2 = i.fmu.dll.fmi2SetFMUstate(i.fmu.component, st)
+    assert s1 == s2 == 0, (s1, s2)
 sys.setprofile(None)
+i.fmu.freeFMUstate(st)
 print(json.dumps(calls))
 """
 
@@ -219,9 +226,15 @@ print(json.dumps(calls))
 def test_plain_set_and_get_do_not_enter_python(paths, inst):
     """50 x (fmi2SetReal of 6 inputs, fmi2DoStep, fmi2GetReal of 6 outputs) through ctypes: on the
     shared path no Python getter/setter runs and do_step runs once a step; on the Python path
-    (the reference) one get_real and one set_real run per FMI call."""
+    (the reference) one get_real and one set_real run per FMI call. Then 10 x (fmi2GetFMUstate,
+    fmi2SetFMUstate): on the shared path through the guard's callbacks (one each per call), on
+    the Python path through pythonfmu (none); the same state methods on both."""
     shared = result(run_clean(COUNT, paths[inst], env_extra={"UVMS_GUARD_VALUES": ""}))
     python = result(run_clean(COUNT, paths[inst], env_extra={"UVMS_GUARD_VALUES": "python"}))
     assert shared.get("set_real", 0) == 0 and shared.get("get_real", 0) == 0, shared
     assert shared["do_step"] == 50, shared
     assert python["set_real"] == 50 and python["get_real"] == 50 and python["do_step"] == 50, python
+    assert shared["_guard_get_state"] == shared["_guard_set_state"] == 10, shared
+    assert "_guard_get_state" not in python and "_guard_set_state" not in python, python
+    for d in (shared, python):
+        assert d["_get_fmu_state"] == d["_set_fmu_state"] == 10, d

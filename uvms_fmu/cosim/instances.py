@@ -259,17 +259,25 @@ class Instances:
             c.initialized = True
 
     def save_states(self, key: str, t: float) -> None:
-        """fmi2GetFMUstate (fmi3GetFMUState) of every instance into ``states[key]`` (the previous one freed)."""
+        """fmi2GetFMUstate (fmi3GetFMUState) of every instance into ``states[key]``.
+
+        FMI 2.0: the raw ctypes call (as the step operations make theirs, :mod:`~uvms_fmu.cosim.ops`)
+        with the state saved under ``key`` before given back, which the FMU overwrites (FMI 2.0
+        section 2.1.8: a non-NULL ``*FMUstate`` from an earlier call is overwritten); FMI 3.0:
+        the previous state freed, a new one taken."""
         for c in self.items:
-            old = c.states.pop(key, None)
             if c.info.fmi3:
+                old = c.states.pop(key, None)
                 if old is not None:
                     c.fmu.freeFMUState(old)
                 c.states[key] = self.call(c, "fmi3GetFMUState", t, c.fmu.getFMUState)
                 continue
-            if old is not None:
-                c.fmu.freeFMUstate(old)
-            c.states[key] = self.call(c, "fmi2GetFMUstate", t, c.fmu.getFMUstate)
+            st = c.states.get(key)
+            if st is None:
+                st = c.states[key] = ctypes.c_void_p()
+            status = c.fmu.dll.fmi2GetFMUstate(c.component, ctypes.byref(st))
+            if status > 1:
+                raise Fail(c.info.index, "fmi2GetFMUstate", status, t)
 
     def restore_states(self, key: str, t: float) -> None:
         """fmi2SetFMUstate (fmi3SetFMUState) of every instance from ``states[key]``."""
@@ -278,7 +286,9 @@ class Instances:
             if c.info.fmi3:
                 self.call(c, "fmi3SetFMUState", t, lambda: c.fmu.setFMUState(s))
                 continue
-            self.call(c, "fmi2SetFMUstate", t, lambda: c.fmu.setFMUstate(s))
+            status = c.fmu.dll.fmi2SetFMUstate(c.component, s)
+            if status > 1:
+                raise Fail(c.info.index, "fmi2SetFMUstate", status, t)
 
     def free_all(self) -> None:
         """Terminate and free every instance (module docstring: fatal ones are abandoned)."""

@@ -92,7 +92,7 @@ static const char* state_name(int s) {
 /* what the Python slave shares (uvms_fmu/fmi/slave.py _Shared, the same layout); the memory
  * belongs to the Python instance and lives as long as it does (until fmi2FreeInstance, or
  * fmi2Reset, which creates a new instance that shares again) */
-#define SHARE_VERSION 1u
+#define SHARE_VERSION 2u
 enum { FLAG_DIRTY = 0, FLAG_SET_UP = 1, FLAG_INITIALIZED = 2 };
 enum { KIND_REAL = 0, KIND_INTEGER = 1, KIND_BOOLEAN = 2, KIND_STRING = 3 };
 typedef struct {
@@ -119,6 +119,13 @@ typedef struct {
     void (*report_step)(double t, double h);
     /* TableSlave.do_step(t, h): 0 when it succeeded, else the status it reported */
     int (*do_step)(double t, double h);
+    /* the FMU state calls (version 2): TableSlave._get_fmu_state, a new reference to the Python
+     * state object in the form pythonfmu's wrapper keeps (a PyObject*, which its
+     * fmi2FreeFMUstate and fmi2SerializeFMUstate then take as their own), or a borrowed None
+     * after reporting a failure; TableSlave._set_fmu_state of such an object (or of one
+     * pythonfmu made: fmi2DeSerializeFMUstate), 0 (a failure is reported) */
+    void* (*get_state)(void);
+    int (*set_state)(void* state);
 } Shared;
 
 typedef struct {
@@ -282,8 +289,8 @@ EXPORT void uvms_fmi_report(int status, const char* message) {
 }
 
 /* 1 when this library is the guard (the Python side checks before using the channel); 2: it
- * also takes the values through uvms_fmi_share */
-EXPORT int uvms_fmi_guard_version(void) { return 2; }
+ * also takes the values through uvms_fmi_share; 3: and the FMU state calls (Shared version 2) */
+EXPORT int uvms_fmi_guard_version(void) { return 3; }
 
 /* called by the Python instance being created (inside fmi2Instantiate or fmi2Reset): the guard
  * serves plain values from the memory described by *s from now on; 1 when accepted */
@@ -291,7 +298,7 @@ EXPORT int uvms_fmi_share(const Shared* s) {
     if (!t_current || !s || s->version != SHARE_VERSION || s->n < s->n_real || !s->flags ||
         (s->n_real && (!s->real || !s->lo || !s->hi)) || (s->n > s->n_real && (!s->ints || !s->ilo || !s->ihi)) ||
         (s->n && (!s->kind || !s->settable_init || !s->settable_run || !s->is_output)) || !s->refresh ||
-        !s->report_get || !s->report_step || !s->do_step)
+        !s->report_get || !s->report_step || !s->do_step || !s->get_state || !s->set_state)
         return 0;
     t_current->sh = *s;
     t_current->shared = 1;
@@ -657,6 +664,13 @@ static GState* as_gstate(Guard* g, fmi2FMUstate s, const char* fname) {
     return gs;
 }
 
+/* a state whose fmi2GetFMUstate failed on the shared path holds no Python state */
+static int has_inner(Guard* g, const GState* gs, const char* fname) {
+    if (gs->inner) return 1;
+    glog(g, fmi2Error, "%s: the FMU state is empty (the fmi2GetFMUstate that made it failed)", fname);
+    return 0;
+}
+
 EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* FMUstate) {
     ENTER(c, "fmi2GetFMUstate", S_ANY_ALIVE);
     if (!FMUstate) {
@@ -674,7 +688,17 @@ EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* FMUstate) {
         if (!gs) return LEAVE(fmi2Error);
         gs->magic = GSTATE_MAGIC;
     }
-    int s = g_inner.getFMUstate(g->inner, &gs->inner);
+    int s;
+    if (g->shared) {
+        /* straight into the Python slave (one ctypes callback instead of pythonfmu's method
+         * call); the object is what pythonfmu's getFMUstate would have returned */
+        void* obj = g->sh.get_state();
+        s = fmi2OK;
+        if (t_reported >= fmi2Error) obj = NULL; /* reported; a borrowed None, not ours */
+        gs->inner = obj;
+    } else {
+        s = g_inner.getFMUstate(g->inner, &gs->inner);
+    }
     gs->state = g->state;
     gs->time = g->time;
     *FMUstate = gs;
@@ -685,7 +709,7 @@ EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     ENTER(c, "fmi2SetFMUstate", S_ANY_ALIVE);
     GState* gs = as_gstate(g, FMUstate, "fmi2SetFMUstate");
     if (!gs) return LEAVE(fmi2Error);
-    int s = g_inner.setFMUstate(g->inner, gs->inner);
+    int s = g->shared ? g->sh.set_state(gs->inner) : (int)g_inner.setFMUstate(g->inner, gs->inner);
     int out = LEAVE(s);
     if (out <= fmi2Warning) {
         g->state = gs->state;
@@ -725,7 +749,7 @@ static uint32_t crc32_of(const unsigned char* p, size_t n) {
 EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t* size) {
     ENTER(c, "fmi2SerializedFMUstateSize", S_ANY_ALIVE);
     GState* gs = as_gstate(g, FMUstate, "fmi2SerializedFMUstateSize");
-    if (!gs || !size) return LEAVE(fmi2Error);
+    if (!gs || !size || !has_inner(g, gs, "fmi2SerializedFMUstateSize")) return LEAVE(fmi2Error);
     size_t n = 0;
     int s = g_inner.serializedFMUstateSize(g->inner, gs->inner, &n);
     *size = SER_HEADER + n + 4;
@@ -735,7 +759,7 @@ EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUst
 EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte bytes[], size_t size) {
     ENTER(c, "fmi2SerializeFMUstate", S_ANY_ALIVE);
     GState* gs = as_gstate(g, FMUstate, "fmi2SerializeFMUstate");
-    if (!gs || !bytes) return LEAVE(fmi2Error);
+    if (!gs || !bytes || !has_inner(g, gs, "fmi2SerializeFMUstate")) return LEAVE(fmi2Error);
     size_t n = 0;
     int s = g_inner.serializedFMUstateSize(g->inner, gs->inner, &n);
     if (s > fmi2Warning) return LEAVE(s);

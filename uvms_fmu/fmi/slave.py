@@ -94,7 +94,11 @@ initialisation mode); every other call comes here and is checked and reported as
 arrays are never rebound (``self.real[:] = ...``, never ``self.real = ...``). ``fmi2DoStep``
 calls :meth:`do_step` straight from the guard (a ctypes callback, not through pythonfmu), and
 the guard checks the outputs after it for finiteness (this module formats the message of a
-failure). ``UVMS_GUARD_VALUES=python`` in the environment of the process (read when an
+failure). ``fmi2GetFMUstate`` and ``fmi2SetFMUstate`` likewise call :meth:`_get_fmu_state` and
+:meth:`_set_fmu_state` straight from the guard; the state object is the one pythonfmu would have
+made and kept (so its ``fmi2FreeFMUstate`` and the serialisation take it unchanged), and a state
+this class made itself (:class:`_OwnState`) is checked only for what a failed step can leave in
+it. ``UVMS_GUARD_VALUES=python`` in the environment of the process (read when an
 instance is created) turns all of this off: every call then goes through pythonfmu as before.
 
 The serialised FMU state (``fmi2SerializeFMUstate``) is a versioned binary record of numbers
@@ -245,6 +249,8 @@ class _Shared(ctypes.Structure):
         ("report_get", ctypes.c_void_p),
         ("report_step", ctypes.c_void_p),
         ("do_step", ctypes.c_void_p),
+        ("get_state", ctypes.c_void_p),
+        ("set_state", ctypes.c_void_p),
     ]
 
 
@@ -252,9 +258,13 @@ _REFRESH = ctypes.CFUNCTYPE(ctypes.c_int)
 _REPORT_GET = ctypes.CFUNCTYPE(None, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t)
 _REPORT_STEP = ctypes.CFUNCTYPE(None, ctypes.c_double, ctypes.c_double)
 _DO_STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double, ctypes.c_double)
+#: fmi2GetFMUstate: a new reference to the state object (ctypes hands the C side its own
+#: reference to a returned object; to None, a borrowed one); fmi2SetFMUstate: the object's address
+_GET_STATE = ctypes.CFUNCTYPE(ctypes.py_object)
+_SET_STATE = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p)
 
 
-_SHARE_VERSION = 1
+_SHARE_VERSION = 2
 #: value kinds in the shared ``kind`` table (``KIND_*`` in guard.c)
 _KIND = {"Real": 0, "Integer": 1, "Boolean": 2, "String": 3}
 #: indices into the shared flags (``FLAG_*`` in guard.c)
@@ -443,6 +453,7 @@ class _Layout:
         #: Integer/Boolean/String variables: name -> index into the int array (vr - n_real; -1 String)
         self.other_slot = {v.name: (-1 if v.type == "String" else k) for k, v in enumerate(others, start=0)}
         self.other_bool = frozenset(v.name for v in others if v.type == "Boolean")
+        self.params_other = tuple(v for v in others if v.causality == "parameter")
         # the tables shared with the guard (guard.c Shared), per value reference
         self.kind = np.array([_KIND[t] for t in self.type_of], dtype=np.uint8)
         self.settable_init_u8 = self.settable_init.astype(np.uint8)
@@ -511,7 +522,7 @@ class TableSlave(Fmi2Slave):
     def _share_with(self, guard: Optional[ctypes.CDLL]) -> Optional[_Shared]:
         """Give the guard the value arrays, tables and flags (see guard.c ``uvms_fmi_share``);
         the returned record and the arrays it points to live as long as this instance."""
-        if guard is None or not hasattr(guard, "uvms_fmi_share") or guard.uvms_fmi_guard_version() < 2:
+        if guard is None or not hasattr(guard, "uvms_fmi_share") or guard.uvms_fmi_guard_version() < 3:
             return None
         if os.environ.get("UVMS_GUARD_VALUES", "").strip().lower() == "python":
             return None  # every FMI call through pythonfmu into Python (tests, benchmarks)
@@ -522,6 +533,8 @@ class TableSlave(Fmi2Slave):
             _REPORT_GET(self._guard_report_get),
             _REPORT_STEP(self._guard_report_step),
             _DO_STEP(self._guard_do_step),
+            _GET_STATE(self._guard_get_state),
+            _SET_STATE(self._guard_set_state),
         )
         cb = [ctypes.cast(f, ctypes.c_void_p).value for f in self._callbacks]
         sh = _Shared(
@@ -573,6 +586,25 @@ class TableSlave(Fmi2Slave):
         except Exception as e:  # noqa: BLE001 - the FMI boundary (do_step reports its own)
             self._fail(f"step from t = {t:.9g} s failed: internal error {type(e).__name__}: {e}")
             return _ERROR
+
+    def _guard_get_state(self) -> Any:
+        """fmi2GetFMUstate from the guard: the state object (as pythonfmu would have kept it), or
+        None after reporting (``_get_fmu_state`` reports its own failures)."""
+        try:
+            return self._get_fmu_state()
+        except Exception as e:  # noqa: BLE001 - the FMI boundary
+            self._fail(f"fmi2GetFMUstate: internal error {type(e).__name__}: {e}")
+            return None
+
+    def _guard_set_state(self, address: Optional[int]) -> int:
+        """fmi2SetFMUstate from the guard of the state object at ``address`` (made by
+        :meth:`_guard_get_state` or by pythonfmu: fmi2DeSerializeFMUstate; ``None`` for an empty
+        state): 0, the failures reported by ``_set_fmu_state``."""
+        try:
+            self._set_fmu_state(None if not address else ctypes.cast(address, ctypes.py_object).value)
+        except Exception as e:  # noqa: BLE001 - the FMI boundary
+            self._fail(f"fmi2SetFMUstate: internal error {type(e).__name__}: {e}")
+        return 0
 
     def _guard_report_step(self, t: float, h: float) -> None:
         """Report the first non-finite output after the step from ``t`` by ``h`` (s)."""
@@ -919,14 +951,18 @@ class TableSlave(Fmi2Slave):
 
     @_fmi_call()
     def _get_fmu_state(self) -> tuple:
-        return (
-            "uvms",
-            self._real.copy(),
-            dict(self.v._other),
-            self.time,
-            (self._set_up, self._initialized),
-            self._hidden_copy(),
+        state = _OwnState(
+            (
+                "uvms",
+                self._real.copy(),
+                dict(self.v._other),
+                self.time,
+                (self._set_up, self._initialized),
+                self._hidden_copy(),
+            )
         )
+        state.layout = self._lay
+        return state
 
     @_fmi_call()
     def _set_fmu_state(self, state: Any) -> None:
@@ -935,21 +971,27 @@ class TableSlave(Fmi2Slave):
         if not (isinstance(state, tuple) and len(state) == 6 and state[0] == "uvms"):
             raise FmiError("fmi2SetFMUstate: not a state of this FMU")
         _, real, other, t, flags, hidden = state
-        problem = type(self)._state_problem(real, other, t, flags, hidden)
+        lay = self._lay
+        # a state this class's fmi2GetFMUstate made (the rollback of step='auto' and of the
+        # iterated step) has this class's layout and whole Integer/Boolean values by construction:
+        # only what a failed step can leave in it is checked (non-finite or out-of-range values)
+        own = type(state) is _OwnState and state.layout is lay
+        problem = type(self)._state_problem(real, other, t, flags, hidden, own)
         if problem:
             raise FmiError(f"fmi2SetFMUstate: {problem}; state not accepted")
-        lay = self._lay
-        before = (self._real.copy(), dict(self.v._other), self.time, self._set_up, self._initialized)
-        hidden_before = self._hidden_copy()
         params_changed = not np.array_equal(real[lay.param_idx], self._real[lay.param_idx]) or any(
-            other[v.name] != self.v._other[v.name] for v in lay.others if v.causality == "parameter"
+            other[v.name] != self.v._other[v.name] for v in lay.params_other
         )
         was_set_up = self._set_up
+        set_up, initialized = flags
+        rebuild = set_up and (not was_set_up or params_changed)
+        if rebuild:  # what to go back to if the state's parameters are refused
+            before = (self._real.copy(), dict(self.v._other), self.time, self._set_up, self._initialized)
+            hidden_before = self._hidden_copy()
         self._real[:] = real
         self.v._other.update(other)
         self.time = float(t)
-        set_up, initialized = flags
-        if set_up and (not was_set_up or params_changed):
+        if rebuild:
             # build the model objects from the state's parameters (checked as at initialisation:
             # ranges and the adapter's physical validation), then overwrite their state
             try:
@@ -971,21 +1013,32 @@ class TableSlave(Fmi2Slave):
         self._dirty = self._has_compute
 
     @classmethod
-    def _state_problem(cls, real: np.ndarray, other: dict, t: Any, flags: tuple, hidden: dict) -> Optional[str]:
+    def _state_problem(
+        cls, real: np.ndarray, other: dict, t: Any, flags: tuple, hidden: dict, own: bool = False
+    ) -> Optional[str]:
         """What is wrong with a state's contents, validated like any input (the first bad
         quantity, named as the FMU names it), or ``None``: the variables of this FMU; every
         Real finite and within its declared ``min``/``max``; every Integer and Boolean whole
         and within its range; the time finite; the flags consistent (initialised implies set
-        up); the adapter's internal state finite."""
+        up); the adapter's internal state finite. ``own``: a state this class's
+        fmi2GetFMUstate made (its layout, its Integer/Boolean values, time and flags are
+        right by construction): only the Reals and the internal state are checked."""
         lay = cls._layout()
-        if not isinstance(real, np.ndarray) or real.shape != (lay.n_real,) or set(other) != set(lay.other_slot):
+        if not own and (
+            not isinstance(real, np.ndarray) or real.shape != (lay.n_real,) or set(other) != set(lay.other_slot)
+        ):
             return "the state belongs to an FMU with other variables"
-        if not (isinstance(t, (int, float)) and math.isfinite(t)):
+        if not own and not (isinstance(t, (int, float)) and math.isfinite(t)):
             return f"its time {t!r} s is not finite"
         inside = (real >= lay.lo) & (real <= lay.hi)  # False for NaN
         if not inside.all():
             vr = int(np.flatnonzero(~inside)[0])
             return _range_text(lay, vr, float(real[vr]))
+        if own:
+            for name, a in hidden.items():
+                if a is not None and not np.isfinite(a).all():
+                    return f"its internal state '{name}' is not finite"
+            return None
         for k, v in enumerate(lay.others):
             x, vr = other[v.name], lay.n_real + k
             if v.type == "String":
@@ -1116,6 +1169,14 @@ class TableSlave(Fmi2Slave):
             return ("uvms", real, other, t, (set_up, initialized), hidden)
         except Exception as e:  # noqa: BLE001
             return _BadState(f"corrupted state ({type(e).__name__}: {e})")
+
+
+class _OwnState(tuple):
+    """An FMU state made by :meth:`TableSlave._get_fmu_state` (the tuple of
+    :meth:`TableSlave._fmu_state_to_bytes`' format) with the layout of the class that made it,
+    so that fmi2SetFMUstate recognises its own states (and no other, e.g. a deserialised one)."""
+
+    layout: Any = None
 
 
 class _BadState:
