@@ -183,3 +183,21 @@ def test_a_step_failing_at_h_min_is_a_clear_error(uvms_fmus):
     err = e.value
     assert err.time == 0.0 and err.step == pytest.approx(0.005) and err.variable in scenario.AUTO_VARS
     assert "h_min = 0.005 s" in str(err) and len(err.results) == 1  # the row at t = 0
+
+
+def test_steps_end_on_the_breakpoints(uvms_fmus):
+    """A breakpoint (a kink of an input, e.g. the end of the arm's constant-rate motion) ends a
+    macro step: the step is cut to land on it (exactly: the next starts at the breakpoint
+    itself), no accepted step straddles it, and the controller's step after it is the one it
+    had before the cut (the run: 8.3.2 over 1 s, the arm moving, a breakpoint put at 0.555 s,
+    off the 10 ms grid and off the steps the run would take)."""
+    opt = AdaptiveStep(tolerance=1e-5, vars=scenario.AUTO_VARS, breakpoints=(0.555, 7.0))  # 7 s: beyond the run
+    m = _uvms_master(uvms_fmus, opt)
+    res = m.run(1.0, "auto")
+    acc = m.auto_step.accepted
+    assert abs(sum(h for _, h in acc) - 1.0) < 1e-9 and len(res) == 101
+    starts = [t for t, _ in acc]
+    assert 0.555 in starts  # a step starts exactly on it
+    assert not any(t < 0.555 < t + h - 1e-12 for t, h in acc)  # none across it
+    k = starts.index(0.555)
+    assert abs(acc[k - 1][0] + acc[k - 1][1] - 0.555) < 1e-12 and acc[k][1] > acc[k - 1][1]

@@ -102,7 +102,13 @@ def test_speed(fmus):
 
 def test_auto_step(fmus):
     out = run(BENCH / "auto_step.py", "--quick", "--fmus", fmus)
-    has_rows(out, r"^scenario\s+step\s+wall s", r"^8\.3\.2_downwards_moving\s+10 ms", r"auto 0\.0001")
+    has_rows(
+        out,
+        r"^scenario\s+step\s+CPU s",
+        r"^8\.3\.2_downwards_moving\s+10 ms",
+        r"^8\.3\.2_downwards_moving\s+100 ms",
+        r"auto 0\.0001.*cheapest|auto 0\.0001.*  (none|\d+ ms)",
+    )
     out = run(BENCH / "auto_step.py", "--quick", "--estimate", "--fmus", fmus)
     has_rows(out, r"max\|y_H - y_H/2\| rad", rf"^ 0\.200\s+{NUM}", rf"^ 0\.100\s+{NUM}")
 

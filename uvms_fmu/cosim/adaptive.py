@@ -15,10 +15,16 @@ Each macro step from ``t`` with a candidate length ``H``:
    accumulated error (where the dynamics do not amplify it); with ``control='local'``,
    ``tol_H = tolerance`` per step;
 5. ``e <= 1``: accepted, the system continues from the two half steps; else rejected: the
-   state is restored and the step retried shorter. Either way the next length is
-   ``H * min(grow, max(shrink, safety * e^(-1/q)))`` (``e ~ H^q``: ``q = p`` with 'global',
-   ``p + 1`` with 'local'), kept within ``[h_min, h_max]`` and not beyond the stop time. A step
-   that fails at ``h_min`` raises :class:`~uvms_fmu.errors.StepSizeError`.
+   state is restored and the step retried shorter. The next length is
+   ``H * min(grow, max(shrink, safety * e^(-0.7/q) * e_prev^(0.4/q)))`` after an accepted step
+   that follows another (PI control, Gustafsson 1991, Hairer-Wanner II section IV.2; ``e_prev``
+   the previous accepted step's ``e``), ``H * min(grow, max(shrink, safety * e^(-1/q)))``
+   otherwise (``controller='i'``: always), with ``e ~ H^q`` (``q = p`` with 'global', ``p + 1``
+   with 'local'), kept within ``[h_min, h_max]``, not beyond the stop time and ending on each
+   of ``breakpoints`` (times where an input of the FMUs has a kink, e.g. the start and end of
+   the arm's constant-rate motion: a step across one has an error of lower order, which the
+   estimate then meets by shrinking the step around it). A step that fails at ``h_min`` raises
+   :class:`~uvms_fmu.errors.StepSizeError`.
 
 Rows are recorded on the fixed output grid ``t_0 + k*output_interval`` (so they compare with a
 fixed-step run): a grid point inside an accepted step is the quadratic through the values at the
@@ -55,7 +61,7 @@ class AdaptiveStep:
 
     Attributes:
         tolerance: the bound on the estimated error of every checked variable, in that
-            variable's unit (for the scenarios: rad, on roll and pitch); > 0; over the whole run
+            variable's unit (for the scenarios: rad, on roll, pitch and yaw); > 0; over the whole run
             (``control='global'``) or per macro step (``'local'``).
         control: ``'global'`` (error per unit step, default) or ``'local'`` (module docstring).
         scales: per checked variable, a factor on its bound (``tolerance*scale`` in its unit; for
@@ -69,8 +75,9 @@ class AdaptiveStep:
         h_initial: the first candidate step, s (default ``output_interval``).
         h_min, h_max: limits of the macro step, s (default ``h_max``: 10 ``output_interval``:
             above about 0.15 s the step-doubling estimate misses part of the UVMS coupling's
-            error; measured on 8.3.2 over 4 s at 1e-5 rad, max pitch error 1.7e-5 rad with
-            steps up to 0.23 s (h_max 0.5 s), 1.7e-6 rad with h_max 0.1 s).
+            error while the arm moves; measured on 8.3.2 over 4 s at 1e-5 rad, max pitch error
+            1.7e-5 rad with steps up to 0.23 s (h_max 0.5 s), 1.7e-6 rad with h_max 0.1 s; with
+            the PI controller 1.34e-5, 1.02e-5 and 1.73e-6 rad with h_max 0.5, 0.2 and 0.1 s).
         safety: factor on the predicted step, in (0, 1].
         grow, shrink: limits of the step ratio between two steps (``grow`` > 1, 0 < ``shrink`` < 1).
             ``grow`` = 1.25: the UVMS coupling's error jumps when the step grows fast (the arm's
@@ -82,6 +89,12 @@ class AdaptiveStep:
             that its rejected attempts left no trace (tests/test_auto_step.py).
         order: global order p of the coupling scheme (the exponent of the controller is 1/(p+1));
             2 for the scenarios' default coupling (tests/test_scenarios.py measures it).
+        estimate: ``'difference'`` (default: ``e`` from ``|y_H/2 - y_H|``, conservative) or
+            ``'richardson'`` (that difference / (2^p - 1), the finer solution's own error if the
+            error were asymptotic; measured too optimistic on 8.2.2's yaw and 8.3.2: 2.4e-5 and
+            1.0e-5 rad at 1e-5, docs/benchmarks.md).
+        controller: ``'pi'`` (default) or ``'i'`` (module docstring, step 5).
+        breakpoints: times (s) every macro step ends on (module docstring, step 5).
     """
 
     tolerance: float
@@ -98,6 +111,9 @@ class AdaptiveStep:
     shrink: float = 0.2
     order: int = 2
     replay: Optional[tuple[tuple[float, float], ...]] = None
+    estimate: str = "difference"
+    controller: str = "pi"
+    breakpoints: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         def bad(name: str, value, need: str) -> ValueError:
@@ -134,6 +150,12 @@ class AdaptiveStep:
             raise bad("shrink", self.shrink, "in (0, 1)")
         if isinstance(self.order, bool) or not isinstance(self.order, int) or self.order < 1:
             raise bad("order", self.order, "an integer >= 1")
+        if not all(num(b) for b in self.breakpoints):
+            raise bad("breakpoints", self.breakpoints, "finite times in s")
+        if self.estimate not in ("difference", "richardson"):
+            raise ValueError(f"AdaptiveStep.estimate = {self.estimate!r} not 'difference' or 'richardson'")
+        if self.controller not in ("i", "pi"):
+            raise ValueError(f"AdaptiveStep.controller = {self.controller!r} not 'i' or 'pi'")
 
     @property
     def max_step(self) -> float:
@@ -175,6 +197,11 @@ class AutoStep:
         self.accepted: list[tuple[float, float]] = []
         self.rejected: list[tuple[float, float]] = []
         self.max_error = 0.0  # largest accepted error ratio
+        self.breaks = sorted(b for b in options.breakpoints if start_time < b < stop_time)
+        # the estimate of the accepted (two half steps) solution's own error: the difference, or
+        # the difference / (2^p - 1) (Richardson: the finer solution's share of it)
+        self.divide = 2.0**options.order - 1.0 if options.estimate == "richardson" else 1.0
+        self.err_prev: Optional[float] = None  # the last accepted step's error ratio (PI control)
 
     def __call__(self, t: float, h: float) -> np.ndarray:
         target = t + h
@@ -192,6 +219,24 @@ class AutoStep:
         self.out += lm * self.ym
         self.out += l1 * self.y1
         return self.out
+
+    def rows(self, targets: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """The values of slots ``cols`` at the output times ``targets`` (s), all within the last
+        accepted step: as :meth:`__call__` gives them one by one (the end value itself at the
+        step's end, else the quadratic), one row per time."""
+        t0, tm, t1 = self.t0, self.tm, self.t1
+        y1 = self.y1[cols]
+        end = np.abs(targets - t1) <= 1e-9 * np.maximum(1.0, np.abs(targets))
+        if end.all():
+            return np.broadcast_to(y1, (len(targets), len(cols)))
+        l0 = (targets - tm) * (targets - t1) / ((t0 - tm) * (t0 - t1))
+        lm = (targets - t0) * (targets - t1) / ((tm - t0) * (tm - t1))
+        l1 = (targets - t0) * (targets - tm) / ((t1 - t0) * (t1 - tm))
+        out = np.multiply.outer(l0, self.y0[cols])
+        out += np.multiply.outer(lm, self.ym[cols])
+        out += np.multiply.outer(l1, y1)
+        out[end] = y1
+        return out
 
     def _replay_step(self) -> None:
         t, h = self.opt.replay[len(self.accepted)]
@@ -215,7 +260,14 @@ class AutoStep:
             return self._replay_step()
         opt, vals, inst, ops = self.opt, self.vals, self.instances, self.ops
         t = self.t
-        left = self.stop_time - t
+        # the next breakpoint ahead (a kink of an input the FMUs know of) ends the step, as the
+        # stop time does
+        end = self.stop_time
+        for b in self.breaks:
+            if b > t + opt.h_min:
+                end = min(end, b)
+                break
+        left = end - t
         y_start = vals.copy()
         inst.save_states("auto", t)
         while True:
@@ -232,17 +284,28 @@ class AutoStep:
             fine = vals[self.check_idx]
             tol_h = opt.tolerance * h / self.span if opt.control == "global" else opt.tolerance
             ratio = np.abs(fine - big) / (tol_h * self.scale + opt.rel_tol * np.abs(fine))
-            err = float(ratio.max()) if len(ratio) else 0.0
-            factor = opt.grow if err == 0.0 else min(opt.grow, max(opt.shrink, opt.safety * err**self.expo))
+            err = float(ratio.max()) / self.divide if len(ratio) else 0.0
+            if err == 0.0:
+                factor = opt.grow
+            elif opt.controller == "pi" and self.err_prev is not None and err <= 1.0:
+                # PI control (Gustafsson 1991; Hairer-Wanner II, IV.2): exponents 0.7/q and 0.4/q
+                prev = max(self.err_prev, 1e-10)
+                factor = min(
+                    opt.grow, max(opt.shrink, opt.safety * err ** (0.7 * self.expo) * prev ** (-0.4 * self.expo))
+                )
+            else:
+                factor = min(opt.grow, max(opt.shrink, opt.safety * err**self.expo))
             if err <= 1.0:
+                self.err_prev = err
                 self.accepted.append((t, h))
                 self.max_error = max(self.max_error, err)
                 self.y0, self.ym, self.y1 = y_start, mid, vals.copy()
                 self.t0, self.tm, self.t1 = t, t + 0.5 * h, t + h
                 self.t = t + h
                 if h == left:
-                    self.t = self.t1 = self.stop_time
-                self.h = max(opt.h_min, min(opt.max_step, h * factor))
+                    self.t = self.t1 = end
+                if h != left or self.h <= h:  # a step cut short by a breakpoint does not set the next
+                    self.h = max(opt.h_min, min(opt.max_step, h * factor))
                 return
             self.rejected.append((t, h))
             if h <= opt.h_min * (1 + 1e-12):

@@ -436,7 +436,7 @@ class Master:
             rec.add(start_time, self.vals)
             self._t_done = start_time
             phase = "step"
-            self._loop(
+            (self._auto_loop if auto else self._loop)(
                 self._strategy(ops, auto, start_time, stop_time),
                 rec,
                 start_time,
@@ -531,6 +531,62 @@ class Master:
                     rec.add(self._t_done, values)
                 if bar is not None and (k + 1) % chunk == 0:
                     bar.update(chunk)
+        finally:
+            if bar is not None:
+                bar.close()
+
+    def _auto_loop(
+        self,
+        auto: AutoStep,
+        rec: Recorder,
+        start_time: float,
+        stop_time: float,
+        step: float,
+        n_steps: int,
+        every: int,
+        progress: bool,
+        interrupt: Optional[Callable[[], Optional[str]]],
+    ) -> None:
+        """The run loop of ``step='auto'``: :meth:`_loop`'s output points (the same times, the
+        same values as ``auto(t, step)`` gives them one by one), recorded a macro step at a time:
+        after each accepted step every output point it reached, interpolated in one call
+        (:meth:`AutoStep.rows`). Interrupts are polled once per macro step."""
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=n_steps, unit="step", desc=self.system.name, leave=False)
+        k = np.arange(n_steps)
+        times = start_time + step * (k + 1)  # the output times of _loop, bit for bit
+        targets = (start_time + step * k) + step  # where _loop's auto(t, step) interpolates
+        keep = ((k + 1) % every == 0) | (k == n_steps - 1)
+        tol = 1e-9 * np.maximum(1.0, np.abs(targets))
+        cols = rec.col_idx
+        done = 0  # output points emitted
+        try:
+            while done < n_steps:
+                if interrupt is not None:
+                    why = interrupt()
+                    if why:
+                        t_done = self._t_done
+                        text = f"interrupted by {why} at t = {t_done:.9g} s of {stop_time:.9g} s"
+                        rec.flush()
+                        if rec.sink is not None:
+                            rec.sink.abort(text, t_done)
+                        raise RunInterrupted(text, reason=why, time=t_done, stop_time=stop_time, results=rec.so_far())
+                auto._macro_step()
+                reached = done
+                while reached < n_steps and auto.t >= targets[reached] - tol[reached]:
+                    reached += 1
+                if reached == done:
+                    continue
+                sel = np.flatnonzero(keep[done:reached]) + done
+                if len(sel):
+                    rec.add_rows(times[sel], auto.rows(targets[sel], cols))
+                if bar is not None:
+                    bar.update(reached - done)
+                done = reached
+                self._t_done = float(times[done - 1])
         finally:
             if bar is not None:
                 bar.close()

@@ -95,6 +95,20 @@ class Recorder:
         np.take(values, self.col_idx, out=row[1:], mode="clip")
         self.fill += 1
 
+    def add_rows(self, times: np.ndarray, rows: np.ndarray) -> None:
+        """Record the rows ``rows`` (one per time of ``times``, the recorded columns in
+        :attr:`col_idx` order) at once."""
+        k, n = 0, len(times)
+        while k < n:
+            if self.fill == self.cap:
+                self.flush()
+            m = min(n - k, self.cap - self.fill)
+            block = self.buf[self.fill : self.fill + m]
+            block[:, 0] = times[k : k + m]
+            block[:, 1:] = rows[k : k + m]
+            self.fill += m
+            k += m
+
     def flush(self) -> None:
         if self.sink is not None and self.fill:
             self.sink.write(self.buf[: self.fill])

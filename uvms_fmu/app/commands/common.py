@@ -219,7 +219,7 @@ def run_opts(sp):
         "--tolerance",
         type=float,
         metavar="RAD",
-        help="with --step auto: the bound on the roll and pitch error over the run, rad, in (0, 0.1] (default: the scenario's)",
+        help="with --step auto: the bound on the roll, pitch and yaw error over the run, rad, in (0, 0.1] (default: the scenario's)",
     )
     scenario_opts(sp)
     sp.add_argument("--ordering", choices=ORDERINGS, help="master ordering (default: the scenario's)")

@@ -13,7 +13,7 @@ A scenario file::
     stop_time = 60.0                      # s
     step = 0.01                           # macro (communication) step, s; or "auto": the
                                           # error-controlled step (uvms_fmu.cosim.adaptive) with
-    # tolerance = 1e-5                    # its bound on roll and pitch per macro step, rad;
+    # tolerance = 1e-5                    # its bound on roll, pitch and yaw over the run, rad;
                                           # results on the AUTO_OUTPUT_INTERVAL grid
     ordering = "gauss-seidel"             # master ordering (uvms_fmu.cosim.master.ORDERINGS)
     coupling = "interface-inertia+extrapolation"  # or "delayed", "interface-inertia",
@@ -93,7 +93,7 @@ SCENARIO_KEYS = (
 STARTS = ("rest", "trim")
 #: step = "auto": the output grid (s), the variables the tolerance bounds (rad) and its range
 AUTO_OUTPUT_INTERVAL = 0.01
-AUTO_VARS = (signals.EULER["roll"], signals.EULER["pitch"])
+AUTO_VARS = (signals.EULER["roll"], signals.EULER["pitch"], signals.EULER["yaw"])
 AUTO_SCALES = None
 AUTO_TOLERANCE_RANGE = (0.0, 0.1)  # rad, exclusive .. inclusive: above 0.1 rad (5.7 deg) it bounds nothing useful
 TRAJECTORY_KEYS = ("q_start_deg", "q_end_deg", "t_start", "duration", "profile")
@@ -117,7 +117,7 @@ def check_tolerance(tol, file, field: str) -> float:
         raise ScenarioError(
             file,
             field,
-            f'{tol!r} rad: the step = "auto" tolerance on roll and pitch per macro step must be a number in ({lo:g}, {hi:g}] rad',
+            f'{tol!r} rad: the step = "auto" tolerance on roll, pitch and yaw must be a number in ({lo:g}, {hi:g}] rad',
         )
     return float(tol)
 
@@ -250,7 +250,7 @@ def scenario_from_raw(raw: dict, path: Path) -> Scenario:
             raise ScenarioError(
                 path,
                 "[scenario] tolerance",
-                'missing: step = "auto" needs a tolerance on roll and pitch, rad (e.g. 1e-5)',
+                'missing: step = "auto" needs a tolerance on roll, pitch and yaw, rad (e.g. 1e-5)',
             )
         tolerance = check_tolerance(s["tolerance"], path, "[scenario] tolerance")
         step = AUTO_OUTPUT_INTERVAL

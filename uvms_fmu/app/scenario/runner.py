@@ -123,7 +123,7 @@ def decide(
             raise ScenarioError(
                 scn.path,
                 names["tolerance"],
-                'missing: step = "auto" needs a tolerance on roll and pitch, rad (e.g. 1e-5)',
+                'missing: step = "auto" needs a tolerance on roll, pitch and yaw, rad (e.g. 1e-5)',
             )
         tol = check_tolerance(tol, scn.path, names["tolerance"] if tolerance is not None else "[scenario] tolerance")
         h = AUTO_OUTPUT_INTERVAL
@@ -236,6 +236,7 @@ def run(
                 vars=tuple(AUTO_VARS),
                 output_interval=h,
                 scales=None if AUTO_SCALES is None else tuple(x if x else 1.0 / T for x in AUTO_SCALES),
+                breakpoints=tuple(scn.trajectory.breakpoints),  # the arm's kinks: steps land on them
             )
         order = stepping_order(list(spec.components), records, spec.connections, feedthrough(mds))
         try:
