@@ -58,12 +58,7 @@ def run_ecos(
         if not sim.init(0, parameter_set):
             raise RuntimeError(f"ecos init failed: {EcosLib.get_last_error()}")
         data = np.empty((n + 1, len(ids) + 1))
-        get = sim.get_real
-
-        def sample(k: int) -> None:
-            data[k, 0] = sim.get_time()
-            for j, ident in enumerate(ids):
-                data[k, j + 1] = get(ident)
+        sample = _sampler(sim, ids, data)
 
         sample(0)
         for k in range(1, n + 1):
@@ -73,6 +68,45 @@ def run_ecos(
     finally:
         sim.free()
     return Results.from_matrix(["time", *variables], data)
+
+
+def _sampler(sim, ids: Sequence[str], data: np.ndarray):
+    """``sample(k)``: row ``k`` of ``data`` = the time and the values of ``ids`` now.
+
+    ecos reads one variable per call (``ecos_simulation_get_real(sim, "instance::variable",
+    &value)``, which parses the identifier and looks it up each time; ecospy has no batch read,
+    and its CSV writer prints 6 decimals). ecospy's ``get_real`` adds, per call, the encoding of
+    the identifier, a new ``c_double`` and its conversion (3.1 us a variable, against 1.9 us for
+    the bare call: docs/benchmarks.md); here the identifiers are encoded once and the bare
+    ctypes function of ecospy writes into one ``c_double``: the same values, bit for bit."""
+    raw = getattr(sim, "_get_real", None)
+    if raw is None or getattr(raw, "restype", None) is None:  # another ecospy: its public call
+        get, time_of = sim.get_real, sim.get_time
+
+        def sample(k: int) -> None:
+            data[k, 0] = time_of()
+            for j, ident in enumerate(ids):
+                data[k, j + 1] = get(ident)
+
+        return sample
+    import ctypes
+
+    from ecospy import EcosLib
+
+    handle, val = sim.sim, ctypes.c_double()
+    ref = ctypes.byref(val)
+    encoded = [(j + 1, ident.encode()) for j, ident in enumerate(ids)]
+    time_of = sim.get_time
+
+    def sample(k: int) -> None:
+        row = data[k]
+        row[0] = time_of()
+        for j, ident in encoded:
+            if not raw(handle, ident, ref):
+                raise RuntimeError(f"ecos get_real({ident.decode()!r}): {EcosLib.get_last_error()}")
+            row[j] = val.value
+
+    return sample
 
 
 # ------------------------------------------------------------------------------------------
