@@ -60,16 +60,13 @@ def browser():
 
 @pytest.fixture(scope="module")
 def run_csv(tmp_path_factory):
-    """A real co-simulation of thesis 8.2.2 for 4 s through the API, saved as uvms run saves it
-    (``<out>/<scenario>/results.csv``, so the viewer finds its scenario by the folder's name)."""
-    from uvms_fmu.app.scenario import run
-
-    res = run(load_scenario(SCENARIO), stop_time=STOP, progress=False)
-    d = tmp_path_factory.mktemp("view") / SCENARIO.stem
-    d.mkdir()
-    path = d / "results.csv"
-    Results(res).save(path, precision="full")
-    return path
+    """A real co-simulation of thesis 8.2.2 for 4 s by the command line, ``uvms run SCENARIO
+    --stop-time 4 --out DIR``: ``DIR/<scenario>/results.csv`` and its provenance sidecar
+    ``results.stats.json``, from which the viewer finds the scenario."""
+    out = tmp_path_factory.mktemp("view")
+    argv = ["run", str(SCENARIO), "--stop-time", str(STOP), "--out", str(out), "--precision", "full"]
+    assert main(argv + ["--no-plot", "--quiet"]) == 0
+    return out / SCENARIO.stem / "results.csv"
 
 
 @pytest.fixture(scope="module")
@@ -308,18 +305,28 @@ def test_dp_contact_scene(tmp_path, tab, browser):
 
 
 def test_engine_result_without_joint_angles(tmp_path, run_csv, tab, browser):
-    """An engine run records the pose and the joint torques only (uvms_fmu.app.engine_runs): the
-    arm follows the scenario's prescribed trajectory, which the recorded joint angles of the
-    co-simulation equal (the arm FMU's mode 0), so the page's end effector equals the forward
-    kinematics of the recorded angles (1e-6)."""
+    """An engine run records the pose and the joint torques only (uvms_fmu.app.engine_runs), and
+    beside it ``<engine>.provenance.json``, the record ``uvms engines`` writes
+    (:func:`uvms_fmu.app.provenance.engine_record`, made here for the co-simulation's columns so
+    that no engine has to run), in a folder not named after the scenario: the viewer finds the
+    scenario from that record alone, and the arm follows the scenario's prescribed trajectory,
+    which the recorded joint angles of the co-simulation equal (the arm FMU's mode 0), so the
+    page's end effector equals the forward kinematics of the recorded angles (1e-6)."""
+    from uvms_fmu.app import provenance
+
     full = read_results(run_csv)
     keep = ["time"] + list(sg.POSITION + sg.EULER + sg.TAU)
     eng = Results.from_columns({n: full[n] for n in keep})
-    d = tmp_path / SCENARIO.stem
+    d = tmp_path / "engine_run"
     d.mkdir()
-    eng.save(d / "libcosim.csv", precision="full")
-    out, items = write_view([d / "libcosim.csv"], d / "view.html")
-    assert any("trajectory" in n for n in items[0].notes)
+    csv = d / "libcosim.csv"
+    eng.save(csv, precision="full")
+    scn = load_scenario(SCENARIO)
+    rec = provenance.engine_record(scn, "libcosim", {"stop_time": STOP}, scn.system, csv)
+    provenance.write_json(provenance.engine_record_path(csv), rec)
+    out, items = write_view([csv], d / "view.html")
+    notes = " ".join(items[0].notes)
+    assert "trajectory" in notes and "libcosim.provenance.json" in notes and SCENARIO.name in notes, notes
     page = load(tab, out)
     arm, mount = _models()
     i = ROWS[1]
@@ -357,7 +364,7 @@ def test_user_errors_are_one_line(tmp_path, run_csv, capsys):
     bad = tmp_path / "bad.csv"
     Results.from_columns({"time": [0.0, 0.1], sg.Q["base_yaw"]: [0.0, 0.0]}).save(bad)
     cases = [
-        (["view", str(bad)], "vehicle.position_ned.north"),
+        (["view", str(bad), "--scenario", str(SCENARIO)], "vehicle.position_ned.north"),
         (["view", str(run_csv)] * 1 + [str(run_csv), str(run_csv)], "one or two results"),
         (["view", str(run_csv), "--out", str(tmp_path)], "is a folder"),
         (["view", str(run_csv), "--rate", "0"], "--rate 0"),
@@ -428,3 +435,136 @@ def test_payload_and_slider(tmp_path, tab, browser):
     lo, hi = page.evaluate("window.uvmsView.range")
     assert page.evaluate("window.uvmsView.time()") == pytest.approx(lo + 0.5 * (hi - lo), abs=1e-9)
     assert browser.errors == []
+
+
+# ------------------------------------------------------------------------------ where the scene comes from
+def _pose_only(res, path):
+    """``res`` with the pose only (no joint angles, as an engine records it), saved at ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    Results.from_columns({n: res[n] for n in ["time"] + list(sg.POSITION + sg.EULER)}).save(path, precision="full")
+    return path
+
+
+def test_run_result_scene_from_its_provenance(run_csv, tmp_path, capsys):
+    """``uvms run``'s sidecar names the scenario and the options the run was given: the viewer
+    takes the scene from it (not from the folder's name: a copy in a folder named after no
+    scenario, its sidecar recording ``--set thesis``, is drawn with the thesis set's mount,
+    mount.toml, which differs from the default's by more than 1 mm). A sidecar naming a
+    scenario file that is not there, and a result with neither a sidecar nor a scenario named
+    as its folder: exit 2 and one line naming the file and ``--scenario``."""
+    from uvms_fmu.cosim.results import stats_path
+
+    v = prepare(run_csv)
+    assert "results.stats.json" in v.notes[0] and SCENARIO.name in v.notes[0], v.notes
+    d = tmp_path / "copied"
+    d.mkdir()
+    (d / "results.csv").write_bytes(run_csv.read_bytes())
+    info = json.loads(stats_path(run_csv).read_text())
+    info["metadata"]["overrides"]["set"] = "thesis"
+    (d / "results.stats.json").write_text(json.dumps(info))
+    v = prepare(d / "results.csv")
+    thesis, default = (MountModel.from_parameters(load_parameters(s)) for s in ("thesis", "default"))
+    assert np.abs(thesis.r - default.r).max() > 1e-3
+    assert np.abs(np.array(v.scene["geometry"]["mount"]["r"]) - thesis.r).max() < 1e-15
+    assert "--set" in v.notes[0] and "'thesis'" in v.notes[0], v.notes
+    info["metadata"]["scenario"]["path"] = str(tmp_path / "gone.toml")
+    (d / "results.stats.json").write_text(json.dumps(info))
+    for needle in ("gone.toml", "copied.toml"):
+        assert main(["view", str(d / "results.csv"), "--out", str(d / "v.html")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert needle in err and "--scenario" in err and "\n" not in err, err
+        (d / "results.stats.json").unlink(missing_ok=True)
+
+
+SWEEP_SPEC = """[sweep]
+name = "sw"
+scenario = "{base}"
+metrics = ["steady_pitch_deg"]
+steady_window = 0.1
+[grid]
+"joint.shoulder_pitch_deg" = [-40.0]
+"""
+
+
+def test_sweep_case_scene(tmp_path):
+    """A sweep case (8.2.2 with the shoulder pitch starting at -40 deg instead of eq. 8.2's -60):
+    written with ``--write-cases`` and run with ``uvms run`` (0.1 s), the viewer finds the case
+    file from the run's sidecar with no option (its trajectory starts at -40 deg); and from the
+    sweep store's case record (``OUT/sw/cases/<key>.json`` with the provenance a worker stores,
+    :func:`uvms_fmu.app.provenance.case_record`), the case's scenario is rebuilt from the spec,
+    the base scenario and the sweep's values: a result without joint angles gets them from that
+    trajectory, equal to the angles the case's run recorded (the arm FMU's mode 0 follows the
+    same trajectory; 1e-12 rad)."""
+    from uvms_fmu.app.provenance import case_record
+    from uvms_fmu.app.sweep import check_sweep
+    from uvms_fmu.app.sweep.runner import case_scenario
+    from uvms_fmu.app.sweep.store import Store
+    from uvms_fmu.app.view import find_source
+
+    spec = tmp_path / "sw.toml"
+    spec.write_text(SWEEP_SPEC.format(base=SCENARIO))
+    cases = check_sweep(spec, write_cases=tmp_path / "cases", log=lambda *a: None)
+    case_file = tmp_path / "cases" / "sw" / "case_0000.toml"
+    out = tmp_path / "results"
+    argv = ["run", str(case_file), "--stop-time", "0.1", "--out", str(out), "--precision", "full"]
+    assert main(argv + ["--no-plot", "--quiet"]) == 0
+    res_path = out / "case_0000" / "results.csv"
+    src = find_source(res_path)
+    assert "case_0000.toml" in src.note and "results.stats.json" in src.note, src.note
+    assert src.scenario.trajectory(0.0)[0][1] == pytest.approx(math.radians(-40.0), abs=1e-15)
+    assert load_scenario(SCENARIO).trajectory(0.0)[0][1] == pytest.approx(math.radians(-60.0), abs=1e-15)
+    scn, _ = case_scenario(cases[0])
+    store = Store(tmp_path / "sweeps" / "sw")
+    store.put({"key": cases[0]["key"], "index": 0, "status": "ok", "provenance": case_record(cases[0], scn)})
+    rec = read_results(res_path)
+    v = prepare(_pose_only(rec, tmp_path / "pose" / "results.csv"), scenario=store.path(cases[0]["key"]))
+    assert "sweep case 0 of sw.toml" in v.notes[0], v.notes
+    assert np.abs(v.blocks["q"] - sg.Q.stack(rec)).max() < 1e-12
+
+
+def test_user_system_result(tmp_path):
+    """A user's system file (docs/systems.md: ``extends`` the package's contact system) and a
+    scenario beside it, outside ``scenarios/`` (int_valve_turn's tables): ``uvms run`` (0.1 s),
+    then the viewer with no option finds the scenario from the sidecar and the contact
+    environment from the system, the panel through the scenario's ``env.panel_point`` (2.5475 m
+    north, not the FMU's default; exact). A system that names the environment ``contact`` (the
+    package's FMU without its record): its columns and parameters are drawn as the
+    environment's (the panel point of the scenario's ``contact.panel_point``; the contact
+    forces of the ``contact.*`` columns, exactly)."""
+    from fmpy import read_model_description
+
+    from uvms_fmu.app.system import FMU_DIR
+
+    (tmp_path / "my_system.toml").write_text('[system]\nname = "My_UVMS"\nextends = "uvms_contact"\n')
+    text = (SCENARIO_DIR / "int_valve_turn.toml").read_text()
+    (tmp_path / "my_valve.toml").write_text(text.replace('system = "uvms_contact"', 'system = "my_system.toml"'))
+    out = tmp_path / "results"
+    assert (
+        main(["run", str(tmp_path / "my_valve.toml"), "--stop-time", "0.1", "--out", str(out), "--no-plot", "--quiet"])
+        == 0
+    )
+    v = prepare(out / "my_valve" / "results.csv")
+    assert "my_valve.toml" in v.notes[0], v.notes
+    md = read_model_description(str(FMU_DIR / "ContactEnvironment.fmu"), validate=False)
+    default = [float(x.start) for x in md.modelVariables if x.name.startswith("panel_point.")]
+    assert v.scene["env"]["panel_point"] == [2.5475, 0.0, 0.0] != default
+
+    # the environment under another instance name
+    contact = [
+        '["vehicle.position_ned", "contact.position_ned"]',
+        '["vehicle.quaternion", "contact.quaternion"]',
+        '["arm.ee_position", "contact.ee_position"]',
+        '["contact.wrench_ee", "arm.wrench_ee"]',
+    ]
+    (tmp_path / "renamed.toml").write_text(
+        '[system]\nname = "Renamed"\nextends = "uvms_armctl"\nconnections = [' + ", ".join(contact) + "]\n"
+        f'[components]\ncontact = {{ fmu = "{FMU_DIR / "ContactEnvironment.fmu"}" }}\n'
+    )
+    body = text.replace('system = "uvms_contact"', 'system = "renamed.toml"').replace('"env.', '"contact.')
+    body = body.replace("[2.5475, 0.0, 0.0]", "[2.25, 0.0, 0.0]")
+    (tmp_path / "renamed_valve.toml").write_text(body)
+    res = _synthetic(201, 0.01)
+    cols = {n.replace(f"{sg.ENV}.", "contact.", 1): res[n] for n in res.names}
+    v = prepare(Results.from_columns(cols), scenario=tmp_path / "renamed_valve.toml")
+    assert v.scene["env"]["panel_point"] == [2.25, 0.0, 0.0]
+    assert np.array_equal(v.blocks["contact"], sg.NORMAL_FORCE.stack(res))

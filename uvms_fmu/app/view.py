@@ -20,10 +20,14 @@ is -z):
   environment's columns, the DP reference pose as a ghost hull, the NED axes, a seabed grid.
 
 What the scene was run with (parameter set, physics overrides, the environment's and the payload's
-FMU parameters) comes from the result's scenario: given with ``--scenario``, else the scenario file
-under ``scenarios/`` whose name is the result's folder (``uvms run`` writes
-``results/<scenario>/results.csv``), else the default parameter set and the FMUs' own defaults (the
-page says which). Results without joint angles (the engine runs record pose and torques only) get
+FMU parameters, which components the system has) comes from ``--scenario`` when given, else from
+the result's provenance (:mod:`uvms_fmu.app.provenance`: the sidecar ``results.stats.json`` of ``uvms run``,
+``<engine>.provenance.json`` of ``uvms engines``, a sweep store's case record): the scenario file it
+records with the run's ``--set``/``--param``/``--system``, or a sweep case's base scenario with the
+sweep's values; else the scenario file under ``scenarios/`` named as the
+result's folder (a result older than provenance); else a one-line error asking for ``--scenario``
+(:func:`find_source`; the page says which). The package's components are found in the system by
+their model identifiers, so a user's system that names them otherwise is drawn too. Results without joint angles (the engine runs record pose and torques only) get
 them from the scenario's trajectory when the arm follows it (``arm.mode`` 0), else no arm.
 
 Rows are decimated to at most ``viewer_sample_rate`` per second of simulated time (intervention.toml;
@@ -78,32 +82,241 @@ def _b64(a) -> str:
 
 
 # --------------------------------------------------------------------------------- the scenario
-def find_scenario(results_path: Path | None):
-    """The scenario file whose name is the folder of ``results_path`` (``results/<slug>/...``),
-    searched under ``scenarios/``; None if there is none. Several files of that name: an
-    :class:`UvmsFmuError` asking for ``--scenario``."""
-    if results_path is None:
+@dataclass
+class Source:
+    """What a result was run with, for its scene: the scenario (overrides applied), where that
+    was found (``note``, shown on the page) and the FMU file of each component the run loaded
+    (``fmus``: instance -> path; empty when unknown, then the package's FMUs)."""
+
+    scenario: Any
+    note: str
+    fmus: dict[str, Path] = field(default_factory=dict)
+
+
+def _sidecars(p: Path) -> list[Path]:
+    """The files beside a result that can hold its provenance: ``uvms run``'s
+    ``<stem>.stats.json`` and partial marker, ``uvms engines``' ``<stem>.provenance.json``."""
+    from uvms_fmu.app.provenance import engine_record_path
+    from uvms_fmu.cosim.results import stats_path
+
+    return [stats_path(p), p.with_name(f"{p.stem}.partial.json"), engine_record_path(p)]
+
+
+def _provenance_of(record: Any) -> dict | None:
+    """The provenance (:data:`uvms_fmu.app.provenance.FORMAT`) in a JSON record: the record
+    itself (an engine run's), under ``metadata`` (a run's sidecar) or under ``provenance`` (a
+    sweep store's case record, ``<out>/<name>/cases/<key>.json``)."""
+    from uvms_fmu.app.provenance import FORMAT
+
+    if not isinstance(record, dict):
         return None
-    from uvms_fmu.app.scenario import SCENARIO_DIR
+    for prov in (record, record.get("metadata"), record.get("provenance")):
+        if isinstance(prov, dict) and prov.get("format") == FORMAT:
+            return prov
+    return None
 
-    slug = Path(results_path).resolve().parent.name
-    hits = sorted(p for p in Path(SCENARIO_DIR).rglob(f"{slug}.toml"))
-    if len(hits) > 1:
+
+def _read_json(path: Path, what: str):
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError) as e:
         raise UvmsFmuError(
-            f"{results_path}: several scenario files are named {slug}.toml ({', '.join(map(str, hits))}); "
-            "say which with --scenario"
+            f"{path}: not a readable {what} ({e}); say which scenario the result ran with --scenario"
+        ) from None
+
+
+def _recorded_fmus(prov: dict) -> dict[str, Path]:
+    """instance -> FMU file of the provenance's ``fmus`` (those still there)."""
+    out = {}
+    for inst, f in (prov.get("fmus") or {}).items():
+        p = Path(str((f or {}).get("path") or ""))
+        if p.is_file():
+            out[inst] = p
+    return out
+
+
+def _sha_note(path: Path, want: str | None) -> str:
+    from uvms_fmu.app.provenance import sha256_file
+
+    have = sha256_file(path)
+    return (
+        ""
+        if not want or have == want
+        else f"; {path.name} changed since the run (sha256 {have[:12]}, recorded {want[:12]})"
+    )
+
+
+def _case_scenario(prov: dict, where: str):
+    """The scenario of a sweep case from its provenance (the store's record): the sweep's
+    values (``overrides.sweep``) applied to its spec's base scenario, as the sweep built it
+    (:func:`uvms_fmu.app.sweep.cases.apply_values`)."""
+    from uvms_fmu.app.scenario import scenario_from_raw
+    from uvms_fmu.app.sweep.cases import apply_values
+    from uvms_fmu.app.sweep.spec import load_spec
+
+    spec_rec = prov.get("spec") or {}
+    spec_path = Path(str(spec_rec.get("path") or ""))
+    if not spec_path.is_file():
+        raise UvmsFmuError(
+            f"{where}: a sweep case whose spec file {spec_path} is not there; say which scenario it ran with --scenario"
         )
-    return hits[0] if hits else None
+    spec = load_spec(spec_path)
+    values = dict((prov.get("overrides") or {}).get("sweep") or {})
+    raw = apply_values(spec, values, {k: f"{where}: sweep value {k}" for k in values})
+    scn = scenario_from_raw(raw, spec.base)
+    base = Path(str((prov.get("scenario") or {}).get("path") or spec.base))
+    note = f"scene of sweep case {(prov.get('case') or {}).get('index')} of {spec_path.name} on {spec.base.name}"
+    note += _sha_note(spec_path, spec_rec.get("sha256")) + _sha_note(base, (prov.get("scenario") or {}).get("sha256"))
+    return scn, note
 
 
-def _md_starts(instance: str) -> dict[str, Any]:
-    """Start values of the parameters of ``instance``'s FMU (the package's, built if stale)."""
+def scenario_from_provenance(prov: dict, where: str) -> tuple[Any, str]:
+    """``(scenario, note)`` of a provenance record (``where`` names its file in errors): the
+    recorded scenario file with the recorded ``--set``, ``--param`` and ``--system`` applied
+    (:func:`uvms_fmu.app.scenario.with_overrides`, as ``uvms run`` applied them), or a sweep
+    case's scenario (:func:`_case_scenario`)."""
+    from uvms_fmu.app.scenario import load_scenario, with_overrides
+
+    if prov.get("kind") == "sweep case":
+        return _case_scenario(prov, where)
+    rec = prov.get("scenario") or {}
+    path = Path(str(rec.get("path") or ""))
+    if not path.is_file():
+        raise UvmsFmuError(
+            f"{where}: records the scenario file {path}, which is not there; say which scenario it ran with --scenario"
+        )
+    ov = prov.get("overrides") or {}
+    scn = with_overrides(
+        load_scenario(path),
+        parameter_set=ov.get("set"),
+        params={k: v for k, v in ov.get("param") or ()},
+        system=ov.get("system"),
+        option=f"{where}: --param",
+    )
+    shown = " ".join(
+        x
+        for x in (
+            "--set" if "set" in ov else "",
+            "--param" if "param" in ov else "",
+            "--system" if "system" in ov else "",
+        )
+        if x
+    )
+    note = f"scene of {path.name}" + (f" with the run's {shown}" if shown else "") + f" ({prov.get('kind')})"
+    return scn, note + _sha_note(path, rec.get("sha256"))
+
+
+def find_source(results_path: Path | None, scenario=None) -> Source:
+    """Where the scene of the result at ``results_path`` comes from, in this order: ``scenario``
+    (``--scenario``: a scenario file, a loaded Scenario, or a JSON record with a provenance:
+    a sidecar or a sweep store's case record); the provenance beside the result (:func:`_sidecars`);
+    the scenario file under ``scenarios/`` named as the result's folder (a result written before
+    results carried their provenance). Neither: a one-line :class:`UvmsFmuError` naming the file
+    and asking for ``--scenario``. No path (a Results object) and no scenario: the defaults."""
+    from uvms_fmu.app.scenario import SCENARIO_DIR, load_scenario
+
+    if scenario is not None and hasattr(scenario, "fmu_parameters"):
+        return Source(scenario, f"scene of scenario {Path(scenario.path).name} (given)")
+    if scenario is not None:
+        sp = Path(scenario)
+        if sp.suffix == ".json":
+            prov = _provenance_of(_read_json(sp, "provenance record"))
+            if prov is None:
+                raise UvmsFmuError(
+                    f"--scenario {sp}: holds no provenance (neither a result's sidecar nor a sweep case record)"
+                )
+            scn, note = scenario_from_provenance(prov, str(sp))
+            return Source(scn, note + f", from {sp.name}", _recorded_fmus(prov))
+        return Source(load_scenario(sp), f"scene of scenario {sp.name} (--scenario)")
+    if results_path is None:
+        return Source(None, "no scenario given: drawn with the default parameter set and the FMUs' defaults")
+    results_path = Path(results_path)
+    for sp in _sidecars(results_path):
+        if sp.is_file():
+            prov = _provenance_of(_read_json(sp, "provenance sidecar"))
+            if prov is not None:
+                scn, note = scenario_from_provenance(prov, str(sp))
+                return Source(scn, note + f", from {sp.name}", _recorded_fmus(prov))
+    slug = results_path.resolve().parent.name
+    hits = sorted(Path(SCENARIO_DIR).rglob(f"{slug}.toml"))
+    if len(hits) == 1:
+        return Source(
+            load_scenario(hits[0]), f"scene of scenario {hits[0].name} (found by the folder's name; no provenance)"
+        )
+    names = " or ".join(p.name for p in _sidecars(results_path)[::2])
+    why = (
+        f"several scenario files are named {slug}.toml ({', '.join(map(str, hits))})"
+        if hits
+        else f"no scenario file is named {slug}.toml under {SCENARIO_DIR}"
+    )
+    raise UvmsFmuError(
+        f"{results_path}: no provenance beside it ({names}) and {why}; say which scenario it ran with --scenario"
+    )
+
+
+# --------------------------------------------------------------------------------- the system
+def _model_identifier(path: Path) -> str | None:
     from fmpy import read_model_description
 
-    from uvms_fmu.app.system import ALL_FMUS, FMU_DIR, ensure_built
+    try:
+        md = read_model_description(str(path), validate=False)
+    except Exception:  # noqa: BLE001 - a component the viewer cannot read is simply not drawn
+        return None
+    cs = md.coSimulation
+    return cs.modelIdentifier if cs is not None else None
 
-    ensure_built(FMU_DIR)
-    md = read_model_description(str(FMU_DIR / f"{ALL_FMUS[instance][1]}.fmu"), validate=False)
+
+def _system_components(src: Source) -> dict[str, tuple[str, Path]]:
+    """The package's components in the result's system: the signals' instance name
+    (:mod:`uvms_fmu.app.signals`) -> (the instance in the system, its FMU file), by model
+    identifier, from the FMUs the run recorded, else the scenario's system file; empty when
+    neither is known (an ``.ssp`` archive, no scenario)."""
+    from uvms_fmu.app.components import package_components
+
+    fmus = dict(src.fmus)
+    if not fmus and src.scenario is not None:
+        from uvms_fmu.app.sweep.identity import system_fmu_paths
+
+        try:
+            fmus = system_fmu_paths(src.scenario.system)
+        except (UvmsFmuError, OSError):
+            fmus = {}
+    canonical = {c.model_identifier: c.instance for c in package_components().values()}
+    out: dict[str, tuple[str, Path]] = {}
+    for inst, path in fmus.items():
+        name = canonical.get(_model_identifier(path) or "")
+        if name is not None and name not in out:
+            out[name] = (inst, Path(path))
+    return out
+
+
+def _renamed(results, comps: dict[str, tuple[str, Path]]):
+    """``results`` with the columns of a package component that the system names otherwise
+    (``contact.normal_force.panel`` for the environment as ``contact``) under the signals'
+    names (``env.normal_force.panel``)."""
+    from uvms_fmu.cosim.results import Results
+
+    ren = {actual: name for name, (actual, _) in comps.items() if actual != name}
+    if not ren:
+        return results
+    cols = {}
+    for n in results.dtype.names:
+        inst, _, rest = n.partition(".")
+        cols[f"{ren[inst]}.{rest}" if inst in ren and rest else n] = results[n]
+    return Results.from_columns(cols)
+
+
+def _md_starts(instance: str, path: Path | None = None) -> dict[str, Any]:
+    """Start values of the parameters of ``instance``'s FMU (``path``, else the package's,
+    built if stale), under the signals' instance name."""
+    from fmpy import read_model_description
+
+    if path is None:
+        from uvms_fmu.app.system import ALL_FMUS, FMU_DIR, ensure_built
+
+        ensure_built(FMU_DIR)
+        path = FMU_DIR / f"{ALL_FMUS[instance][1]}.fmu"
+    md = read_model_description(str(path), validate=False)
     out: dict[str, Any] = {}
     for v in md.modelVariables:
         if v.causality != "parameter" or v.start is None:
@@ -120,13 +333,18 @@ def _md_starts(instance: str) -> dict[str, Any]:
 
 class _FmuValues:
     """The FMU parameters a result was run with: the FMU's start values overlaid with the
-    scenario's ``[fmu_parameters]`` (vectors as lists under their group's prefix)."""
+    scenario's ``[fmu_parameters]`` (vectors as lists under their group's prefix), under the
+    signals' instance names."""
 
-    def __init__(self, scn, instances: Sequence[str]):
+    def __init__(self, scn, instances: Sequence[str], comps: dict[str, tuple[str, Path]]):
         self.starts: dict[str, Any] = {}
         for inst in instances:
-            self.starts.update(_md_starts(inst))
-        self.given = dict(scn.fmu_parameters) if scn is not None else {}
+            self.starts.update(_md_starts(inst, comps[inst][1] if inst in comps else None))
+        ren = {actual: name for name, (actual, _) in comps.items() if actual != name}
+        self.given = {}
+        for k, v in (dict(scn.fmu_parameters) if scn is not None else {}).items():
+            inst, _, rest = k.partition(".")
+            self.given[f"{ren[inst]}.{rest}" if inst in ren else k] = v
 
     def scalar(self, name: str):
         return self.given.get(name, self.starts.get(name))
@@ -198,8 +416,8 @@ def prepare(
     rate: float | None = None,
 ) -> ViewResult:
     """A :class:`ViewResult` of ``results`` (:class:`~uvms_fmu.cosim.results.Results` or a path
-    of a CSV/npz result), run with ``scenario`` (a path, a loaded Scenario, or None: found from
-    the results' folder by :func:`find_scenario`, else the defaults)."""
+    of a CSV/npz result), run with ``scenario`` (a scenario file, a loaded Scenario, a JSON
+    record with a provenance, or None: found from the result's provenance, :func:`find_source`)."""
     from uvms_fmu.cosim.results import read_results
     from uvms_fmu.physics.intervention import load_intervention
     from uvms_fmu.physics.params import load_parameters
@@ -207,34 +425,31 @@ def prepare(
     if not hasattr(results, "dtype"):
         results_path = Path(results)
         results = read_results(results_path)
-    names = results.dtype.names or ()
     where = str(results_path) if results_path is not None else (label or "results")
-    missing = [n for n in NEEDED if n not in names]
-    if missing:
-        raise UvmsFmuError(f"{where}: the viewer needs the columns {', '.join(missing)} (the vehicle's pose)")
     if len(results) == 0:
         raise UvmsFmuError(f"{where}: no rows")
-    t = np.asarray(results["time"], float)
-    if len(t) > 1 and not np.all(np.diff(t) > 0):
-        raise UvmsFmuError(f"{where}: the time column must increase from row to row")
     ip = load_intervention()
     rate = float(ip["viewer_sample_rate"] if rate is None else rate)
     if not (rate > 0 and math.isfinite(rate)):
         raise UvmsFmuError(f"--rate {rate}: must be a positive number of rows per second of simulated time, 1/s")
+    src = find_source(results_path, scenario)
+    scn = src.scenario
+    comps = _system_components(src)
+    results = _renamed(results, comps)
+    names = results.dtype.names or ()
+    missing = [n for n in NEEDED if n not in names]
+    if missing:
+        raise UvmsFmuError(f"{where}: the viewer needs the columns {', '.join(missing)} (the vehicle's pose)")
+    t = np.asarray(results["time"], float)
+    if len(t) > 1 and not np.all(np.diff(t) > 0):
+        raise UvmsFmuError(f"{where}: the time column must increase from row to row")
     notes: list[str] = []
-    scn = scenario
-    if scn is None and results_path is not None:
-        scn = find_scenario(results_path)
-    if scn is not None and not hasattr(scn, "fmu_parameters"):
-        from uvms_fmu.app.scenario import load_scenario
-
-        scn = load_scenario(scn)
     if scn is not None:
         ps = scn.parameter_set_obj()
-        notes.append(f"scene of scenario {scn.path.name} (parameter set {scn.parameter_set!r})")
+        notes.append(f"{src.note} (parameter set {scn.parameter_set!r})")
     else:
         ps = load_parameters()
-        notes.append("no scenario found: drawn with the default parameter set and the FMUs' defaults")
+        notes.append(src.note)
     has = {
         "q": sg.Q.present(names),
         "thr": sg.THRUSTER_FORCE.present(names),
@@ -243,9 +458,14 @@ def prepare(
         "contact": sg.NORMAL_FORCE.present(names),
         "tip": sg.TIP_NED.present(names),
     }
-    env = has["contact"] or has["tip"] or any(n.startswith(sg.ENV + ".") for n in names)
+    # the contact environment: a component of the result's system when that is known, else
+    # whatever of its columns the result has
+    if comps:
+        env = sg.ENV in comps
+    else:
+        env = has["contact"] or has["tip"] or any(n.startswith(sg.ENV + ".") for n in names)
     instances = [sg.ARM] + ([sg.ENV] if env else [])
-    fmu = _FmuValues(scn, instances)
+    fmu = _FmuValues(scn, instances, comps)
 
     idx = sample_indices(t, rate)
     blocks: dict[str, np.ndarray] = {
@@ -434,7 +654,10 @@ def add_parser(sub) -> None:
     v.add_argument("results", nargs="+", help="one or two result files (CSV or npz) of uvms run / engines")
     v.add_argument("--out", help="the HTML file (default: view.html next to the first result)")
     v.add_argument(
-        "--scenario", nargs="+", help="the scenario file of each result (default: the one named as its folder)"
+        "--scenario",
+        nargs="+",
+        help="the scenario file of each result, or a JSON record with its provenance (a sidecar, a sweep store's "
+        "cases/<key>.json); default: from the result's provenance",
     )
     v.add_argument("--label", nargs="+", help="the label of each result (default: folder/file)")
     v.add_argument(

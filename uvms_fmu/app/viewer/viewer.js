@@ -6,6 +6,7 @@ import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 
 const T_MODULE = performance.now();
 const DATA = JSON.parse(document.getElementById('uvms-data').textContent);
+const T_PARSED = performance.now();
 const API = { ready: false, timing: {}, errors: [] };
 window.uvmsView = API;
 
@@ -610,7 +611,7 @@ function fmt(v) { const a = Math.abs(v); return a >= 1e4 || (a < 1e-2 && a > 0) 
 
 // ------------------------------------------------------------------------------ the page
 function main() {
-  const mark = { module_ms: T_MODULE };
+  const mark = { module_ms: T_MODULE, parsed_ms: T_PARSED };
   const runs = DATA.results.map((r, k) => new Run(r, k));
   mark.decoded_ms = performance.now();
   const tmin = Math.min(...runs.map((r) => r.t0)), tmax = Math.max(...runs.map((r) => r.t1));
@@ -629,6 +630,8 @@ function main() {
   slider.max = N;
   DATA.speeds.forEach((s) => { const o = document.createElement('option'); o.value = s; o.textContent = `${s}x`; if (s === 1) o.selected = true; speedSel.appendChild(o); });
   let tNow = tmin, playing = false, speed = 1, last = null;
+  // frames drawn while playing and the time each took (play() resets them): API.playStats()
+  const perf = { frames: 0, draw_ms: 0, draw_max_ms: 0, since: null };
 
   function draw() {
     views.forEach((v) => { v.update(tNow); v.render(); });
@@ -656,7 +659,10 @@ function main() {
       if (last !== null) {
         let t = tNow + (now - last) / 1000 * speed;
         if (t >= tmax) { t = tmax; setPlaying(false); }
+        const d0 = performance.now();
         setTime(t);
+        const d = performance.now() - d0;
+        perf.frames++; perf.draw_ms += d; perf.draw_max_ms = Math.max(perf.draw_max_ms, d);
       }
       last = now;
       requestAnimationFrame(frame);
@@ -666,7 +672,11 @@ function main() {
     playing = on;
     play.innerHTML = on ? '&#10074;&#10074;' : '&#9654;';
     last = null;
-    if (on) { if (tNow >= tmax) setTime(tmin); requestAnimationFrame(frame); }
+    if (on) {
+      Object.assign(perf, { frames: 0, draw_ms: 0, draw_max_ms: 0, since: performance.now() });
+      if (tNow >= tmax) setTime(tmin);
+      requestAnimationFrame(frame);
+    }
   }
   slider.addEventListener('input', () => setTime(tmin + slider.value / N * (tmax - tmin), true));
   play.addEventListener('click', () => setPlaying(!playing));
@@ -688,6 +698,11 @@ function main() {
     play() { setPlaying(true); },
     pause() { setPlaying(false); },
     playing() { return playing; },
+    playStats() {
+      const wall = perf.since === null ? 0 : performance.now() - perf.since;
+      return { frames: perf.frames, wall_ms: wall, fps: wall > 0 ? 1000 * perf.frames / wall : 0,
+               draw_mean_ms: perf.frames ? perf.draw_ms / perf.frames : 0, draw_max_ms: perf.draw_max_ms };
+    },
     setSpeed(s) {
       if (!DATA.speeds.includes(+s)) throw new Error(`speed ${s}: one of ${DATA.speeds.join(', ')}`);
       speed = +s; speedSel.value = String(s);
