@@ -526,6 +526,29 @@ FIGURE = re.compile(
     r"(?![\w/])"
 )
 MEASURED = re.compile(r"<!-- measured: (\S+) (\d{4}-\d{2}-\d{2}), command: (.*?) -->", re.S)
+#: markup for a block (the lines up to the next blank line) whose figures are not results
+NOT_RESULTS_MARK = re.compile(r"<!-- not results: (.*?) -->", re.S)
+
+#: figures that are not results of this package, recognised by their text (docs/figures.md,
+#: "Not a result"): each a pattern whose match covers the figures it holds
+NOT_A_RESULT: dict[str, re.Pattern] = {
+    # a reference: a thesis equation, table, section or chapter, an issue or its item
+    "reference": re.compile(
+        r"(?:\beqs?\.|\b[Tt]ables?|\b[Ss]ections?|\bch\.|\bchapter|\bFig\.|\bissue|\bitem)\s*\d+(?:\.\d+)*"
+        r"(?:\s*(?:-|,|and|to|/)\s*\d+(?:\.\d+)*)*"
+    ),
+    # the thesis's scenario numbers (8.1, 8.2.1, ..., 8.3.2) where no unit follows
+    "scenario": re.compile(r"(?<![\w.])8\.[123](?:\.[12])?(?![\w.]|\s?(?:rad|deg|m|s|N|kg|%)\b)"),
+    # a date
+    "date": re.compile(r"\b\d{4}-\d{2}-\d{2}\b"),
+    # a version of a tool or standard
+    "version": re.compile(
+        r"(?:\bFMI|\bFMPy|\blibcosim(?:py)?|\becos(?:py)?|\bCPython|\bPython|\bDebian|\bthree\.js|\bv)"
+        r"\s?\d+(?:\.\d+)+"
+    ),
+    # a size: integer x integer (a matrix, a grid, frames)
+    "size": re.compile(r"(?<![\w.])\d+\s?x\s?\d+(?![\w.])"),
+}
 
 
 def _strip_code(text: str) -> str:
@@ -538,11 +561,17 @@ def _strip_code(text: str) -> str:
     return re.sub(r"`[^`\n]*`", blank, text)
 
 
-def inventory(page: str, repo: Path = REPO) -> dict[str, int]:
-    """Counts of the figures of ``page`` (outside code: numbers with a unit in prose, every number
-    of a table's body) by class: inside a generated block or a generated page (``generated``),
-    stated by a claim (``checked``), in a section under a ``<!-- measured: COMMIT DATE, command:
-    ... -->`` comment (``dated``, up to the next heading), ``other`` the rest."""
+#: the classes of the inventory, in the order a figure is given one (the first that holds)
+CLASSES = ("generated", "checked", "dated", "not a result", "untied")
+
+
+def classified(page: str, repo: Path = REPO) -> list[tuple[int, str, str]]:
+    """Every figure of ``page`` (outside code: numbers with a unit in prose, every number of a
+    table's body) as ``(line, figure, class)``: inside a generated block or a generated page
+    (``generated``), stated by a claim (``checked``), in a section under a ``<!-- measured:
+    COMMIT DATE, command: ... -->`` comment (``dated``, up to the next heading), not a result
+    (matched by a pattern of :data:`NOT_A_RESULT`, or in a block under a ``<!-- not results: WHY
+    -->`` comment, up to the next blank line), ``untied`` the rest: a result not yet tied."""
     raw = (repo / page).read_text(encoding="utf-8")
     text = _strip_code(raw)
     claimed = set()
@@ -558,7 +587,14 @@ def inventory(page: str, repo: Path = REPO) -> dict[str, int]:
     for m in MEASURED.finditer(raw):
         nxt = re.compile(r"^#+ ", re.M).search(text, m.end())
         dated.update(range(m.start(), nxt.start() if nxt else len(raw)))
-    out = {"figures": 0, "generated": 0, "checked": 0, "dated": 0, "other": 0}
+    given = set()
+    for m in NOT_RESULTS_MARK.finditer(raw):
+        nxt = re.compile(r"\n[ \t]*\n").search(raw, m.end())
+        given.update(range(m.start(), nxt.start() if nxt else len(raw)))
+    for pattern in NOT_A_RESULT.values():
+        for m in pattern.finditer(text):
+            given.update(range(m.start(), m.end()))
+    out = []
     lines = text.split("\n")
     pos = 0
     for k, line in enumerate(lines):
@@ -566,13 +602,40 @@ def inventory(page: str, repo: Path = REPO) -> dict[str, int]:
         if not (line.startswith("#") or line.startswith("![") or line.startswith("<!--")):
             for m in (NUMBER if table_body else FIGURE).finditer(line):
                 i = pos + m.start()
-                out["figures"] += 1
                 cls = (
-                    "generated" if i in generated else "checked" if i in claimed else "dated" if i in dated else "other"
+                    "generated"
+                    if i in generated
+                    else "checked"
+                    if i in claimed
+                    else "dated"
+                    if i in dated
+                    else "not a result"
+                    if i in given
+                    else "untied"
                 )
-                out[cls] += 1
+                out.append((k + 1, m.group(0), cls))
         pos += len(line) + 1
     return out
+
+
+def inventory(page: str, repo: Path = REPO) -> dict[str, int]:
+    """Counts of the figures of ``page`` by class (:func:`classified`), and ``figures`` all."""
+    out = dict.fromkeys(("figures", *CLASSES), 0)
+    for _, _, cls in classified(page, repo):
+        out["figures"] += 1
+        out[cls] += 1
+    return out
+
+
+def untied(repo: Path = REPO) -> list[str]:
+    """The result figures of every inventoried page tied to nothing, one line each
+    (``page:line: figure``); docs/figures.md says how to tie one."""
+    return [
+        f"{page}:{line}: {fig}"
+        for page in inventory_pages(repo)
+        for line, fig, cls in classified(page, repo)
+        if cls == "untied"
+    ]
 
 
 #: pages written whole by a generator: docs/fmus.md (`uvms docs`), docs/validation.md (`uvms
@@ -591,8 +654,9 @@ def inventory_pages(repo: Path = REPO) -> list[str]:
 
 def inventory_markdown(repo: Path = REPO) -> str:
     """docs/figures.md's tables: the counts per page and class, and every dated section."""
-    rows = ["| page | figures | generated | checked | dated | other |", "|---|---|---|---|---|---|"]
-    total = dict.fromkeys(("figures", "generated", "checked", "dated", "other"), 0)
+    keys = ("figures", *CLASSES)
+    rows = ["| page | " + " | ".join(keys) + " |", "|" + "---|" * (len(keys) + 1)]
+    total = dict.fromkeys(keys, 0)
     for page in inventory_pages(repo):
         c = inventory(page, repo)
         total = {k: total[k] + c[k] for k in total}
