@@ -57,3 +57,47 @@ def test_every_claim_is_stated_in_its_page():
 def test_figures_agree_with_fresh_runs(uvms_fmus):
     problems = figures.check(figures.Runs(fmu_dir=uvms_fmus))
     assert problems == [], "\n".join(problems) + "\n(regenerate: uvms docs --figures; uvms report)"
+
+
+def test_inventory_classes_on_a_page_worked_by_hand(tmp_path):
+    """The classifier of docs/figures.md on a page whose figures are classed by hand: a
+    reference, a date and a version are not results (patterns); a block under a not-results
+    comment is not, only its named figure where it says ``only``; a section under a measured
+    comment is dated; the rest is untied. Cheap (text analysis)."""
+    page = tmp_path / "docs" / "x.md"
+    page.parent.mkdir()
+    page.write_text(
+        "# X\n\n"
+        "Eq. 8.1 gives 731 N m (2026-12-21, FMI 3.0).\n\n"
+        "<!-- not results: the scenario's stop time and step -->\n"
+        "It runs 60 s at 10 ms.\n\n"
+        "<!-- not results: the stop time; only: 60 s -->\n"
+        "Over 60 s the yaw drifts to 2.785 rad.\n\n"
+        "## Measured\n\n"
+        "<!-- measured: abc1234 2026-12-21, command: uvms run x.toml -->\n"
+        "It took 3.2 s.\n\n"
+        "## After\n\n"
+        "Then 0.5 m.\n",
+        encoding="utf-8",
+    )
+    got = [(fig, cls) for _, fig, cls in figures.classified("docs/x.md", tmp_path)]
+    assert got == [
+        ("731 N m", "untied"),
+        ("60 s", "not a result"),
+        ("10 ms", "not a result"),
+        ("60 s", "not a result"),
+        ("2.785 rad", "untied"),
+        ("3.2 s", "dated"),
+        ("0.5 m", "untied"),
+    ]
+
+
+#: untied result figures left (issue 19 item 2: to be 0); a new one fails the test
+UNTIED_CEILING = 428
+
+
+def test_no_new_untied_result_figure():
+    """Every result figure of the README and docs/ is generated, checked or dated, or declared
+    not a result by the rule of docs/figures.md (text analysis, under a second)."""
+    left = figures.untied()
+    assert len(left) <= UNTIED_CEILING, "\n".join(left)

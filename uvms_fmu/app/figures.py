@@ -525,9 +525,17 @@ FIGURE = re.compile(
     r"(?:rad/s\^?2|rad/s|rad|deg|mm|m/s|m|kN m s/rad|kN m/rad|kN s|kN|N m|N\.m|N|J|W|us|ms|s|%|x|kg m\^?2|kg|MiB|KiB|MB)"
     r"(?![\w/])"
 )
-MEASURED = re.compile(r"<!-- measured: (\S+) (\d{4}-\d{2}-\d{2}), command: (.*?) -->", re.S)
+MEASURED = re.compile(r"<!-- measured: (\S+) (\d{4}-\d{2}-\d{2}), command: (.*?)(?:; only: (.*?))? -->", re.S)
 #: markup for a block (the lines up to the next blank line) whose figures are not results
-NOT_RESULTS_MARK = re.compile(r"<!-- not results: (.*?) -->", re.S)
+NOT_RESULTS_MARK = re.compile(r"<!-- not results: (.*?)(?:; only: (.*?))? -->", re.S)
+
+
+def _only(m: re.Match, group: int) -> set[str] | None:
+    """The figures a comment's ``; only: F | F`` names (as the inventory reads them), or None
+    (every figure of its scope)."""
+    g = m.group(group)
+    return None if g is None else {" ".join(x.split()) for x in g.split("|")}
+
 
 #: figures that are not results of this package, recognised by their text (docs/figures.md,
 #: "Not a result"): each a pattern whose match covers the figures it holds
@@ -535,10 +543,10 @@ NOT_A_RESULT: dict[str, re.Pattern] = {
     # a reference: a thesis equation, table, section or chapter, an issue or its item
     "reference": re.compile(
         r"(?:\beqs?\.|\b[Tt]ables?|\b[Ss]ections?|\bch\.|\bchapter|\bFig\.|\bissue|\bitem)\s*\d+(?:\.\d+)*"
-        r"(?:\s*(?:-|,|and|to|/)\s*\d+(?:\.\d+)*)*"
+        r"(?:\s*-\s*\d+(?:\.\d+)*|\s*(?:,|and|to|/)\s*\d+(?:\.\d+)+)*"
     ),
     # the thesis's scenario numbers (8.1, 8.2.1, ..., 8.3.2) where no unit follows
-    "scenario": re.compile(r"(?<![\w.])8\.[123](?:\.[12])?(?![\w.]|\s?(?:rad|deg|m|s|N|kg|%)\b)"),
+    "scenario": re.compile(r"(?<![\w.])8\.[123](?:\.[12])?(?![\w.]|\s?(?:rad|deg|m|s|N|kg|%|x)\b)"),
     # a date
     "date": re.compile(r"\b\d{4}-\d{2}-\d{2}\b"),
     # a version of a tool or standard
@@ -552,17 +560,31 @@ NOT_A_RESULT: dict[str, re.Pattern] = {
 
 
 def _strip_code(text: str) -> str:
-    """``text`` with code blocks and inline code blanked (positions kept)."""
+    """``text`` with code blocks, inline code and link targets blanked (positions kept)."""
 
     def blank(m: re.Match) -> str:
         return re.sub(r"[^\n]", " ", m.group(0))
 
     text = re.sub(r"^```.*?^```", blank, text, flags=re.S | re.M)
-    return re.sub(r"`[^`\n]*`", blank, text)
+    text = re.sub(r"`[^`\n]*`", blank, text)
+    return re.sub(r"(?<=\])\([^)\s]*\)", blank, text)  # a link's target
 
 
 #: the classes of the inventory, in the order a figure is given one (the first that holds)
 CLASSES = ("generated", "checked", "dated", "not a result", "untied")
+
+
+class _Scopes:
+    """Spans of a page, each for every figure in it or only for the figures it names."""
+
+    def __init__(self):
+        self.spans: list[tuple[int, int, set[str] | None]] = []
+
+    def add(self, a: int, b: int, only: set[str] | None = None):
+        self.spans.append((a, b, only))
+
+    def holds(self, i: int, figure: str) -> bool:
+        return any(a <= i < b and (only is None or figure in only) for a, b, only in self.spans)
 
 
 def classified(page: str, repo: Path = REPO) -> list[tuple[int, str, str]]:
@@ -583,17 +605,16 @@ def classified(page: str, repo: Path = REPO) -> list[tuple[int, str, str]]:
         generated.update(range(m.start(), m.end()))
     if page in GENERATED_PAGES:
         generated.update(range(len(raw)))
-    dated = set()
+    dated, given = _Scopes(), _Scopes()
     for m in MEASURED.finditer(raw):
         nxt = re.compile(r"^#+ ", re.M).search(text, m.end())
-        dated.update(range(m.start(), nxt.start() if nxt else len(raw)))
-    given = set()
+        dated.add(m.start(), nxt.start() if nxt else len(raw), _only(m, 4))
     for m in NOT_RESULTS_MARK.finditer(raw):
         nxt = re.compile(r"\n[ \t]*\n").search(raw, m.end())
-        given.update(range(m.start(), nxt.start() if nxt else len(raw)))
+        given.add(m.start(), nxt.start() if nxt else len(raw), _only(m, 2))
     for pattern in NOT_A_RESULT.values():
         for m in pattern.finditer(text):
-            given.update(range(m.start(), m.end()))
+            given.add(m.start(), m.end())
     out = []
     lines = text.split("\n")
     pos = 0
@@ -601,16 +622,16 @@ def classified(page: str, repo: Path = REPO) -> list[tuple[int, str, str]]:
         table_body = line.startswith("|") and k >= 2 and lines[k - 1].startswith("|") and "---" not in line
         if not (line.startswith("#") or line.startswith("![") or line.startswith("<!--")):
             for m in (NUMBER if table_body else FIGURE).finditer(line):
-                i = pos + m.start()
+                i, fig = pos + m.start(), " ".join(m.group(0).split())
                 cls = (
                     "generated"
                     if i in generated
                     else "checked"
                     if i in claimed
                     else "dated"
-                    if i in dated
+                    if dated.holds(i, fig)
                     else "not a result"
-                    if i in given
+                    if given.holds(i, fig)
                     else "untied"
                 )
                 out.append((k + 1, m.group(0), cls))
