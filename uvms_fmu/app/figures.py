@@ -525,24 +525,75 @@ FIGURE = re.compile(
     r"(?:rad/s\^?2|rad/s|rad|deg|mm|m/s|m|kN m s/rad|kN m/rad|kN s|kN|N m|N\.m|N|J|W|us|ms|s|%|x|kg m\^?2|kg|MiB|KiB|MB)"
     r"(?![\w/])"
 )
-MEASURED = re.compile(r"<!-- measured: (\S+) (\d{4}-\d{2}-\d{2}), command: (.*?) -->", re.S)
+MEASURED = re.compile(r"<!-- measured: (\S+) (\d{4}-\d{2}-\d{2}), command: (.*?)(?:; only: (.*?))? -->", re.S)
+#: markup for a block (the lines up to the next blank line) whose figures are not results
+NOT_RESULTS_MARK = re.compile(r"<!-- not results: (.*?)(?:; only: (.*?))? -->", re.S)
+
+
+def _only(m: re.Match, group: int) -> set[str] | None:
+    """The figures a comment's ``; only: F | F`` names (as the inventory reads them), or None
+    (every figure of its scope)."""
+    g = m.group(group)
+    return None if g is None else {" ".join(x.split()) for x in g.split("|")}
+
+
+#: figures that are not results of this package, recognised by their text (docs/figures.md,
+#: "Not a result"): each a pattern whose match covers the figures it holds
+NOT_A_RESULT: dict[str, re.Pattern] = {
+    # a reference: a thesis equation, table, section or chapter, an issue or its item
+    "reference": re.compile(
+        r"(?:\beqs?\.|\b[Tt]ables?|\b[Ss]ections?|\bch\.|\bchapter|\bFig\.|\bissue|\bitem)\s*\d+(?:\.\d+)*"
+        r"(?:\s*-\s*\d+(?:\.\d+)*|\s*(?:,|and|to|/)\s*\d+(?:\.\d+)+)*"
+    ),
+    # the thesis's scenario numbers (8.1, 8.2.1, ..., 8.3.2) where no unit follows
+    "scenario": re.compile(r"(?<![\w.])8\.[123](?:\.[12])?(?![\w.]|\s?(?:rad|deg|m|s|N|kg|%|x)\b)"),
+    # a date
+    "date": re.compile(r"\b\d{4}-\d{2}-\d{2}\b"),
+    # a version of a tool or standard
+    "version": re.compile(
+        r"(?:\bFMI|\bFMPy|\blibcosim(?:py)?|\becos(?:py)?|\bCPython|\bPython|\bDebian|\bthree\.js|\bv)"
+        r"\s?\d+(?:\.\d+)+"
+    ),
+    # a size: integer x integer (a matrix, a grid, frames)
+    "size": re.compile(r"(?<![\w.])\d+\s?x\s?\d+(?![\w.])"),
+}
 
 
 def _strip_code(text: str) -> str:
-    """``text`` with code blocks and inline code blanked (positions kept)."""
+    """``text`` with code blocks, inline code and link targets blanked (positions kept)."""
 
     def blank(m: re.Match) -> str:
         return re.sub(r"[^\n]", " ", m.group(0))
 
     text = re.sub(r"^```.*?^```", blank, text, flags=re.S | re.M)
-    return re.sub(r"`[^`\n]*`", blank, text)
+    text = re.sub(r"`[^`\n]*`", blank, text)
+    return re.sub(r"(?<=\])\([^)\s]*\)", blank, text)  # a link's target
 
 
-def inventory(page: str, repo: Path = REPO) -> dict[str, int]:
-    """Counts of the figures of ``page`` (outside code: numbers with a unit in prose, every number
-    of a table's body) by class: inside a generated block or a generated page (``generated``),
-    stated by a claim (``checked``), in a section under a ``<!-- measured: COMMIT DATE, command:
-    ... -->`` comment (``dated``, up to the next heading), ``other`` the rest."""
+#: the classes of the inventory, in the order a figure is given one (the first that holds)
+CLASSES = ("generated", "checked", "dated", "not a result", "untied")
+
+
+class _Scopes:
+    """Spans of a page, each for every figure in it or only for the figures it names."""
+
+    def __init__(self):
+        self.spans: list[tuple[int, int, set[str] | None]] = []
+
+    def add(self, a: int, b: int, only: set[str] | None = None):
+        self.spans.append((a, b, only))
+
+    def holds(self, i: int, figure: str) -> bool:
+        return any(a <= i < b and (only is None or figure in only) for a, b, only in self.spans)
+
+
+def classified(page: str, repo: Path = REPO) -> list[tuple[int, str, str]]:
+    """Every figure of ``page`` (outside code: numbers with a unit in prose, every number of a
+    table's body) as ``(line, figure, class)``: inside a generated block or a generated page
+    (``generated``), stated by a claim (``checked``), in a section under a ``<!-- measured:
+    COMMIT DATE, command: ... -->`` comment (``dated``, up to the next heading), not a result
+    (matched by a pattern of :data:`NOT_A_RESULT`, or in a block under a ``<!-- not results: WHY
+    -->`` comment, up to the next blank line), ``untied`` the rest: a result not yet tied."""
     raw = (repo / page).read_text(encoding="utf-8")
     text = _strip_code(raw)
     claimed = set()
@@ -554,25 +605,58 @@ def inventory(page: str, repo: Path = REPO) -> dict[str, int]:
         generated.update(range(m.start(), m.end()))
     if page in GENERATED_PAGES:
         generated.update(range(len(raw)))
-    dated = set()
+    dated, given = _Scopes(), _Scopes()
     for m in MEASURED.finditer(raw):
         nxt = re.compile(r"^#+ ", re.M).search(text, m.end())
-        dated.update(range(m.start(), nxt.start() if nxt else len(raw)))
-    out = {"figures": 0, "generated": 0, "checked": 0, "dated": 0, "other": 0}
+        dated.add(m.start(), nxt.start() if nxt else len(raw), _only(m, 4))
+    for m in NOT_RESULTS_MARK.finditer(raw):
+        nxt = re.compile(r"\n[ \t]*\n").search(raw, m.end())
+        given.add(m.start(), nxt.start() if nxt else len(raw), _only(m, 2))
+    for pattern in NOT_A_RESULT.values():
+        for m in pattern.finditer(text):
+            given.add(m.start(), m.end())
+    out = []
     lines = text.split("\n")
     pos = 0
     for k, line in enumerate(lines):
         table_body = line.startswith("|") and k >= 2 and lines[k - 1].startswith("|") and "---" not in line
         if not (line.startswith("#") or line.startswith("![") or line.startswith("<!--")):
             for m in (NUMBER if table_body else FIGURE).finditer(line):
-                i = pos + m.start()
-                out["figures"] += 1
+                i, fig = pos + m.start(), " ".join(m.group(0).split())
                 cls = (
-                    "generated" if i in generated else "checked" if i in claimed else "dated" if i in dated else "other"
+                    "generated"
+                    if i in generated
+                    else "checked"
+                    if i in claimed
+                    else "dated"
+                    if dated.holds(i, fig)
+                    else "not a result"
+                    if given.holds(i, fig)
+                    else "untied"
                 )
-                out[cls] += 1
+                out.append((k + 1, m.group(0), cls))
         pos += len(line) + 1
     return out
+
+
+def inventory(page: str, repo: Path = REPO) -> dict[str, int]:
+    """Counts of the figures of ``page`` by class (:func:`classified`), and ``figures`` all."""
+    out = dict.fromkeys(("figures", *CLASSES), 0)
+    for _, _, cls in classified(page, repo):
+        out["figures"] += 1
+        out[cls] += 1
+    return out
+
+
+def untied(repo: Path = REPO) -> list[str]:
+    """The result figures of every inventoried page tied to nothing, one line each
+    (``page:line: figure``); docs/figures.md says how to tie one."""
+    return [
+        f"{page}:{line}: {fig}"
+        for page in inventory_pages(repo)
+        for line, fig, cls in classified(page, repo)
+        if cls == "untied"
+    ]
 
 
 #: pages written whole by a generator: docs/fmus.md (`uvms docs`), docs/validation.md (`uvms
@@ -591,8 +675,9 @@ def inventory_pages(repo: Path = REPO) -> list[str]:
 
 def inventory_markdown(repo: Path = REPO) -> str:
     """docs/figures.md's tables: the counts per page and class, and every dated section."""
-    rows = ["| page | figures | generated | checked | dated | other |", "|---|---|---|---|---|---|"]
-    total = dict.fromkeys(("figures", "generated", "checked", "dated", "other"), 0)
+    keys = ("figures", *CLASSES)
+    rows = ["| page | " + " | ".join(keys) + " |", "|" + "---|" * (len(keys) + 1)]
+    total = dict.fromkeys(keys, 0)
     for page in inventory_pages(repo):
         c = inventory(page, repo)
         total = {k: total[k] + c[k] for k in total}
