@@ -247,19 +247,29 @@ def _synthetic(n: int, dt: float, dp: bool = True, env: bool = True) -> Results:
     return Results.from_columns(cols)
 
 
-def test_file_size_of_a_60_s_result_and_decimation(tmp_path, tab, browser):
+@pytest.fixture(scope="module")
+def big(tmp_path_factory):
+    """A 60 s result at 10 ms with every drawn column (DP + contact, 6001 rows) and its page
+    with the valve scenario's scene (int_valve_turn.toml: panel point, valve on)."""
+    res = _synthetic(6001, 0.01)
+    out, items = write_view(
+        [res], tmp_path_factory.mktemp("big") / "one.html", scenarios=[SCENARIO_DIR / "int_valve_turn.toml"]
+    )
+    return res, out, items
+
+
+def test_file_size_of_a_60_s_result_and_decimation(tmp_path, big):
     """A 60 s result at 10 ms with every drawn column (DP + contact, 6001 rows) keeps every row
     and stays under the issue's 10 MB; two of them side by side too. The same 60 s at 1 ms
     (60001 rows) is decimated to the display rate (intervention.toml viewer_sample_rate, 100/s:
-    6001 rows, exactly the rows at multiples of 10 ms). The open time (navigation to the page
-    API ready, measured by the page itself) is printed; docs/viewer.md records it."""
+    6001 rows, exactly the rows at multiples of 10 ms). Its open time and frame rate in the
+    browser: benchmarks/bench_view.py (docs/viewer.md); the page opens without errors in
+    test_dp_contact_scene."""
     rate = load_intervention()["viewer_sample_rate"]
     assert rate == 100.0
-    res = _synthetic(6001, 0.01)
-    out, items = write_view([res], tmp_path / "one.html", scenarios=[SCENARIO_DIR / "int_valve_turn.toml"])
-    size1 = out.stat().st_size
+    res, out, items = big
     assert len(items[0].blocks["t"]) == 6001
-    assert size1 < 10e6, size1
+    assert out.stat().st_size < 10e6, out.stat().st_size
     out2, _ = write_view([res, res], tmp_path / "two.html", labels=["A", "B"])
     assert out2.stat().st_size < 10e6
     fine = _synthetic(60001, 0.001, env=False)
@@ -267,21 +277,16 @@ def test_file_size_of_a_60_s_result_and_decimation(tmp_path, tab, browser):
     assert len(idx) == 6001 and np.array_equal(idx, np.arange(0, 60001, 10))
     v = prepare(fine, label="1 ms")
     assert len(v.blocks["t"]) == 6001 and v.blocks["t"][-1] == fine.time[-1]
-    page = load(tab, out)
-    timing = page.evaluate("window.uvmsView.timing")
-    print(f"60 s result at 10 ms: {size1 / 1e6:.2f} MB, ready {timing['ready_ms']:.0f} ms after navigation: {timing}")
-    assert browser.errors == []
 
 
-def test_dp_contact_scene(tmp_path, tab, browser):
-    """A DP + contact result with the valve scenario's scene (int_valve_turn.toml: panel point,
-    valve on): the thrust arrows are |f_i| x viewer_thrust_arrow_scale long at the thrusters of
+def test_dp_contact_scene(big, tab, browser):
+    """The 60 s DP + contact result with the valve scenario's scene (int_valve_turn.toml: panel
+    point, valve on): the thrust arrows are |f_i| x viewer_thrust_arrow_scale long at the thrusters of
     Table 1.4 posed by the recorded pose, the reference pose's ghost at the recorded reference,
     the panel through the scenario's panel point with intervention.toml's normal, the valve where
     the tool first touched the panel; 1e-9."""
     scn = load_scenario(SCENARIO_DIR / "int_valve_turn.toml")
-    res = _synthetic(801, 0.01)
-    out, _ = write_view([res], tmp_path / "dp.html", scenarios=[scn])
+    res, out, _ = big
     ip, ps = load_intervention(), load_parameters()
     page = load(tab, out)
     i = 555
