@@ -17,8 +17,8 @@ side by side; and any result files given on the command line (e.g. a real
 ``uvms run scenarios/dp/8.2.2_extended_moving_dp_measured.toml``).
 
 Run: python benchmarks/bench_view.py [RESULTS ...] [--runs 5] [--play 3]
-     python benchmarks/bench_view.py --quick     (tests/test_benchmarks_smoke.py: 2 s of rows, 1 run,
-                                                  0.5 s of play; not the benchmark's figures)
+     python benchmarks/bench_view.py --quick     (tests/test_benchmarks_smoke.py: one page of 2 s of rows,
+                                                  1 run, 0.3 s of play; not the benchmark's figures)
 """
 
 from __future__ import annotations
@@ -78,7 +78,7 @@ def open_once(html: Path, play_s: float) -> dict:
     return {"timing": timing, "cpu_s": cpu, "play": stats}
 
 
-def pages(folder: Path, stop: float, given: list[str]) -> list[tuple[str, Path, int]]:
+def pages(folder: Path, stop: float, given: list[str], pair: bool = True) -> list[tuple[str, Path, int]]:
     """(label, html, rows) of the pages measured."""
     import math
 
@@ -113,8 +113,9 @@ def pages(folder: Path, stop: float, given: list[str]) -> list[tuple[str, Path, 
     out = []
     one, _ = write_view([res], folder / "synthetic.html", scenarios=[scn])
     out.append((f"synthetic {stop:g} s at 10 ms, every drawn column", one, n))
-    two, _ = write_view([res, res], folder / "synthetic2.html", labels=["A", "B"], scenarios=[scn, scn])
-    out.append(("the same two side by side", two, 2 * n))
+    if pair:
+        two, _ = write_view([res, res], folder / "synthetic2.html", labels=["A", "B"], scenarios=[scn, scn])
+        out.append(("the same two side by side", two, 2 * n))
     for k, p in enumerate(given):
         html, items = write_view([p], folder / f"given{k}.html")
         out.append((str(p), html, len(items[0].blocks["t"])))
@@ -126,16 +127,16 @@ def main(argv=None) -> None:
     ap.add_argument("results", nargs="*", help="result files (CSV or npz) to measure too")
     ap.add_argument("--runs", type=int, default=5, help="fresh browsers per page (default 5)")
     ap.add_argument("--play", type=float, default=3.0, help="seconds of play at 1x (default 3)")
-    ap.add_argument("--quick", action="store_true", help="smoke run: 2 s of rows, 1 run, 0.5 s of play")
+    ap.add_argument("--quick", action="store_true", help="smoke run: one page of 2 s of rows, 1 run, 0.3 s of play")
     a = ap.parse_args(argv)
-    stop, runs, play = (2.0, 1, 0.5) if a.quick else (60.0, a.runs, a.play)
+    stop, runs, play = (2.0, 1, 0.3) if a.quick else (60.0, a.runs, a.play)
     load = os.getloadavg()
     print(f"# {platform.node()}, {os.cpu_count()} cores, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         (Path(tempfile.gettempdir()) / "uvms_bench_view_blank.html").write_text("<!doctype html><title>blank</title>")
         t0 = time.perf_counter()
-        todo = pages(folder, stop, a.results)
+        todo = pages(folder, stop, a.results, pair=not a.quick)
         print(f"# pages written in {time.perf_counter() - t0:.1f} s")
         print(
             "| page | rows | size MB | ready ms (best, median) | CPU s (median) | breakdown ms (median run) | fps | draw ms (mean, max) |"

@@ -70,6 +70,7 @@ SCRIPTS = {
     "bench_physics.py",
     "bench_summary.py",
     "bench_sweep.py",
+    "bench_view.py",
     "fmi_calls.py",
     "master_regression.py",
     "proto_rne.py",
@@ -159,6 +160,28 @@ def test_bench_sweep():
         r"^FMU rejects a parameter at initialisation .* 1/1 failed",
         r"^diverges .* 1/1 failed",
         r"^kills its worker .* 1/1 failed KilledWorker",
+    )
+
+
+def test_bench_view():
+    """One page in one fresh headless Chromium (about 4 s): its row of size, open time, CPU, the
+    open's breakdown and the frame rate. Without Chromium: failed where it is required
+    (UVMS_REQUIRE_CHROMIUM=1, .ci/run), else skipped with the reason (as tests/test_view.py)."""
+    from uvms_fmu.app.browser import BrowserError, find_chromium
+
+    try:
+        find_chromium()
+    except BrowserError as e:
+        if os.environ.get("UVMS_REQUIRE_CHROMIUM") == "1":
+            pytest.fail(f"headless Chromium is required here (UVMS_REQUIRE_CHROMIUM=1): {e}")
+        print(f"test_bench_view: no headless Chromium: {e}")
+        pytest.skip(f"no headless Chromium: {e}")
+    out = run(BENCH / "bench_view.py", "--quick")
+    has_rows(
+        out,
+        r"^\| page \| rows \| size MB \| ready ms",
+        rf"^\| synthetic 2 s at 10 ms, every drawn column \| 201 \| {NUM} \| {NUM}, {NUM} \| {NUM} \| module {NUM}, "
+        rf"parsed {NUM}, decoded {NUM}, scenes {NUM}, plots {NUM}, render {NUM}, ready {NUM} \| {NUM} \| {NUM}, {NUM} \|$",
     )
 
 
