@@ -35,7 +35,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from uvms_fmu.app.signals import EULER, POSITION, TAU_MANIPULATOR
+from uvms_fmu.app.signals import EULER, POSITION, REFERENCE_POSE, TAU_MANIPULATOR
 
 REPO = Path(__file__).resolve().parents[2]
 THESIS = (
@@ -90,6 +90,19 @@ class Runs:
             if profile:
                 scn = dataclasses.replace(scn, trajectory=dataclasses.replace(scn.trajectory, profile=profile))
             self._cache[key] = sc.reference(scn)
+        return self._cache[key]
+
+    def short(self, path: str, stop_time: float, **kw):
+        """A scenario file (``scenarios/...``) run to ``stop_time`` s through the FMUs and the
+        project's master (``kw``: more arguments of ``scenario.run``)."""
+        from uvms_fmu.app import scenario as sc
+
+        key = ("short", path, stop_time, tuple(sorted(kw.items())))
+        if key not in self._cache:
+            self.progress(f"run {path} to {stop_time:g} s")
+            scn = sc.load_scenario(REPO / path)
+            extra = {"system": Path(self.fmu_dir) / scn.system.name} if self.fmu_dir else {}
+            self._cache[key] = sc.run(scn, progress=False, stop_time=stop_time, **extra, **kw)
         return self._cache[key]
 
     def profile(self, slug: str) -> str:
@@ -209,6 +222,17 @@ def _thesis_rp(r: Runs) -> float:
     return max(max(r.err(s, "thesis")["roll"], r.err(s, "thesis")["pitch"]) for s in THESIS)
 
 
+def _megabytes(path: str) -> float:
+    """Size of a file of the repository in MB (1e6 bytes)."""
+    return (REPO / path).stat().st_size / 1e6
+
+
+def _sunk(res, t: float) -> float:
+    """Depth below the DP reference at ``t`` s (m)."""
+    k = int(np.argmin(np.abs(res["time"] - t)))
+    return float(res[POSITION["down"]][k] - res[REFERENCE_POSE["down"]][k])
+
+
 def _pos_err(r: Runs) -> float:
     out = 0.0
     for s in THESIS:
@@ -240,6 +264,18 @@ CLAIMS: list[Claim] = [
         "README.md",
         "| master default vs monolithic reference | {} m | {} rad (yaw; roll and pitch at most {} rad) |",
         lambda r: (_pos_err(r), r.err(K822)["yaw"], _max_rp(r)),
+    ),
+    # README.md, the view of 8.2.2 under DP (docs/figures/viewer.png at t = 6 s)
+    Claim(
+        "README.md",
+        "the vehicle has sunk {} m below its reference",
+        lambda r: _sunk(r.short("scenarios/dp/8.2.2_extended_moving_dp_none.toml", 6.0), 6.0),
+    ),
+    # docs/interventions.md: the committed view's size (the file `uvms view` wrote)
+    Claim(
+        "docs/interventions.md",
+        "(figures/view_int_valve_turn.html) ({} MB, opens from disk;",
+        lambda r: _megabytes("docs/figures/view_int_valve_turn.html"),
     ),
     # docs/other_tools.md, the agreement section
     Claim("docs/other_tools.md", "The largest figures are 8.2.2 (the yaw drifts to {} rad).", lambda r: _yaw(r)),
@@ -542,7 +578,8 @@ def _only(m: re.Match, group: int) -> set[str] | None:
 NOT_A_RESULT: dict[str, re.Pattern] = {
     # a reference: a thesis equation, table, section or chapter, an issue or its item
     "reference": re.compile(
-        r"(?:\beqs?\.|\b[Tt]ables?|\b[Ss]ections?|\bch\.|\bchapter|\bFig\.|\bissue|\bitem)\s*\d+(?:\.\d+)*"
+        r"(?:(?:\b[Ee]qs?\.|\b[Tt]ables?|\b[Ss]ections?|\bch\.|\bchapter|\bFig\.|\bissue|\bitem)\s*\d+(?:\.\d+)*"
+        r"|\bthesis\s+\d+(?:\.\d+)+)"
         r"(?:\s*-\s*\d+(?:\.\d+)*|\s*(?:,|and|to|/)\s*\d+(?:\.\d+)+)*"
     ),
     # the thesis's scenario numbers (8.1, 8.2.1, ..., 8.3.2) where no unit follows
