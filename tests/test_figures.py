@@ -93,7 +93,7 @@ def test_inventory_classes_on_a_page_worked_by_hand(tmp_path):
 
 
 #: untied result figures left (issue 19 item 2: to be 0); a new one fails the test
-UNTIED_CEILING = 428
+UNTIED_CEILING = 330
 
 
 def test_no_new_untied_result_figure():

@@ -222,6 +222,27 @@ def _thesis_rp(r: Runs) -> float:
     return max(max(r.err(s, "thesis")["roll"], r.err(s, "thesis")["pitch"]) for s in THESIS)
 
 
+def _param(pset: str, key: str):
+    """A value of a parameter set (its data files)."""
+    from uvms_fmu.physics.params import load_parameters
+
+    return load_parameters(pset)[key]
+
+
+def _north_end(r: Runs, slug: str) -> float:
+    return float(r.cosim(slug)[POSITION["north"]][-1])
+
+
+def _reach_eq81() -> float:
+    from uvms_fmu.app import scenario as sc
+    from uvms_fmu.physics.manipulator import ArmModel, forward_kinematics
+    from uvms_fmu.physics.params import load_parameters
+
+    q = sc.load_scenario("8.2.1_extended_still.toml").trajectory.q_start
+    o = forward_kinematics(ArmModel.from_parameters(load_parameters("default")), q).o
+    return float(o[6][0] - o[0][0])
+
+
 def _megabytes(path: str) -> float:
     """Size of a file of the repository in MB (1e6 bytes)."""
     return (REPO / path).stat().st_size / 1e6
@@ -344,6 +365,37 @@ CLAIMS: list[Claim] = [
         "docs/validation_notes.md",
         "the vehicle rolls far more ({} rad) and yaws less\n  ({} rad)",
         lambda r: (r.report_metrics(K822, "thesis")["max_abs_roll"], _yaw(r, pset="thesis")),
+    ),
+    Claim(
+        "docs/validation_notes.md",
+        "the mount {} m ahead of CO\n  (docs/parameters.md",
+        lambda r: _param("thesis", "mount.position")[0],
+        what="the thesis set's calibrated mount (its data file)",
+    ),
+    Claim(
+        "docs/validation_notes.md",
+        "with the arm's full {} N wet\n  weight applied at once",
+        lambda r: r.cosim("8.1_stowed")[TAU_MANIPULATOR["Z"]][0],
+        what="the arm's vertical force at CO at t = 0, level and at rest",
+    ),
+    Claim(
+        "docs/validation_notes.md",
+        "{}-{} m of surge in 60 s",
+        lambda r: (min(_north_end(r, s) for s in THESIS), max(_north_end(r, s) for s in THESIS)),
+    ),
+    Claim(
+        "docs/validation_notes.md",
+        "peaks at {} N m at the end of the swing and is {} N m at 60 s",
+        lambda r: (
+            float(np.abs(r.cosim(K822)[TAU_MANIPULATOR["N"]]).max()),
+            abs(float(r.cosim(K822)[TAU_MANIPULATOR["N"]][-1])),
+        ),
+    ),
+    Claim(
+        "docs/validation_notes.md",
+        "The DH chain of Table 4.1 reaches\n  {} m,",
+        lambda r: _reach_eq81(),
+        what="the frame-6 origin's reach along x_0 at eq. 8.1 (the arm's forward kinematics)",
     ),
     Claim(
         "docs/validation_notes.md",
@@ -561,6 +613,8 @@ FIGURE = re.compile(
     r"(?:rad/s\^?2|rad/s|rad|deg|mm|m/s|m|kN m s/rad|kN m/rad|kN s|kN|N m|N\.m|N|J|W|us|ms|s|%|x|kg m\^?2|kg|MiB|KiB|MB)"
     r"(?![\w/])"
 )
+#: a number of a table's body for the inventory (a factor ``1.3x`` whole; ``8.2.2`` is none)
+CELL_NUMBER = re.compile(r"(?<![\w.])[-+]?(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?(?:x(?!\w)|(?![\w]|\.\d))")
 MEASURED = re.compile(r"<!-- measured: (\S+) (\d{4}-\d{2}-\d{2}), command: (.*?)(?:; only: (.*?))? -->", re.S)
 #: markup for a block (the lines up to the next blank line) whose figures are not results
 NOT_RESULTS_MARK = re.compile(r"<!-- not results: (.*?)(?:; only: (.*?))? -->", re.S)
@@ -658,7 +712,7 @@ def classified(page: str, repo: Path = REPO) -> list[tuple[int, str, str]]:
     for k, line in enumerate(lines):
         table_body = line.startswith("|") and k >= 2 and lines[k - 1].startswith("|") and "---" not in line
         if not (line.startswith("#") or line.startswith("![") or line.startswith("<!--")):
-            for m in (NUMBER if table_body else FIGURE).finditer(line):
+            for m in (CELL_NUMBER if table_body else FIGURE).finditer(line):
                 i, fig = pos + m.start(), " ".join(m.group(0).split())
                 cls = (
                     "generated"
