@@ -35,7 +35,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from uvms_fmu.app.signals import EULER, POSITION, REFERENCE_POSE, TAU_MANIPULATOR
+from uvms_fmu.app.signals import EULER, NU_DOT, POSITION, REFERENCE_POSE, TAU_MANIPULATOR
 
 REPO = Path(__file__).resolve().parents[2]
 THESIS = (
@@ -465,6 +465,211 @@ CLAIMS += [
 ]
 
 
+# ------------------------------------------------------------------------------------------
+# docs/station_keeping.md, the exact DP step limits (static: linearisation and bisection, no run)
+# ------------------------------------------------------------------------------------------
+#: the arm configurations of the table: label -> (scenario, start or end of its motion; None: no arm)
+DP_CONFIGS = {
+    "stowed (8.1)": ("8.1_stowed", "q_start"),
+    "extended (eq. 8.1)": ("8.2.1_extended_still", "q_start"),
+    "extended, swung 60 deg (eq. 8.3)": ("8.2.2_extended_moving", "q_end"),
+    "downwards (eq. 8.4)": ("8.3.1_downwards_still", "q_start"),
+    "no arm": None,
+}
+#: the table's columns: (ordering, thruster lag as the FMU integrates it or continuous)
+DP_COLUMNS = (
+    ("gauss-seidel", None),
+    ("jacobi", None),
+    ("gauss-seidel", "fmu"),
+    ("jacobi", "fmu"),
+    ("gauss-seidel", "continuous"),
+    ("jacobi", "continuous"),
+)
+
+
+def _q_deg(label: str):
+    from uvms_fmu.app import scenario as sc
+
+    if DP_CONFIGS[label] is None:
+        return None
+    slug, which = DP_CONFIGS[label]
+    return tuple(float(x) for x in np.degrees(getattr(sc.load_scenario(f"{slug}.toml").trajectory, which)))
+
+
+def _lag() -> float:
+    from uvms_fmu.physics import control as ctl
+
+    return float(ctl.load_dp_parameters()["thruster_time_constant"].value)
+
+
+_LIMITS: dict = {}
+
+
+def dp_coupled_limit(q_deg, ordering: str, lag_model: str | None, pset: str = "default", params=()) -> float:
+    """The coupled 6-DOF DP loop's step limit (s) as ``uvms dp-limit`` finds it (bisection to
+    1e-6 s), without the per-DOF searches; ``lag_model`` None: no thruster lag, else dp.toml's
+    lag as the FMU integrates it (``fmu``) or continuous; ``params`` ((key, value), ...)."""
+    from uvms_fmu.app import dp_limit as dl
+
+    key = (q_deg, ordering, lag_model, pset, params)
+    if key not in _LIMITS:
+        lin, _ = dl.linearise(pset, dict(params), q_deg)
+        kw = dict(ordering=ordering, thruster_lag=_lag() if lag_model else 0.0, lag_model=lag_model or "fmu")
+        with dl._single_thread_blas():
+            _LIMITS[key] = dl.first_unstable_step(lambda h: dl.spectral_radius(lin, h, **kw))
+    return _LIMITS[key]
+
+
+def _dp_full(ordering: str):
+    """``dp_limit.step_limit`` (coupled, per DOF, mode), default gains, stowed arm."""
+    from uvms_fmu.app import dp_limit as dl
+
+    key = ("full", ordering)
+    if key not in _LIMITS:
+        _LIMITS[key] = dl.step_limit(ordering=ordering)
+    return _LIMITS[key]
+
+
+def dp_limits_table(runs: Runs | None = None) -> str:
+    """docs/station_keeping.md: the DP loop's step limit (s) per arm configuration and column
+    (:data:`DP_COLUMNS`), default gains, sample period = macro step (static, about 3 s)."""
+    lag = _lag()
+    rows = [
+        f"| arm configuration | Gauss-Seidel (s) | Jacobi (s) | GS, thruster lag {lag:g} s as the vehicle FMU integrates it "
+        f"(s) | Jacobi, same | GS, continuous lag {lag:g} s | Jacobi, continuous lag |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for label in DP_CONFIGS:
+        q = _q_deg(label)
+        cells = [f"{dp_coupled_limit(q, o, m):.4f}" for o, m in DP_COLUMNS]
+        rows.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(rows) + "\n"
+
+
+def _stowed(ordering: str, lag_model: str | None = None, **kw) -> float:
+    from uvms_fmu.app.dp_limit import STOWED_DEG
+
+    return dp_coupled_limit(STOWED_DEG, ordering, lag_model, **kw)
+
+
+def _margins(dof: int) -> dict:
+    """``tuning.loop_margins`` of one DOF of the vehicle alone (M_RB + M_A, D_L, the
+    uncompensated restoring) with the default gains: the T_s/2-delay shortcut."""
+    from uvms_fmu.app.reference import UVMSModel
+    from uvms_fmu.physics.control.tuning import linearised_plant, loop_margins
+
+    m, d, k = linearised_plant(UVMSModel.from_parameters().vehicle)
+    g = _dp_gains()
+    return loop_margins(m[dof], d[dof], k[dof], g.Kp[dof], g.Kd[dof], g.Ki[dof])
+
+
+def _locked_inertia(dof: int) -> float:
+    """The stowed arm's locked inertia at CO in one DOF (kg m^2): the linearisation with the
+    arm minus without."""
+    from uvms_fmu.app import dp_limit as dl
+
+    return float(dl.linearise()[0].M[dof, dof] - dl.linearise(q_deg=None)[0].M[dof, dof])
+
+
+_TUNING_15 = (("dp.omega_n", (0.5, 0.5, 0.5, 1.5, 1.5, 0.5)),)
+_DOFS = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+
+CLAIMS += [
+    Claim(
+        SK,
+        "Each DOF alone (every coupling dropped), stowed arm, Gauss-Seidel / Jacobi: surge {} / {} s,\n"
+        "sway {} / {} s, heave {} / {} s, **roll {} / {} s**, pitch {} / {} s,\nyaw {} / {} s.",
+        lambda r: tuple(_dp_full(o).per_dof[d] for d in _DOFS for o in ("gauss-seidel", "jacobi")),
+    ),
+    Claim(
+        SK,
+        "with {} m of sway and {} rad of yaw per rad of roll in\nGauss-Seidel",
+        lambda r: (_dp_full("gauss-seidel").mode["sway"], _dp_full("gauss-seidel").mode["yaw"]),
+    ),
+    Claim(
+        SK,
+        "lowers it\nfrom {} to {} s.",
+        lambda r: (_dp_full("gauss-seidel").per_dof["roll"], _stowed("gauss-seidel")),
+    ),
+    Claim(
+        SK,
+        "inertia in pitch than in roll ({} against {} kg m^2 stowed)",
+        lambda r: (_locked_inertia(4), _locked_inertia(3)),
+    ),
+    Claim(SK, "the Nyquist frequency pi / T_s = {} rad/s", lambda r: math.pi / _stowed("gauss-seidel")),
+    Claim(SK, "The parameter set `thesis` gives {} s (Gauss-Seidel)", lambda r: _stowed("gauss-seidel", pset="thesis")),
+    Claim(
+        SK,
+        "the 1.5 rad/s roll/pitch\ntuning before 2026-12-14 {} s and {} s.",
+        lambda r: tuple(_stowed(o, params=_TUNING_15) for o in ("gauss-seidel", "jacobi")),
+    ),
+    Claim(
+        SK,
+        "(the continuous delay margin, {} s in pitch,\n{} s in roll, `tuning.loop_margins`, used up at T_s = 2 x {} = {} s "
+        "in Gauss-Seidel and\n{} / 1.5 = {} s in Jacobi)",
+        lambda r: (
+            _margins(4)["delay_margin"],
+            _margins(3)["delay_margin"],
+            _margins(4)["delay_margin"],
+            2 * _margins(4)["delay_margin"],
+            _margins(4)["delay_margin"],
+            _margins(4)["delay_margin"] / 1.5,
+        ),
+    ),
+    Claim(
+        SK,
+        "at the limit (crossover {}-{} rad/s): it puts the Gauss-Seidel limit {} % too high",
+        lambda r: (
+            min(_margins(3)["omega_c"], _margins(4)["omega_c"]),
+            max(_margins(3)["omega_c"], _margins(4)["omega_c"]),
+            100 * (2 * _margins(4)["delay_margin"] / _stowed("gauss-seidel") - 1),
+        ),
+    ),
+    Claim(
+        SK,
+        "the Jacobi estimate, {} s, happens to\nlie within {} % of the exact {} s.",
+        lambda r: (
+            _margins(4)["delay_margin"] / 1.5,
+            100 * abs(_margins(4)["delay_margin"] / 1.5 / _stowed("jacobi") - 1),
+            _stowed("jacobi"),
+        ),
+    ),
+    Claim(
+        SK,
+        "it lowers the Gauss-Seidel limit from {} s (continuous lag) to {} s;",
+        lambda r: (_stowed("gauss-seidel", "continuous"), _stowed("gauss-seidel", "fmu")),
+    ),
+    Claim(
+        SK,
+        "is {} x below the Gauss-Seidel\nlimit and {} x below the Jacobi one; with the lag {} x and {} x.",
+        lambda r: tuple(_stowed(o, m) / _sample_period() for m in (None, "fmu") for o in ("gauss-seidel", "jacobi")),
+    ),
+]
+
+
+CLAIMS += [
+    Claim(
+        SK,
+        "constant thrust cancelling the {} N heave force",
+        lambda r: r.cosim("8.1_stowed")[TAU_MANIPULATOR["Z"]][0],
+        what="the arm's vertical force at CO at t = 0, level and at rest",
+    ),
+    Claim(
+        SK,
+        "at the level start value of the quaternion: {} rad/s^2 in pitch",
+        lambda r: r.short("scenarios/trim/8.2.1_extended_still_trim.toml", 0.02, record=("vehicle.nu_dot.*",))[
+            NU_DOT["q"]
+        ][0],
+    ),
+]
+
+
+def _sample_period() -> float:
+    from uvms_fmu.physics import control as ctl
+
+    return float(ctl.load_dp_parameters()["sample_period"].value)
+
+
 def _pitch_range_10_12(ref) -> float:
     t, p = ref["time"], ref[EULER["pitch"]]
     return float(np.ptp(p[(t >= 10.0 - 1e-9) & (t <= 12.0 + 1e-9)]))
@@ -537,6 +742,7 @@ class GeneratedBlock:
 
 BLOCKS: list[GeneratedBlock] = [
     GeneratedBlock("docs/trajectories.md", "trajectories", trajectories_table),
+    GeneratedBlock(SK, "dp_limits", dp_limits_table),
 ]
 
 

@@ -279,3 +279,56 @@ __all__ = [
     "FIGURES",
     "write_figures",
 ]
+
+
+# ------------------------------------------------------------------ macro step scan
+#: docs/station_keeping.md, "Macro step and sampling period": the steps (s) run per ordering
+SCAN_STEPS = {
+    "gauss-seidel": (0.01, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.75),
+    "jacobi-delayed": (0.01, 0.05, 0.1, 0.15, 0.2, 0.3),
+}
+SCAN_SCENARIO = "scenarios/dp/8.2.2_extended_moving_dp_none.toml"
+#: min sample period of the scan (s): the controller's default, dp.toml
+SCAN_PERIOD = 0.05
+#: after this time (s) the attitude error of a stable run has settled ("late pitch")
+SCAN_LATE = 40.0
+
+
+def step_scan_cell(res) -> str:
+    """One cell of the scan table: max attitude error (deg) / late pitch (max |pitch error|
+    after :data:`SCAN_LATE` s, deg) / time saturated (s), peak thrust."""
+    m = metrics(res)
+    t = np.asarray(res["time"], float)
+    ea = _wrap(EULER.stack(res) - REFERENCE_POSE.stack(res)[:, 3:])
+    late = float(np.degrees(np.abs(ea[t > SCAN_LATE, 1]).max()))
+    cell = (
+        f"{_g(m['max_attitude_error_deg'])} / {_g(late)} / {_g(m['time_saturated_s'])}, peak {m['peak_thrust_N']:.0f} N"
+    )
+    if late > 1e-3:
+        cell += " (limit cycle at the thrust bounds)" if m["time_saturated_s"] > 0 else " (not settled)"
+    return cell
+
+
+def step_scan(scenario=SCAN_SCENARIO, steps=SCAN_STEPS, system=None, stop_time=None, progress=print) -> str:
+    """The table of docs/station_keeping.md's macro step scan (sample period = macro step h,
+    at least :data:`SCAN_PERIOD`): ``scenario`` at each step of ``steps`` {ordering: steps}
+    through the FMUs (``system``: another system file). About 2 min of CPU at 60 s."""
+    import dataclasses
+
+    from uvms_fmu.app import scenario as sc
+
+    base = sc.load_scenario(scenario)
+    hs = sorted({h for v in steps.values() for h in v})
+    cells = {}
+    for ordering, values in steps.items():
+        for h in values:
+            progress(f"{ordering} h = {h:g} s")
+            fp = {**base.fmu_parameters, "dp.sample_period": max(h, SCAN_PERIOD)}
+            scn = dataclasses.replace(base, fmu_parameters=fp)
+            _, res = run_metrics(scn, system=system, step=h, ordering=ordering, stop_time=stop_time)
+            cells[ordering, h] = step_scan_cell(res)
+    head = "| h = T_s (s) | Gauss-Seidel, controller first: max attitude error (deg) / late pitch (deg) / saturated (s), peak thrust | Jacobi (`jacobi-delayed`): same |"
+    rows = [head, "|---|---|---|"]
+    for h in hs:
+        rows.append(f"| {h:g} | {cells.get(('gauss-seidel', h), '-')} | {cells.get(('jacobi-delayed', h), '-')} |")
+    return "\n".join(rows) + "\n"
