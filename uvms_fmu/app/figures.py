@@ -243,6 +243,14 @@ def _reach_eq81() -> float:
     return float(o[6][0] - o[0][0])
 
 
+def _float_sum(step: float, n: int) -> float:
+    """``step`` added ``n`` times in floating point, as a host accumulating its time does."""
+    t = 0.0
+    for _ in range(n):
+        t += step
+    return t
+
+
 def _megabytes(path: str) -> float:
     """Size of a file of the repository in MB (1e6 bytes)."""
     return (REPO / path).stat().st_size / 1e6
@@ -298,6 +306,8 @@ CLAIMS: list[Claim] = [
         "(figures/view_int_valve_turn.html) ({} MB, opens from disk;",
         lambda r: _megabytes("docs/figures/view_int_valve_turn.html"),
     ),
+    # docs/other_tools.md: ecos's time, a float sum of 0.01 s steps (IEEE 754 arithmetic)
+    Claim("docs/other_tools.md", "(t at step 1000 is {} s)", lambda r: _float_sum(0.01, 1000)),
     # docs/other_tools.md, the agreement section
     Claim("docs/other_tools.md", "The largest figures are 8.2.2 (the yaw drifts to {} rad).", lambda r: _yaw(r)),
     # docs/coupling.md
@@ -664,6 +674,33 @@ CLAIMS += [
 ]
 
 
+def _arm():
+    from uvms_fmu.physics.manipulator import ArmModel
+    from uvms_fmu.physics.params import load_parameters
+
+    return ArmModel.from_parameters(load_parameters("default"))
+
+
+PM = "docs/parameters.md"
+CLAIMS += [
+    # docs/parameters.md: the arm's mass and volume distribution (physics/manipulator.py, static)
+    Claim(PM, "38 kg in water mean 16 kg, {} m^3, of displaced water", lambda r: float(_arm().volume.sum())),
+    Claim(PM, "Morison's inertia term of a {} cm cylinder", lambda r: 100 * _arm().diameter),
+    Claim(
+        PM,
+        "(lengths\nfrom Table 4.1: {}, {}, {}, {} m for links 2-5)",
+        lambda r: tuple(float(x) for x in _arm().lengths[1:5]),
+    ),
+    Claim(PM, "The remaining {} kg and the remaining displaced", lambda r: float(_arm().mass.sum() - _param("default", "orion7r.gripper_mass"))),
+    Claim(PM, "the common diameter, {} m, is the one", lambda r: _arm().diameter),
+    Claim(
+        PM,
+        "The links add up to {} kg in air and {} kg in water",
+        lambda r: (float(_arm().mass.sum()), float(_arm().wet_mass.sum())),
+    ),
+]
+
+
 def _sample_period() -> float:
     from uvms_fmu.physics import control as ctl
 
@@ -848,8 +885,8 @@ NOT_A_RESULT: dict[str, re.Pattern] = {
     "date": re.compile(r"\b\d{4}-\d{2}-\d{2}\b"),
     # a version of a tool or standard
     "version": re.compile(
-        r"(?:\bFMI|\bFMPy|\blibcosim(?:py)?|\becos(?:py)?|\bCPython|\bPython|\bDebian|\bthree\.js|\bv)"
-        r"\s?\d+(?:\.\d+)+"
+        r"(?:\bFMI|\bSSP|\bFMPy|\blibcosim(?:py)?|\becos(?:py)?|\bCPython|\bPython|\bDebian|\bthree\.js|\bv)"
+        r"\s?\d+(?:\.\d+)+(?:/\d+(?:\.\d+)+)*"
     ),
     # a size: integer x integer (a matrix, a grid, frames)
     "size": re.compile(r"(?<![\w.])\d+\s?x\s?\d+(?![\w.])"),
