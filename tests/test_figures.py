@@ -92,12 +92,9 @@ def test_inventory_classes_on_a_page_worked_by_hand(tmp_path):
     ]
 
 
-#: untied result figures left (issue 19 item 2: to be 0); a new one fails the test
-UNTIED_CEILING = 330
-
-
-def test_no_new_untied_result_figure():
+def test_no_untied_result_figure():
     """Every result figure of the README and docs/ is generated, checked or dated, or declared
-    not a result by the rule of docs/figures.md (text analysis, under a second)."""
+    not a result by the rule of docs/figures.md (issue 19 item 2): a new figure stated without
+    its tie fails here, naming page, line and figure. Text analysis, under a second."""
     left = figures.untied()
-    assert len(left) <= UNTIED_CEILING, "\n".join(left)
+    assert left == [], "untied result figures (docs/figures.md says how to tie one):\n" + "\n".join(left)
