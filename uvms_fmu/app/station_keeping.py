@@ -299,6 +299,10 @@ def step_scan_cell(res) -> str:
     after :data:`SCAN_LATE` s, deg) / time saturated (s), peak thrust."""
     m = metrics(res)
     t = np.asarray(res["time"], float)
+    if t[-1] <= SCAN_LATE:
+        raise ValueError(
+            f"the scan needs runs longer than {SCAN_LATE:g} s (the late pitch), this one ends at {t[-1]:g} s"
+        )
     ea = _wrap(EULER.stack(res) - REFERENCE_POSE.stack(res)[:, 3:])
     late = float(np.degrees(np.abs(ea[t > SCAN_LATE, 1]).max()))
     cell = (
