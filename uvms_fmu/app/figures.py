@@ -706,6 +706,25 @@ CLAIMS += [
 ]
 
 
+def _forearm_roll_inertia(slug: str, which: str) -> float:
+    """The arm's joint-space inertia of forearm roll (joint 4, kg m^2) at a scenario's start or
+    end configuration (physics/manipulator.py ``mass_matrix``)."""
+    from uvms_fmu.app import scenario as sc
+    from uvms_fmu.physics.manipulator import mass_matrix
+
+    q = getattr(sc.load_scenario(f"{slug}.toml").trajectory, which)
+    return float(mass_matrix(_arm(), q)[3, 3])
+
+
+CLAIMS += [
+    Claim(
+        "fmus/armctl/README.md",
+        "(the forearm roll inertia falls from\n{} to {} kg m2 when the wrist pitch",
+        lambda r: (_forearm_roll_inertia("8.2.1_extended_still", "q_start"), _forearm_roll_inertia(K822, "q_end")),
+    ),
+]
+
+
 def _sample_period() -> float:
     from uvms_fmu.physics import control as ctl
 
@@ -1008,7 +1027,9 @@ NOT_RESULTS = ("docs/glossary.md", "docs/architecture.md", "docs/fmus.md", "docs
 
 
 def inventory_pages(repo: Path = REPO) -> list[str]:
+    """The pages inventoried: README.md, docs/*.md (less :data:`NOT_RESULTS`), fmus/*/README.md."""
     pages = ["README.md", *sorted(p.relative_to(repo).as_posix() for p in (repo / "docs").glob("*.md"))]
+    pages += sorted(p.relative_to(repo).as_posix() for p in (repo / "fmus").glob("*/README.md"))
     return [p for p in pages if p not in NOT_RESULTS]
 
 
