@@ -7,7 +7,7 @@ of a new browser, as a user opening the file gets), from navigation to the page 
 viewer's script parsed and run up to the viewer's first line ``module``; the inline data parsed
 ``parsed``; the base64 blocks decoded ``decoded``; the scene built ``scenes``; the plots drawn
 ``plots``; the first frame rendered ``render``), the CPU time of the browser's processes over the
-same span (every process of the browser's tree, from /proc), best and median of ``--runs``; then
+same span (every process of the browser's tree, from /proc), best, median and worst of ``--runs``; then
 the frame rate while playing at 1x for ``--play`` s (frames drawn per second of wall time, the
 page's own count, ``uvmsView.playStats()``, and the mean and largest time a frame's drawing took).
 
@@ -139,7 +139,7 @@ def main(argv=None) -> None:
         todo = pages(folder, stop, a.results, pair=not a.quick)
         print(f"# pages written in {time.perf_counter() - t0:.1f} s")
         print(
-            "| page | rows | size MB | ready ms (best, median) | CPU s (median) | breakdown ms (median run) | fps | draw ms (mean, max) |"
+            "| page | rows | size MB | ready ms (best, median, worst) | CPU s (median) | breakdown ms (median run) | fps | draw ms (mean, max) |"
         )
         print("|---|---|---|---|---|---|---|---|")
         for label, html, rows in todo:
@@ -158,7 +158,7 @@ def main(argv=None) -> None:
             dx = max(g["play"]["draw_max_ms"] for g in got)
             cpu = statistics.median(g["cpu_s"] for g in got)
             print(
-                f"| {label} | {rows} | {html.stat().st_size / 1e6:.2f} | {ready[0]:.0f}, {statistics.median(ready):.0f} "
+                f"| {label} | {rows} | {html.stat().st_size / 1e6:.2f} | {ready[0]:.0f}, {statistics.median(ready):.0f}, {ready[-1]:.0f} "
                 f"| {cpu:.2f} | {', '.join(parts)} | {fps:.0f} | {dm:.1f}, {dx:.0f} |",
                 flush=True,
             )

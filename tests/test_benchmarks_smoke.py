@@ -179,8 +179,8 @@ def test_bench_view():
     out = run(BENCH / "bench_view.py", "--quick")
     has_rows(
         out,
-        r"^\| page \| rows \| size MB \| ready ms",
-        rf"^\| synthetic 2 s at 10 ms, every drawn column \| 201 \| {NUM} \| {NUM}, {NUM} \| {NUM} \| module {NUM}, "
+        r"^\| page \| rows \| size MB \| ready ms \(best, median, worst\)",
+        rf"^\| synthetic 2 s at 10 ms, every drawn column \| 201 \| {NUM} \| {NUM}, {NUM}, {NUM} \| {NUM} \| module {NUM}, "
         rf"parsed {NUM}, decoded {NUM}, scenes {NUM}, plots {NUM}, render {NUM}, ready {NUM} \| {NUM} \| {NUM}, {NUM} \|$",
     )
 
