@@ -37,6 +37,7 @@ import tempfile
 from pathlib import Path
 
 from uvms_fmu import __version__
+from uvms_fmu.errors import OutputPathError
 
 #: the uvms_fmu package folder
 PACKAGE = Path(__file__).resolve().parents[1]
@@ -121,3 +122,19 @@ def check_data() -> None:
                 f"{d}: not found ({what} of this {layout()} of uvms_fmu; a wheel or sdist built by "
                 "setup.py carries them as uvms_fmu/_data/)"
             )
+
+
+def writable_folder(folder: str | Path, option: str = "--out") -> Path:
+    """``folder``, created with its parents; :class:`OutputPathError` naming ``option`` (the
+    command-line option or setting it came from) if it is a file, cannot be created or is not
+    writable. The one check of an output folder (results of runs, sweep stores, written cases)."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise OutputPathError(f"{option}: {folder} exists and is not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputPathError(f"{option}: cannot create folder {folder}: {e.strerror}") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{option}: folder {folder} is not writable")
+    return folder

@@ -6,11 +6,11 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
-import os
 import re
 import signal
 from pathlib import Path
 
+from uvms_fmu.app import paths
 from uvms_fmu.errors import OutputPathError
 
 DEFAULT_OUT = Path("results")
@@ -150,16 +150,7 @@ def out_folder(base: str, sub: str) -> Path:
     b = Path(base)
     if b.exists() and not b.is_dir():
         raise OutputPathError(f"--out {base}: exists and is not a folder (--out names the results folder)")
-    out = b / sub
-    if out.exists() and not out.is_dir():
-        raise OutputPathError(f"--out {base}: {out} exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise OutputPathError(f"--out {base}: cannot create folder {out}: {e.strerror}") from None
-    if not os.access(out, os.W_OK | os.X_OK):
-        raise OutputPathError(f"--out {base}: folder {out} is not writable")
-    return out
+    return paths.writable_folder(b / sub, f"--out {base}")
 
 
 def remove_empty(folders) -> None:

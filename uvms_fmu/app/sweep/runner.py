@@ -27,7 +27,8 @@ from uvms_fmu.app.sweep import identity as idn
 from uvms_fmu.app.sweep import ship
 from uvms_fmu.app.sweep.cases import build_cases, write_case_file
 from uvms_fmu.app.sweep.spec import Spec, load_spec
-from uvms_fmu.app.sweep.store import Store, writable_folder
+from uvms_fmu.app.paths import writable_folder
+from uvms_fmu.app.sweep.store import Store
 from uvms_fmu.app.sweep.tables import table, write_table
 
 #: a task whose worker dies is run again once on another worker before it is recorded as failed

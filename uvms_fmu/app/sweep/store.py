@@ -9,21 +9,7 @@ import json
 import os
 from pathlib import Path
 
-from uvms_fmu.errors import OutputPathError
-
-
-def writable_folder(folder: Path, option: str = "--out") -> Path:
-    """``folder``, created; :class:`OutputPathError` naming ``option`` if impossible."""
-    folder = Path(folder)
-    if folder.exists() and not folder.is_dir():
-        raise OutputPathError(f"{option}: {folder} exists and is not a folder")
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise OutputPathError(f"{option}: cannot create folder {folder}: {e.strerror}") from None
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise OutputPathError(f"{option}: folder {folder} is not writable")
-    return folder
+from uvms_fmu.app.paths import writable_folder
 
 
 class Store:
