@@ -38,14 +38,12 @@ A record::
 
 from __future__ import annotations
 
-import difflib
 import functools
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
-from uvms_fmu.app import paths
+from uvms_fmu.app import paths, tomlfile
 from uvms_fmu.boundary import PARAMETER_GROUPS
 from uvms_fmu.errors import SystemFileError
 
@@ -133,22 +131,11 @@ def _table(raw, name, path) -> dict[str, str]:
 def load_record(path: str | Path) -> Component:
     """Read and check one ``component.toml``; :class:`SystemFileError` naming the file and key."""
     path = Path(path).resolve()
-    if not path.is_file():
-        raise _err(path, "<file>", "component record not found")
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as e:
-        raise _err(path, "<file>", f"not valid TOML: {e}") from None
-    for sec in raw:
-        if sec not in _TABLES:
-            raise _err(path, f"[{sec}]", f"unknown table (known: {', '.join(_TABLES)})")
+    raw = tomlfile.read(path, _err, missing="component record not found", sections=_TABLES)
     c = raw.get("component")
     if not isinstance(c, dict):
         raise _err(path, "[component]", "missing")
-    for k in c:
-        if k not in _COMPONENT_KEYS:
-            close = difflib.get_close_matches(k, _COMPONENT_KEYS, n=1)
-            raise _err(path, f"[component] {k}", f"unknown key{f'; did you mean {close[0]!r}?' if close else ''}")
+    tomlfile.check_keys(c, _COMPONENT_KEYS, _err, path, "component")
     inst = c.get("instance")
     if not isinstance(inst, str) or not inst.isidentifier():
         raise _err(path, "[component] instance", f"must be a name (letters, digits, _), got {inst!r}")
@@ -190,7 +177,7 @@ def package_components(source_dir: Path = SOURCE_DIR) -> dict[str, Component]:
     """The package's records, instance name -> record, in the order of ``fmus/components.toml``
     (the recording order)."""
     index = Path(source_dir) / INDEX
-    raw = tomllib.loads(index.read_text(encoding="utf-8"))
+    raw = tomlfile.read(index, _err, missing="the package's component index not found")
     out: dict[str, Component] = {}
     for folder in _strs(raw.get("components"), index, "components"):
         rec = load_record(Path(source_dir) / folder / RECORD_FILE)

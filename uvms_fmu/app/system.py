@@ -22,14 +22,13 @@ from __future__ import annotations
 
 import hashlib
 import sys
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from fmpy import read_model_description
 
 from uvms_fmu.errors import SystemDefinitionError, SystemFileError
-from uvms_fmu.app import paths
+from uvms_fmu.app import paths, tomlfile
 from uvms_fmu.app.components import SOURCE_DIR, Component, load_record, package_components
 from uvms_fmu.cosim.osp import write_osp_folder
 from uvms_fmu.cosim.ssp import SystemSpec, write_ssd, write_ssp_archive, write_ssp_folder
@@ -122,19 +121,9 @@ def read_system_file(path: str | Path, key: str | None = None) -> SystemDef:
     """Read a system TOML (format: docs/systems.md); errors are :class:`SystemFileError` naming
     the file and the key."""
     path = Path(path).resolve()
-    if not path.is_file():
-        raise SystemFileError(path, "<file>", "system file not found")
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as e:
-        raise SystemFileError(path, "<file>", f"not valid TOML: {e}") from None
-    for sec in raw:
-        if sec not in ("system", "components"):
-            raise SystemFileError(path, f"[{sec}]", "unknown table (known: [system], [components])")
+    raw = tomlfile.read(path, SystemFileError, missing="system file not found", sections=("system", "components"))
     s = raw.get("system", {})
-    for k in s:
-        if k not in _SYSTEM_KEYS:
-            raise SystemFileError(path, f"[system] {k}", f"unknown key (known: {', '.join(_SYSTEM_KEYS)})")
+    tomlfile.check_keys(s, _SYSTEM_KEYS, SystemFileError, path, "system")
     comps: dict[str, Component] = {}
     conns: list[tuple[str, str, str, str]] = []
     if "extends" in s:

@@ -33,7 +33,6 @@ from uvms_fmu.app.scenario.file import (
     STEP_RTOL,
     TRAJECTORY_KEYS,
     Scenario,
-    _did_you_mean,
     check_step,
     check_tolerance,
     find_scenario,

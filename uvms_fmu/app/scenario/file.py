@@ -53,7 +53,7 @@ from typing import Any
 import numpy as np
 
 from uvms_fmu.errors import ParameterError, ResourceLimitError, ScenarioError
-from uvms_fmu.app import paths, signals
+from uvms_fmu.app import paths, signals, tomlfile
 from uvms_fmu.app.components import settable_keys as scenario_settable_keys
 from uvms_fmu.app.system import FMU_DIR, SYSTEM_DIR, SYSTEMS
 from uvms_fmu.physics.modes import MANIPULATOR_COUPLING as _MC, WRENCH_EXTRAPOLATION as _WE
@@ -76,6 +76,8 @@ COUPLINGS = {
     "iterated": (_MC.delayed_wrench.code, _WE.previous_to_current.code, True),
 }
 DEFAULT_COUPLING = "interface-inertia+extrapolation"
+#: the sections of a scenario file (docs/scenarios: the format)
+SECTIONS = ("scenario", "trajectory", "parameters", "fmu_parameters")
 SCENARIO_KEYS = (
     "name",
     "system",
@@ -103,11 +105,6 @@ TRAJECTORY_KEYS = ("q_start_deg", "q_end_deg", "t_start", "duration", "profile")
 MAX_STEPS = 10**8
 #: relative round-off within which a step divides the stop time: |n*h - T| <= 1e-9*T
 STEP_RTOL = 1e-9
-
-
-def _did_you_mean(key: str, known) -> str:
-    close = difflib.get_close_matches(key, list(known), n=1, cutoff=0.6)
-    return f"unknown key; did you mean {close[0]!r}?" if close else f"unknown key (known: {', '.join(known)})"
 
 
 def check_tolerance(tol, file, field: str) -> float:
@@ -220,13 +217,7 @@ def find_scenario(name: str | Path, directory: Path = SCENARIO_DIR) -> Path:
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file; errors are :class:`ScenarioError` naming file and field."""
     path = find_scenario(path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(path, "<file>", f"not valid TOML: {exc}") from None
-    except UnicodeDecodeError:
-        raise ScenarioError(path, "<file>", "not a text file") from None
-    return scenario_from_raw(raw, path)
+    return scenario_from_raw(tomlfile.read(path, ScenarioError), path)
 
 
 def scenario_from_raw(raw: dict, path: Path) -> Scenario:
@@ -234,15 +225,11 @@ def scenario_from_raw(raw: dict, path: Path) -> Scenario:
     them) as :func:`load_scenario` does; ``path`` names the file in errors and anchors relative
     system paths (a sweep builds each case this way, uvms_fmu.app.sweep)."""
     path = Path(path)
-    for sec in raw:
-        if sec not in ("scenario", "trajectory", "parameters", "fmu_parameters"):
-            raise ScenarioError(path, f"[{sec}]", "unknown section")
+    tomlfile.check_sections(raw, SECTIONS, ScenarioError, path)
     s = raw.get("scenario")
     if not isinstance(s, dict):
         raise ScenarioError(path, "[scenario]", "missing")
-    for key in s:
-        if key not in SCENARIO_KEYS:
-            raise ScenarioError(path, f"[scenario] {key}", _did_you_mean(key, SCENARIO_KEYS))
+    tomlfile.check_keys(s, SCENARIO_KEYS, ScenarioError, path, "scenario")
     stop = _get(s, "stop_time", float, path, "scenario")
     tolerance = None
     if s.get("step") == "auto":
@@ -301,9 +288,7 @@ def scenario_from_raw(raw: dict, path: Path) -> Scenario:
     t = raw.get("trajectory")
     if not isinstance(t, dict):
         raise ScenarioError(path, "[trajectory]", "missing")
-    for key in t:
-        if key not in TRAJECTORY_KEYS:
-            raise ScenarioError(path, f"[trajectory] {key}", _did_you_mean(key, TRAJECTORY_KEYS))
+    tomlfile.check_keys(t, TRAJECTORY_KEYS, ScenarioError, path, "trajectory")
     profile = _get(t, "profile", str, path, "trajectory", "hold")
     if profile not in PROFILES:
         raise ScenarioError(path, "[trajectory] profile", f"{profile!r} is not one of {', '.join(PROFILES)}")

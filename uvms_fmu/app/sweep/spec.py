@@ -52,7 +52,7 @@ import numpy as np
 
 from uvms_fmu.boundary import JOINTS
 from uvms_fmu.errors import ScenarioError
-from uvms_fmu.app import scenario as sc
+from uvms_fmu.app import scenario as sc, tomlfile
 from uvms_fmu.app import sweep_metrics as sm
 
 SPEC_SECTIONS = ("sweep", "fixed", "grid", "random", "lhs", "map")
@@ -196,23 +196,11 @@ def load_spec(path: str | Path) -> Spec:
     """Read a sweep spec (a file, or a package spec by name: :func:`find_spec`);
     :class:`ScenarioError` naming the spec file and the key."""
     path = find_spec(path)
-    if not path.is_file():
-        raise _err(path, "<file>", "not found" if not path.exists() else "not a file")
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise _err(path, "<file>", f"not valid TOML: {exc}") from None
-    except UnicodeDecodeError:
-        raise _err(path, "<file>", "not a text file") from None
-    for sec in raw:
-        if sec not in SPEC_SECTIONS:
-            raise _err(path, f"[{sec}]", f"unknown section (known: {', '.join(SPEC_SECTIONS)})")
+    raw = tomlfile.read(path, _err, sections=SPEC_SECTIONS)
     s = raw.get("sweep")
     if not isinstance(s, dict):
         raise _err(path, "[sweep]", "missing")
-    for k in s:
-        if k not in SWEEP_KEYS:
-            raise _err(path, f"[sweep] {k}", sc._did_you_mean(k, SWEEP_KEYS))
+    tomlfile.check_keys(s, SWEEP_KEYS, _err, path, "sweep")
     if not isinstance(s.get("scenario"), str):
         raise _err(path, "[sweep] scenario", "missing: the base scenario (a file relative to the spec, or a name)")
     base = (path.parent / s["scenario"]).resolve()
@@ -232,7 +220,7 @@ def load_spec(path: str | Path) -> Spec:
         raise _err(path, "[sweep] metrics", f"{metrics!r}: a list of metric names (known: {', '.join(sm.METRICS)})")
     for m in metrics:
         if m not in sm.METRICS:
-            raise _err(path, "[sweep] metrics", f"{m!r}: {sc._did_you_mean(m, sm.METRICS)}")
+            raise _err(path, "[sweep] metrics", f"{m!r}: {tomlfile.did_you_mean(m, sm.METRICS)}")
     stop = float(base_raw["scenario"]["stop_time"])
     fixed = raw.get("fixed", {})
     if not isinstance(fixed, dict):
@@ -288,7 +276,7 @@ def load_spec(path: str | Path) -> Spec:
                 raise _err(
                     path,
                     f"{where} {k}",
-                    f"{m[k]!r} is not a swept parameter or metric of this spec; {sc._did_you_mean(m[k], sorted(columns))}",
+                    f"{m[k]!r} is not a swept parameter or metric of this spec; {tomlfile.did_you_mean(m[k], sorted(columns))}",
                 )
     spec = Spec(
         path=path,
