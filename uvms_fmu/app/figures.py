@@ -35,7 +35,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from uvms_fmu.app.signals import EULER, POSITION, TAU_MANIPULATOR
+from uvms_fmu.app.signals import EULER, POSITION, REFERENCE_POSE, TAU_MANIPULATOR
 
 REPO = Path(__file__).resolve().parents[2]
 THESIS = (
@@ -90,6 +90,19 @@ class Runs:
             if profile:
                 scn = dataclasses.replace(scn, trajectory=dataclasses.replace(scn.trajectory, profile=profile))
             self._cache[key] = sc.reference(scn)
+        return self._cache[key]
+
+    def short(self, path: str, stop_time: float, **kw):
+        """A scenario file (``scenarios/...``) run to ``stop_time`` s through the FMUs and the
+        project's master (``kw``: more arguments of ``scenario.run``)."""
+        from uvms_fmu.app import scenario as sc
+
+        key = ("short", path, stop_time, tuple(sorted(kw.items())))
+        if key not in self._cache:
+            self.progress(f"run {path} to {stop_time:g} s")
+            scn = sc.load_scenario(REPO / path)
+            extra = {"system": Path(self.fmu_dir) / scn.system.name} if self.fmu_dir else {}
+            self._cache[key] = sc.run(scn, progress=False, stop_time=stop_time, **extra, **kw)
         return self._cache[key]
 
     def profile(self, slug: str) -> str:
@@ -209,6 +222,38 @@ def _thesis_rp(r: Runs) -> float:
     return max(max(r.err(s, "thesis")["roll"], r.err(s, "thesis")["pitch"]) for s in THESIS)
 
 
+def _param(pset: str, key: str):
+    """A value of a parameter set (its data files)."""
+    from uvms_fmu.physics.params import load_parameters
+
+    return load_parameters(pset)[key]
+
+
+def _north_end(r: Runs, slug: str) -> float:
+    return float(r.cosim(slug)[POSITION["north"]][-1])
+
+
+def _reach_eq81() -> float:
+    from uvms_fmu.app import scenario as sc
+    from uvms_fmu.physics.manipulator import ArmModel, forward_kinematics
+    from uvms_fmu.physics.params import load_parameters
+
+    q = sc.load_scenario("8.2.1_extended_still.toml").trajectory.q_start
+    o = forward_kinematics(ArmModel.from_parameters(load_parameters("default")), q).o
+    return float(o[6][0] - o[0][0])
+
+
+def _megabytes(path: str) -> float:
+    """Size of a file of the repository in MB (1e6 bytes)."""
+    return (REPO / path).stat().st_size / 1e6
+
+
+def _sunk(res, t: float) -> float:
+    """Depth below the DP reference at ``t`` s (m)."""
+    k = int(np.argmin(np.abs(res["time"] - t)))
+    return float(res[POSITION["down"]][k] - res[REFERENCE_POSE["down"]][k])
+
+
 def _pos_err(r: Runs) -> float:
     out = 0.0
     for s in THESIS:
@@ -240,6 +285,18 @@ CLAIMS: list[Claim] = [
         "README.md",
         "| master default vs monolithic reference | {} m | {} rad (yaw; roll and pitch at most {} rad) |",
         lambda r: (_pos_err(r), r.err(K822)["yaw"], _max_rp(r)),
+    ),
+    # README.md, the view of 8.2.2 under DP (docs/figures/viewer.png at t = 6 s)
+    Claim(
+        "README.md",
+        "the vehicle has sunk {} m below its reference",
+        lambda r: _sunk(r.short("scenarios/dp/8.2.2_extended_moving_dp_none.toml", 6.0), 6.0),
+    ),
+    # docs/interventions.md: the committed view's size (the file `uvms view` wrote)
+    Claim(
+        "docs/interventions.md",
+        "(figures/view_int_valve_turn.html) ({} MB, opens from disk;",
+        lambda r: _megabytes("docs/figures/view_int_valve_turn.html"),
     ),
     # docs/other_tools.md, the agreement section
     Claim("docs/other_tools.md", "The largest figures are 8.2.2 (the yaw drifts to {} rad).", lambda r: _yaw(r)),
@@ -308,6 +365,37 @@ CLAIMS: list[Claim] = [
         "docs/validation_notes.md",
         "the vehicle rolls far more ({} rad) and yaws less\n  ({} rad)",
         lambda r: (r.report_metrics(K822, "thesis")["max_abs_roll"], _yaw(r, pset="thesis")),
+    ),
+    Claim(
+        "docs/validation_notes.md",
+        "the mount {} m ahead of CO\n  (docs/parameters.md",
+        lambda r: _param("thesis", "mount.position")[0],
+        what="the thesis set's calibrated mount (its data file)",
+    ),
+    Claim(
+        "docs/validation_notes.md",
+        "with the arm's full {} N wet\n  weight applied at once",
+        lambda r: r.cosim("8.1_stowed")[TAU_MANIPULATOR["Z"]][0],
+        what="the arm's vertical force at CO at t = 0, level and at rest",
+    ),
+    Claim(
+        "docs/validation_notes.md",
+        "{}-{} m of surge in 60 s",
+        lambda r: (min(_north_end(r, s) for s in THESIS), max(_north_end(r, s) for s in THESIS)),
+    ),
+    Claim(
+        "docs/validation_notes.md",
+        "peaks at {} N m at the end of the swing and is {} N m at 60 s",
+        lambda r: (
+            float(np.abs(r.cosim(K822)[TAU_MANIPULATOR["N"]]).max()),
+            abs(float(r.cosim(K822)[TAU_MANIPULATOR["N"]][-1])),
+        ),
+    ),
+    Claim(
+        "docs/validation_notes.md",
+        "The DH chain of Table 4.1 reaches\n  {} m,",
+        lambda r: _reach_eq81(),
+        what="the frame-6 origin's reach along x_0 at eq. 8.1 (the arm's forward kinematics)",
     ),
     Claim(
         "docs/validation_notes.md",
@@ -525,6 +613,8 @@ FIGURE = re.compile(
     r"(?:rad/s\^?2|rad/s|rad|deg|mm|m/s|m|kN m s/rad|kN m/rad|kN s|kN|N m|N\.m|N|J|W|us|ms|s|%|x|kg m\^?2|kg|MiB|KiB|MB)"
     r"(?![\w/])"
 )
+#: a number of a table's body for the inventory (a factor ``1.3x`` whole; ``8.2.2`` is none)
+CELL_NUMBER = re.compile(r"(?<![\w.])[-+]?(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?(?:x(?!\w)|(?![\w]|\.\d))")
 MEASURED = re.compile(r"<!-- measured: (\S+) (\d{4}-\d{2}-\d{2}), command: (.*?)(?:; only: (.*?))? -->", re.S)
 #: markup for a block (the lines up to the next blank line) whose figures are not results
 NOT_RESULTS_MARK = re.compile(r"<!-- not results: (.*?)(?:; only: (.*?))? -->", re.S)
@@ -542,7 +632,8 @@ def _only(m: re.Match, group: int) -> set[str] | None:
 NOT_A_RESULT: dict[str, re.Pattern] = {
     # a reference: a thesis equation, table, section or chapter, an issue or its item
     "reference": re.compile(
-        r"(?:\beqs?\.|\b[Tt]ables?|\b[Ss]ections?|\bch\.|\bchapter|\bFig\.|\bissue|\bitem)\s*\d+(?:\.\d+)*"
+        r"(?:(?:\b[Ee]qs?\.|\b[Tt]ables?|\b[Ss]ections?|\bch\.|\bchapter|\bFig\.|\bissue|\bitem)\s*\d+(?:\.\d+)*"
+        r"|\bthesis\s+\d+(?:\.\d+)+)"
         r"(?:\s*-\s*\d+(?:\.\d+)*|\s*(?:,|and|to|/)\s*\d+(?:\.\d+)+)*"
     ),
     # the thesis's scenario numbers (8.1, 8.2.1, ..., 8.3.2) where no unit follows
@@ -621,7 +712,7 @@ def classified(page: str, repo: Path = REPO) -> list[tuple[int, str, str]]:
     for k, line in enumerate(lines):
         table_body = line.startswith("|") and k >= 2 and lines[k - 1].startswith("|") and "---" not in line
         if not (line.startswith("#") or line.startswith("![") or line.startswith("<!--")):
-            for m in (NUMBER if table_body else FIGURE).finditer(line):
+            for m in (CELL_NUMBER if table_body else FIGURE).finditer(line):
                 i, fig = pos + m.start(), " ".join(m.group(0).split())
                 cls = (
                     "generated"
