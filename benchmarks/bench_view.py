@@ -62,7 +62,7 @@ def open_once(html: Path, play_s: float) -> dict:
     """One fresh browser: open ``html``, wait for ready, play at 1x for ``play_s`` s."""
     with Chromium(width=1400, height=800) as b:
         page = b.new_page()
-        page.open(Path(tempfile.gettempdir()) / "uvms_bench_view_blank.html")  # a warm tab, an empty page
+        page.open(html.with_name("blank.html"))  # a warm tab, an empty page
         cpu0 = _tree_cpu_s(b.proc.pid)
         page.open(html, timeout=120)
         page.wait_for("window.uvmsView && window.uvmsView.ready", timeout=120, poll=0.01)
@@ -134,7 +134,7 @@ def main(argv=None) -> None:
     print(f"# {platform.node()}, {os.cpu_count()} cores, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        (Path(tempfile.gettempdir()) / "uvms_bench_view_blank.html").write_text("<!doctype html><title>blank</title>")
+        (folder / "blank.html").write_text("<!doctype html><title>blank</title>")
         t0 = time.perf_counter()
         todo = pages(folder, stop, a.results, pair=not a.quick)
         print(f"# pages written in {time.perf_counter() - t0:.1f} s")
