@@ -77,6 +77,7 @@ SCRIPTS = {
     "scenario_regression.py",
     "snapshot_results.py",
     "speed.py",
+    "whole_runs.py",
 }
 
 
@@ -112,6 +113,18 @@ def test_auto_step(fmus):
     )
     out = run(BENCH / "auto_step.py", "--quick", "--estimate", "--fmus", fmus)
     has_rows(out, r"max\|y_H - y_H/2\| rad", rf"^ 0\.200\s+{NUM}", rf"^ 0\.100\s+{NUM}")
+
+
+def test_whole_runs(fmus):
+    out = run(BENCH / "whole_runs.py", "--quick", "--fmus", fmus)
+    has_rows(
+        out,
+        r"^before: ",
+        rf"^8\.3\.2_downwards_moving\s+10 ms\s+1\s+100\s+{NUM}",
+        rf"^8\.3\.2_downwards_moving\s+auto 1e-05\s+1\s+100\s+{NUM}",
+        rf"^dp/8\.3\.2_downwards_moving_dp_measured\s+10 ms\s+1\s+100\s+{NUM}",
+        r"^after: ",
+    )
 
 
 def test_bench_cosim(fmus):
