@@ -144,7 +144,9 @@ def decide(
     iterated = COUPLINGS[coupling][2]
     if iterated and auto:
         raise ScenarioError(
-            scn.path, names["coupling"], f'{coupling!r} (an iterated step) cannot be combined with step = "auto"'
+            scn.path,
+            names["coupling"],
+            f'{coupling!r} (an iterated step) cannot be combined with step = "auto" (why: docs/coupling.md)',
         )
     order = "jacobi" if iterated else (ordering or scn.ordering)
     return RunDecisions(T, float(h), auto, tol, coupling, order, iterated)
