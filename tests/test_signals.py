@@ -90,14 +90,12 @@ def _name_strings(path: Path) -> list[tuple[int, str]]:
     return hits
 
 
-def test_no_app_module_copies_a_signal_name():
-    # the checker itself finds a copy (it would otherwise pass vacuously)
-    probe = APP.parent.parent / "tests" / "_signals_probe.py"
+def test_no_app_module_copies_a_signal_name(tmp_path):
+    # the checker itself finds a copy (it would otherwise pass vacuously); the probe in a
+    # temporary folder, not in the checkout (other test workers check that it stays unchanged)
+    probe = tmp_path / "_signals_probe.py"
     probe.write_text('X = "vehicle.euler.pitch"\nY = [f"arm.q.{j}" for j in "ab"]\n', encoding="utf-8")
-    try:
-        assert [t for _, t in _name_strings(probe)] == ["vehicle.euler.pitch", "arm.q."]
-    finally:
-        probe.unlink()
+    assert [t for _, t in _name_strings(probe)] == ["vehicle.euler.pitch", "arm.q."]
     copies = {p.name: _name_strings(p) for p in sorted(APP.glob("*.py")) if p.name not in ALLOWED}
     copies = {k: v for k, v in copies.items() if v}
     assert not copies, f"signal names spelled out outside uvms_fmu/app/signals.py: {copies}"

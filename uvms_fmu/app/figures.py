@@ -668,7 +668,7 @@ CLAIMS += [
     Claim(
         SK,
         "at the level start value of the quaternion: {} rad/s^2 in pitch",
-        lambda r: r.short("scenarios/trim/8.2.1_extended_still_trim.toml", 0.02, record=("vehicle.nu_dot.*",))[
+        lambda r: r.short("scenarios/trim/8.2.1_extended_still_trim.toml", 0.02, record=(f"{NU_DOT.prefix}.*",))[
             NU_DOT["q"]
         ][0],
     ),
