@@ -54,13 +54,7 @@ def _timed_simulate(*args, **kw):
         _CPU.append(time.process_time() - c0)
 
 
-THESIS = (
-    "8.1_stowed.toml",
-    "8.2.1_extended_still.toml",
-    "8.2.2_extended_moving.toml",
-    "8.3.1_downwards_still.toml",
-    "8.3.2_downwards_moving.toml",
-)
+THESIS = tuple(f"{name}.toml" for name in scenario.THESIS)  # the five thesis scenarios of ch. 8
 
 
 class _Steps(logging.Handler):

@@ -125,14 +125,7 @@ def raw_fmu_costs(scn, ssd, n_steps=2000) -> dict[str, float]:
     return out
 
 
-#: the five thesis scenarios (the open-loop three-FMU system of ch. 8)
-THESIS = (
-    "8.1_stowed",
-    "8.2.1_extended_still",
-    "8.2.2_extended_moving",
-    "8.3.1_downwards_still",
-    "8.3.2_downwards_moving",
-)
+THESIS = sc.THESIS  # the five thesis scenarios of ch. 8
 
 
 def main():

@@ -31,13 +31,7 @@ from uvms_fmu.app import scenario  # noqa: E402
 from uvms_fmu.app.system import SSD_NAME, build_all  # noqa: E402
 from uvms_fmu.cosim.master import IterationOptions, simulate  # noqa: E402
 
-THESIS = (
-    "8.1_stowed.toml",
-    "8.2.1_extended_still.toml",
-    "8.2.2_extended_moving.toml",
-    "8.3.1_downwards_still.toml",
-    "8.3.2_downwards_moving.toml",
-)
+THESIS = tuple(f"{name}.toml" for name in scenario.THESIS)  # the five thesis scenarios of ch. 8
 
 
 def runs(fmus: Path, quick: bool = False):

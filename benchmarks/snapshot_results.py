@@ -25,13 +25,7 @@ import numpy as np
 from uvms_fmu.app import scenario as sc
 from uvms_fmu.app.system import SSD_NAME
 
-THESIS = (
-    "8.1_stowed",
-    "8.2.1_extended_still",
-    "8.2.2_extended_moving",
-    "8.3.1_downwards_still",
-    "8.3.2_downwards_moving",
-)
+THESIS = sc.THESIS  # the five thesis scenarios of ch. 8
 GROUPS = {
     "position m": ["vehicle.position_ned.*"],
     "euler rad": ["vehicle.euler.*"],

@@ -38,13 +38,7 @@ from uvms_fmu.app import scenario as sc
 from uvms_fmu.app.system import FMU_BUNDLE, FMUS, REPO, SSD_NAME, build_all
 from uvms_fmu.fmi.build import build_fmu
 
-THESIS = (
-    "8.1_stowed",
-    "8.2.1_extended_still",
-    "8.2.2_extended_moving",
-    "8.3.1_downwards_still",
-    "8.3.2_downwards_moving",
-)
+THESIS = sc.THESIS  # the five thesis scenarios of ch. 8
 FLOOR_PATCH = """
 
 # ---- no-physics floor (benchmarks/speed.py): the same variable table, nothing computed

@@ -29,13 +29,7 @@ from pathlib import Path
 from uvms_fmu.app import scenario
 from uvms_fmu.app.system import build_all
 
-THESIS = (
-    "8.1_stowed",
-    "8.2.1_extended_still",
-    "8.2.2_extended_moving",
-    "8.3.1_downwards_still",
-    "8.3.2_downwards_moving",
-)
+THESIS = scenario.THESIS  # the five thesis scenarios of ch. 8
 #: (scenario, step) rows of the full run; None: the scenario's own step
 DEFAULT = (
     *[(s, None) for s in THESIS],

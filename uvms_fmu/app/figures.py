@@ -36,16 +36,10 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from uvms_fmu.app.scenario import THESIS  # the five thesis scenarios of ch. 8
 from uvms_fmu.app.signals import EULER, NU_DOT, POSITION, REFERENCE_POSE, TAU_MANIPULATOR
 
 REPO = Path(__file__).resolve().parents[2]
-THESIS = (
-    "8.1_stowed",
-    "8.2.1_extended_still",
-    "8.2.2_extended_moving",
-    "8.3.1_downwards_still",
-    "8.3.2_downwards_moving",
-)
 BEGIN = "<!-- BEGIN GENERATED FIGURES {name} (uvms docs --figures) -->"
 END = "<!-- END GENERATED FIGURES -->"
 NUMBER = re.compile(r"(?<![\w.])[-+]?(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?(?![\w])")

@@ -491,6 +491,22 @@ class Master:
             inst.free_all()
         return rec.finish(output_csv)
 
+    def _progress_bar(self, n_steps: int):
+        """The run's tqdm bar over its ``n_steps`` output points (closed by the run loop)."""
+        from tqdm import tqdm
+
+        return tqdm(total=n_steps, unit="step", desc=self.system.name, leave=False)
+
+    def _interrupted(self, why: str, rec: Recorder, stop_time: float):
+        """End the run interrupted by ``why`` (a signal's name) at the last time reached: the
+        rows so far flushed and the sink told, :class:`RunInterrupted` carrying them."""
+        t_done = self._t_done
+        text = f"interrupted by {why} at t = {t_done:.9g} s of {stop_time:.9g} s"
+        rec.flush()
+        if rec.sink is not None:
+            rec.sink.abort(text, t_done)
+        raise RunInterrupted(text, reason=why, time=t_done, stop_time=stop_time, results=rec.so_far())
+
     def _loop(
         self,
         advance: Callable[[float, float], np.ndarray],
@@ -507,11 +523,7 @@ class Master:
         strategy ``advance(t, h) -> values at t + h``; rows recorded every ``every``-th point
         and at the last; interrupts polled and the progress bar updated per interval.
         ``self._t_done`` holds the last time reached (for the error paths)."""
-        bar = None
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(total=n_steps, unit="step", desc=self.system.name, leave=False)
+        bar = self._progress_bar(n_steps) if progress else None
         chunk = max(1, n_steps // 200)
         last = n_steps - 1
         try:
@@ -519,12 +531,7 @@ class Master:
                 if interrupt is not None:
                     why = interrupt()
                     if why:
-                        t_done = self._t_done
-                        text = f"interrupted by {why} at t = {t_done:.9g} s of {stop_time:.9g} s"
-                        rec.flush()
-                        if rec.sink is not None:
-                            rec.sink.abort(text, t_done)
-                        raise RunInterrupted(text, reason=why, time=t_done, stop_time=stop_time, results=rec.so_far())
+                        self._interrupted(why, rec, stop_time)
                 values = advance(start_time + step * k, step)
                 self._t_done = start_time + step * (k + 1)
                 if (k + 1) % every == 0 or k == last:
@@ -551,11 +558,7 @@ class Master:
         same values as ``auto(t, step)`` gives them one by one), recorded a macro step at a time:
         after each accepted step every output point it reached, interpolated in one call
         (:meth:`AutoStep.rows`). Interrupts are polled once per macro step."""
-        bar = None
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(total=n_steps, unit="step", desc=self.system.name, leave=False)
+        bar = self._progress_bar(n_steps) if progress else None
         k = np.arange(n_steps)
         times = start_time + step * (k + 1)  # the output times of _loop, bit for bit
         targets = (start_time + step * k) + step  # where _loop's auto(t, step) interpolates
@@ -568,12 +571,7 @@ class Master:
                 if interrupt is not None:
                     why = interrupt()
                     if why:
-                        t_done = self._t_done
-                        text = f"interrupted by {why} at t = {t_done:.9g} s of {stop_time:.9g} s"
-                        rec.flush()
-                        if rec.sink is not None:
-                            rec.sink.abort(text, t_done)
-                        raise RunInterrupted(text, reason=why, time=t_done, stop_time=stop_time, results=rec.so_far())
+                        self._interrupted(why, rec, stop_time)
                 auto._macro_step()
                 reached = done
                 while reached < n_steps and auto.t >= targets[reached] - tol[reached]:

@@ -260,16 +260,19 @@ def _stage(
     return entry, pkg
 
 
-def compile_guard(out: Path, cc: Optional[str] = None) -> Path:
-    """Compile ``guard.c`` into the shared library ``out`` with the C compiler ``cc``
-    (default: ``$CC``, else ``cc``/``gcc``).
+def compile_guard(
+    out: Path, cc: Optional[str] = None, source: Path = GUARD_SOURCE, include_dirs: Sequence[Path] = ()
+) -> Path:
+    """Compile the FMI guard ``source`` (``guard.c``; the FMI 3.0 face ``guard3.c`` with its
+    table's folder in ``include_dirs``) into the shared library ``out`` with the C compiler
+    ``cc`` (default: ``$CC``, else ``cc``/``gcc``).
 
     Raises:
         FmuBuildError: no compiler found, or the compilation failed (its output in the message).
     """
     cc = cc or os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not cc:
-        raise FmuBuildError(f"no C compiler found (set CC) to compile the FMI guard {GUARD_SOURCE}")
+        raise FmuBuildError(f"no C compiler found (set CC) to compile the FMI guard {source}")
     cmd = [
         cc,
         "-std=c99",
@@ -277,16 +280,17 @@ def compile_guard(out: Path, cc: Optional[str] = None) -> Path:
         "-fPIC",
         "-shared",
         "-fvisibility=hidden",
+        *(f"-I{d}" for d in include_dirs),
         "-o",
         str(out),
-        str(GUARD_SOURCE),
+        str(source),
         "-ldl",
         "-lpthread",
         "-lm",
     ]
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
-        raise FmuBuildError(f"compiling {GUARD_SOURCE.name} failed: {' '.join(cmd)}: {r.stderr.strip()}")
+        raise FmuBuildError(f"compiling {Path(source).name} failed: {' '.join(cmd)}: {r.stderr.strip()}")
     return out
 
 

@@ -30,8 +30,6 @@ from __future__ import annotations
 
 import io
 import os
-import shutil
-import subprocess
 import tempfile
 import zipfile
 from dataclasses import dataclass
@@ -41,6 +39,7 @@ from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
 from uvms_fmu.errors import FmuBuildError
+from uvms_fmu.fmi.build import compile_guard
 from uvms_fmu.fmi.interface import Var
 
 __all__ = [
@@ -311,31 +310,11 @@ def fmi3_model_description(fmi2_xml: bytes, variables: Sequence[Var], arrays: bo
 
 
 def compile_guard3(header: str, out: Path, cc: Optional[str] = None) -> Path:
-    """Compile ``guard3.c`` with the FMU's table ``header`` into the shared library ``out``."""
-    cc = cc or os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if not cc:
-        raise FmuBuildError(f"no C compiler found (set CC) to compile the FMI 3.0 guard {GUARD3_SOURCE}")
+    """Compile ``guard3.c`` with the FMU's table ``header`` into the shared library ``out``
+    (:func:`uvms_fmu.fmi.build.compile_guard`, the table's folder on the include path)."""
     hdr = out.with_name("uvms_fmi3_map.h")
     hdr.write_text(header)
-    cmd = [
-        cc,
-        "-std=c99",
-        "-O2",
-        "-fPIC",
-        "-shared",
-        "-fvisibility=hidden",
-        f"-I{hdr.parent}",
-        "-o",
-        str(out),
-        str(GUARD3_SOURCE),
-        "-ldl",
-        "-lpthread",
-        "-lm",
-    ]
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode != 0:
-        raise FmuBuildError(f"compiling {GUARD3_SOURCE.name} failed: {' '.join(cmd)}: {r.stderr.strip()}")
-    return out
+    return compile_guard(out, cc, source=GUARD3_SOURCE, include_dirs=(hdr.parent,))
 
 
 def build_fmi3(fmi2_fmu: Path, variables: Sequence[Var], dest_dir: Path, arrays: bool = True) -> Path:

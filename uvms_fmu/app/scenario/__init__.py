@@ -31,6 +31,7 @@ from uvms_fmu.app.scenario.file import (
     SCENARIO_KEYS,
     STARTS,
     STEP_RTOL,
+    THESIS,
     TRAJECTORY_KEYS,
     Scenario,
     check_step,

@@ -76,6 +76,15 @@ COUPLINGS = {
     "iterated": (_MC.delayed_wrench.code, _WE.previous_to_current.code, True),
 }
 DEFAULT_COUPLING = "interface-inertia+extrapolation"
+#: the five thesis scenarios of ch. 8 (sections 8.1-8.3, the open-loop three-FMU system), by
+#: name: ``scenarios/<name>.toml``; the benchmarks, the figure checks and the report run these
+THESIS = (
+    "8.1_stowed",
+    "8.2.1_extended_still",
+    "8.2.2_extended_moving",
+    "8.3.1_downwards_still",
+    "8.3.2_downwards_moving",
+)
 #: the sections of a scenario file (docs/scenarios: the format)
 SECTIONS = ("scenario", "trajectory", "parameters", "fmu_parameters")
 SCENARIO_KEYS = (
