@@ -26,23 +26,14 @@ def rng():
 
 @pytest.fixture(scope="session")
 def uvms_fmus(tmp_path_factory):
-    """The three UVMS FMUs and the SSP files, built from fmus/ into a session folder."""
-    import fcntl
+    """The package's FMUs and the SSP files, built from fmus/ into a session folder; under
+    pytest-xdist (the suite's default, pyproject.toml) one folder shared by the workers, built
+    by the first under :func:`~uvms_fmu.app.system.ensure_built`'s lock while the others wait."""
+    from uvms_fmu.app.system import ensure_built
 
-    from uvms_fmu.app.system import build_all
-
+    root = tmp_path_factory.getbasetemp()
     if os.environ.get("PYTEST_XDIST_WORKER"):
-        # under pytest-xdist (the suite's default, pyproject.toml): one build shared by the
-        # workers, in the run's common temporary folder, the first worker building it under a lock
-        root = tmp_path_factory.getbasetemp().parent
-        d = root / "uvms_fmus"
-        with open(root / "uvms_fmus.lock", "w") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)
-            if not (d / "built.ok").exists():
-                d.mkdir(exist_ok=True)
-                build_all(d)
-                (d / "built.ok").write_text("built\n")
-        return d
-    d = tmp_path_factory.mktemp("uvms_fmus")
-    build_all(d)
+        root = root.parent  # the run's folder, common to the workers
+    d = root / "uvms_fmus"
+    ensure_built(d)
     return d
